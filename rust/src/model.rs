@@ -1,0 +1,160 @@
+//! The equations of motion, written once (MODEL.md §4–§6).
+//!
+//! [`Coefficients`] holds everything that depends on the length L(t); it is evaluated once per
+//! right-hand-side stage. [`accelerations`] is the one place where the equations of motion are
+//! written; the deterministic model, the stochastic drift, its Gaussian expectation and the Monte
+//! Carlo integrator all call it, and differ only in how they supply the sway (v₀, v̇₀, v̈₀) and
+//! the stretching forces ([`StretchForces`]).
+
+use crate::error::Result;
+use crate::modes::{modal_properties, ModalProperties};
+use crate::params::Params;
+
+/// Length-dependent coefficients of the single-mode equations at one L (MODEL.md §3–§5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coefficients {
+    /// Cable length L [m].
+    pub length_m: f64,
+    /// Modal mass m_r [kg].
+    pub modal_mass_kg: f64,
+    /// Modal damping c̃_r [N s/m].
+    pub damping_n_s_per_m: f64,
+    /// Modal stiffness k̃_r = k_r + K_rr [N/m].
+    pub stiffness_n_per_m: f64,
+    /// U_r(L) [–].
+    pub end_value: f64,
+    /// C_rr [1/m].
+    pub c_per_m: f64,
+    /// w = (W_L − 1)/L [1/m].
+    pub w_per_m: f64,
+    /// W_L [–].
+    pub bending_at_car: f64,
+    /// Strain coefficients (s_qq, s_qv, s_vv) of ε = u_M/L + ½(s_qq q² + 2 s_qv q v₀ + s_vv v₀²).
+    pub strain: [f64; 3],
+    /// Excitation (e₀, e₁, e₂) of v₀, v̇₀, v̈₀ in the modal equation.
+    pub excitation: [f64; 3],
+    /// EA [N].
+    pub axial_stiffness_n: f64,
+    /// k_d [N/m].
+    pub tmd_stiffness_n_per_m: f64,
+    /// c_d [N s/m].
+    pub tmd_damping_n_s_per_m: f64,
+    /// m_d [kg].
+    pub tmd_mass_kg: f64,
+    /// M + m_d [kg].
+    pub suspended_mass_kg: f64,
+}
+
+impl Coefficients {
+    /// The coefficients at length L [m], for mode `p.mode`.
+    pub fn at(p: &Params, length_m: f64) -> Result<Self> {
+        Ok(Self::from_modal(p, &modal_properties(p, length_m, p.mode)?))
+    }
+
+    /// The coefficients from already computed modal properties.
+    pub fn from_modal(p: &Params, m: &ModalProperties) -> Self {
+        Coefficients {
+            length_m: m.length_m,
+            modal_mass_kg: m.modal_mass_kg,
+            damping_n_s_per_m: m.modal_damping_n_s_per_m,
+            stiffness_n_per_m: m.modal_stiffness_n_per_m + m.geometric_stiffness_n_per_m,
+            end_value: m.end_value,
+            c_per_m: m.c_per_m,
+            w_per_m: m.w_per_m,
+            bending_at_car: m.bending_at_car,
+            strain: [m.kappa_per_m / m.length_m, m.strain_qv, m.w_per_m * m.w_per_m],
+            excitation: m.excitation,
+            axial_stiffness_n: p.axial_stiffness_n(),
+            tmd_stiffness_n_per_m: p.tmd_stiffness_n_per_m,
+            tmd_damping_n_s_per_m: p.tmd_damping_n_s_per_m,
+            tmd_mass_kg: p.tmd_mass_kg,
+            suspended_mass_kg: p.suspended_mass_kg(),
+        }
+    }
+
+    /// Axial strain ε of eq. 12 (§4; s_qv per formulation, §5.1) [–].
+    #[inline]
+    pub fn strain(&self, q: f64, u_m: f64, v0: f64) -> f64 {
+        let [sqq, sqv, svv] = self.strain;
+        u_m / self.length_m + 0.5 * (sqq * q * q + 2.0 * sqv * q * v0 + svv * v0 * v0)
+    }
+
+    /// The generalized coordinate multiplying EA ε in the modal equation: C_rr q − w U(L) v₀.
+    #[inline]
+    pub fn strain_projection(&self, q: f64, v0: f64) -> f64 {
+        self.c_per_m * q - self.w_per_m * self.end_value * v0
+    }
+
+    /// The stretching forces of a definite state.
+    #[inline]
+    pub fn stretch_forces(&self, q: f64, u_m: f64, v0: f64) -> StretchForces {
+        let axial = self.axial_stiffness_n * self.strain(q, u_m, v0);
+        StretchForces { modal_n: axial * self.strain_projection(q, v0), axial_n: axial }
+    }
+}
+
+/// The cable-stretching forces: EA ε (C_rr q − w U(L) v₀) on the mode and EA ε on the car
+/// (their Gaussian expectations in the linearized model) [N].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StretchForces {
+    /// EA ε (C_rr q − w U(L) v₀) [N].
+    pub modal_n: f64,
+    /// EA ε [N].
+    pub axial_n: f64,
+}
+
+/// The sway at the top: v₀ [m], v̇₀ [m/s], v̈₀ [m/s²].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sway {
+    /// v₀ [m].
+    pub v0: f64,
+    /// v̇₀ [m/s].
+    pub v0_dot: f64,
+    /// v̈₀ [m/s²].
+    pub v0_ddot: f64,
+}
+
+/// Mechanical state [q, q̇, z_d, ż_d, u_M, u̇_M] (units: –, 1/s, m, m/s, m, m/s).
+pub type Mechanical = [f64; 6];
+
+/// The accelerations (q̈ [1/s²], z̈_d [m/s²], ü_M [m/s²]) of MODEL.md §4:
+///
+/// ```text
+/// m_r q̈ = −c̃_r q̇ − k̃_r q + U(L) F_d + EA ε (C_rr q − w U(L) v₀) + e₀ v₀ + e₁ v̇₀ + e₂ v̈₀
+/// m_d z̈_d = −F_d + k_d W_L v₀ + c_d W_L v̇₀,   F_d = k_d (z_d − U(L) q) + c_d (ż_d − U(L) q̇)
+/// (M + m_d) ü_M = −EA ε
+/// ```
+#[inline]
+pub fn accelerations(c: &Coefficients, x: &Mechanical, sway: Sway, stretch: StretchForces) -> [f64; 3] {
+    let [q, q_dot, z_d, z_d_dot, _u_m, _u_m_dot] = *x;
+    let u_l = c.end_value;
+    let tmd_force = c.tmd_stiffness_n_per_m * (z_d - u_l * q)
+        + c.tmd_damping_n_s_per_m * (z_d_dot - u_l * q_dot);
+    let [e0, e1, e2] = c.excitation;
+    let q_ddot = (-c.damping_n_s_per_m * q_dot - c.stiffness_n_per_m * q
+        + u_l * tmd_force
+        + stretch.modal_n
+        + e0 * sway.v0
+        + e1 * sway.v0_dot
+        + e2 * sway.v0_ddot)
+        / c.modal_mass_kg;
+    let z_d_ddot = (-tmd_force
+        + c.tmd_stiffness_n_per_m * c.bending_at_car * sway.v0
+        + c.tmd_damping_n_s_per_m * c.bending_at_car * sway.v0_dot)
+        / c.tmd_mass_kg;
+    let u_m_ddot = -stretch.axial_n / c.suspended_mass_kg;
+    [q_ddot, z_d_ddot, u_m_ddot]
+}
+
+/// Time derivative of the mechanical state for given sway and stretching forces.
+#[inline]
+pub fn mechanical_rhs(c: &Coefficients, x: &Mechanical, sway: Sway, stretch: StretchForces) -> Mechanical {
+    let [q_ddot, z_d_ddot, u_m_ddot] = accelerations(c, x, sway, stretch);
+    [x[1], q_ddot, x[3], z_d_ddot, x[5], u_m_ddot]
+}
+
+/// Mechanical right-hand side with the stretching forces of the state itself (no expectation).
+#[inline]
+pub fn mechanical_rhs_nonlinear(c: &Coefficients, x: &Mechanical, sway: Sway) -> Mechanical {
+    mechanical_rhs(c, x, sway, c.stretch_forces(x[0], x[4], sway.v0))
+}

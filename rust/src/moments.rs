@@ -1,0 +1,434 @@
+//! The 9-state Itô system (MODEL.md §6) and its equivalent (Gaussian) linearization (§7).
+//!
+//! State Y = [q, q̇, z_d, ż_d, u_M, u̇_M, v₀, v̇₀, X]; dY = c(Y, t) dt + b dW. With Y ~ N(μ, Σ):
+//!
+//! ```text
+//! μ̇ = E[c(Y)],   Σ̇ = BΣ + ΣBᵀ + b bᵀ,   B = E[∂c/∂Y]   (eq. 30)
+//! ```
+//!
+//! The drift is a cubic polynomial, so E[c] and B are exact Gaussian moments (no sampling). The
+//! only nonlinear terms are the stretching forces EA ε (C q − w U v₀) and EA ε; everything else is
+//! the linear part of [`crate::model::accelerations`], evaluated at μ.
+
+use crate::error::{CablersError, Result};
+use crate::filter;
+use crate::model::{mechanical_rhs, Coefficients, StretchForces, Sway};
+use crate::ode::{self, FailureKind, OdeSystem, Options, Output, Solution};
+use crate::params::Params;
+use nalgebra::{SMatrix, SVector};
+
+/// Dimension of the stochastic state.
+pub const DIM: usize = 9;
+/// The stochastic state Y.
+pub type State = SVector<f64, DIM>;
+/// A 9 × 9 matrix (covariance, Jacobian).
+pub type Matrix = SMatrix<f64, DIM, DIM>;
+/// Number of distinct covariance entries (upper triangle).
+pub const COV_PACKED: usize = DIM * (DIM + 1) / 2;
+/// Dimension of the moment state: 9 means and the 45 distinct covariances.
+pub const MOMENT_DIM: usize = DIM + COV_PACKED;
+/// The moment state [μ, Σ₀₀, Σ₀₁, …, Σ₀₈, Σ₁₁, …, Σ₈₈] (upper triangle, row by row).
+pub type MomentState = SVector<f64, MOMENT_DIM>;
+
+/// Names of the state components in MODEL.md §6 order.
+pub const STATE_LABELS: [&str; DIM] =
+    ["q", "q_dot", "z_d", "z_d_dot", "u_M", "u_M_dot", "v0", "v0_dot", "X"];
+
+/// Indices into Y.
+pub mod idx {
+    /// Modal coordinate q.
+    pub const Q: usize = 0;
+    /// TMD displacement z_d.
+    pub const Z_D: usize = 2;
+    /// Car's vertical displacement u_M.
+    pub const U_M: usize = 4;
+    /// Sway at the top v₀.
+    pub const V0: usize = 6;
+    /// Sway velocity v̇₀.
+    pub const V0_DOT: usize = 7;
+    /// Filter input X.
+    pub const X: usize = 8;
+}
+
+/// The stochastic model: validated parameters and the filter constants.
+#[derive(Debug, Clone)]
+pub struct Stochastic {
+    params: Params,
+    omega0: f64,
+    alpha: f64,
+    noise: f64,
+}
+
+/// E[c] and B = E[∂c/∂Y] at one (t, μ, Σ).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linearization {
+    /// E[c(Y)].
+    pub expected_drift: State,
+    /// B = E[∂c/∂Y].
+    pub jacobian: Matrix,
+}
+
+impl Stochastic {
+    /// The model for parameters that pass [`Params::validate_stochastic`].
+    pub fn new(p: &Params) -> Result<Self> {
+        let alpha = filter::alpha(p)?;
+        Ok(Stochastic {
+            params: p.clone(),
+            omega0: p.sway_omega_rad_per_s(),
+            alpha,
+            noise: filter::noise_amplitude(p, alpha),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// α of eq. 14 [1/s].
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
+    /// The coefficients at time t.
+    pub fn coefficients(&self, t_s: f64) -> Result<Coefficients> {
+        Coefficients::at(&self.params, self.params.length_m(t_s))
+    }
+
+    /// The diffusion vector b = [0, …, 0, α√(2πS₀)].
+    pub fn diffusion(&self) -> State {
+        let mut b = State::zeros();
+        b[idx::X] = self.noise;
+        b
+    }
+
+    /// The drift c(Y) with the stretching forces supplied (eq. 17): the linear part at `y`
+    /// plus `stretch`.
+    #[inline]
+    pub fn drift_with(&self, c: &Coefficients, y: &State, stretch: StretchForces) -> State {
+        let zeta = self.params.filter_damping_ratio;
+        let w = self.omega0;
+        let v0_ddot = y[idx::X] - 2.0 * zeta * w * y[idx::V0_DOT] - w * w * y[idx::V0];
+        let sway = Sway { v0: y[idx::V0], v0_dot: y[idx::V0_DOT], v0_ddot };
+        let x = [y[0], y[1], y[2], y[3], y[4], y[5]];
+        let m = mechanical_rhs(c, &x, sway, stretch);
+        State::from([m[0], m[1], m[2], m[3], m[4], m[5], sway.v0_dot, v0_ddot, -self.alpha * y[idx::X]])
+    }
+
+    /// The nonlinear drift c(Y, t) of eq. 17.
+    pub fn drift(&self, t_s: f64, y: &State) -> Result<State> {
+        let c = self.coefficients(t_s)?;
+        Ok(self.drift_with(&c, y, c.stretch_forces(y[idx::Q], y[idx::U_M], y[idx::V0])))
+    }
+
+    /// E[c] and B for Y ~ N(μ, Σ) at time t (§7).
+    pub fn linearize(&self, t_s: f64, mean: &State, cov: &Matrix) -> Result<Linearization> {
+        Ok(self.linearize_with(&self.coefficients(t_s)?, mean, cov))
+    }
+
+    /// [`Stochastic::linearize`] with the coefficients supplied.
+    ///
+    /// With z = (q, v₀), S = [[s_qq, s_qv], [s_qv, s_vv]], G = (C, −wU), ε = u/L + ½ zᵀSz
+    /// (MODEL.md §9.6 for N = 1):
+    /// E[ε] = μ_u/L + ½(μ_zᵀSμ_z + tr SΣ_zz),  E[ε Gz] = E[ε] Gμ_z + G Σ_zu/L + G Σ_zz S μ_z,
+    /// ∂E[ε Gz]/∂μ_z = Gμ_z (Sμ_z)ᵀ + E[ε] G + G Σ_zz S,  ∂E[ε Gz]/∂μ_u = Gμ_z/L,
+    /// ∂E[ε]/∂μ_z = Sμ_z,  ∂E[ε]/∂μ_u = 1/L.
+    #[inline]
+    pub fn linearize_with(&self, c: &Coefficients, mean: &State, cov: &Matrix) -> Linearization {
+        use idx::{Q, U_M, V0};
+        let [sqq, sqv, svv] = c.strain;
+        let l = c.length_m;
+        let ea = c.axial_stiffness_n;
+        let g = [c.c_per_m, -c.w_per_m * c.end_value];
+        let mz = [mean[Q], mean[V0]];
+        let s_mz = [sqq * mz[0] + sqv * mz[1], sqv * mz[0] + svv * mz[1]];
+        let (szz_qq, szz_qv, szz_vv) = (cov[(Q, Q)], cov[(Q, V0)], cov[(V0, V0)]);
+        let tr_s_szz = sqq * szz_qq + 2.0 * sqv * szz_qv + svv * szz_vv;
+        let e_strain = mean[U_M] / l + 0.5 * (mz[0] * s_mz[0] + mz[1] * s_mz[1] + tr_s_szz);
+        let g_mz = g[0] * mz[0] + g[1] * mz[1];
+        // G Σ_zz (row vector) and G Σ_zz S μ_z, G Σ_zz S.
+        let g_szz = [g[0] * szz_qq + g[1] * szz_qv, g[0] * szz_qv + g[1] * szz_vv];
+        let g_szz_s = [g_szz[0] * sqq + g_szz[1] * sqv, g_szz[0] * sqv + g_szz[1] * svv];
+        let g_szu = g[0] * cov[(Q, U_M)] + g[1] * cov[(V0, U_M)];
+        let e_modal =
+            e_strain * g_mz + g_szu / l + g_szz_s[0] * mz[0] + g_szz_s[1] * mz[1];
+        let stretch = StretchForces { modal_n: ea * e_modal, axial_n: ea * e_strain };
+        let expected_drift = self.drift_with(c, mean, stretch);
+
+        // B = A + the gradients of the expected stretching forces.
+        let mut jacobian = Matrix::zeros();
+        for j in 0..DIM {
+            let column = self.drift_with(c, &State::ith(j, 1.0), StretchForces::default());
+            jacobian.set_column(j, &column);
+        }
+        let modal_row = 1; // q̈
+        let axial_row = 5; // ü_M
+        let inv_m = 1.0 / c.modal_mass_kg;
+        let inv_mtot = 1.0 / c.suspended_mass_kg;
+        let d_modal_dz = [
+            g_mz * s_mz[0] + e_strain * g[0] + g_szz_s[0],
+            g_mz * s_mz[1] + e_strain * g[1] + g_szz_s[1],
+        ];
+        jacobian[(modal_row, Q)] += ea * d_modal_dz[0] * inv_m;
+        jacobian[(modal_row, V0)] += ea * d_modal_dz[1] * inv_m;
+        jacobian[(modal_row, U_M)] += ea * g_mz / l * inv_m;
+        jacobian[(axial_row, Q)] -= ea * s_mz[0] * inv_mtot;
+        jacobian[(axial_row, V0)] -= ea * s_mz[1] * inv_mtot;
+        jacobian[(axial_row, U_M)] -= ea / l * inv_mtot;
+        Linearization { expected_drift, jacobian }
+    }
+
+    /// The moment right-hand side (μ̇, Σ̇) at time t.
+    pub fn moment_rhs(&self, t_s: f64, mean: &State, cov: &Matrix) -> Result<(State, Matrix)> {
+        let lin = self.linearize(t_s, mean, cov)?;
+        let b = self.diffusion();
+        let bs = lin.jacobian * cov;
+        Ok((lin.expected_drift, bs + bs.transpose() + b * b.transpose()))
+    }
+
+    /// The harmonic sway's initial state (§7): μ(0) = [0, …, 0, v̇₀ = A₀Ω₀, 0], Σ(0) = 0.
+    pub fn initial_mean(&self) -> State {
+        let mut m = State::zeros();
+        m[idx::V0_DOT] = self.params.sway_amplitude_m * self.omega0;
+        m
+    }
+}
+
+/// Packs (μ, Σ) into the moment state (upper triangle of Σ, row by row).
+pub fn pack(mean: &State, cov: &Matrix) -> MomentState {
+    let mut y = MomentState::zeros();
+    y.fixed_rows_mut::<DIM>(0).copy_from(mean);
+    let mut k = DIM;
+    for i in 0..DIM {
+        for j in i..DIM {
+            y[k] = cov[(i, j)];
+            k += 1;
+        }
+    }
+    y
+}
+
+/// Unpacks the moment state into (μ, Σ); Σ is exactly symmetric.
+pub fn unpack(y: &MomentState) -> (State, Matrix) {
+    let mean: State = y.fixed_rows::<DIM>(0).into_owned();
+    let mut cov = Matrix::zeros();
+    let mut k = DIM;
+    for i in 0..DIM {
+        for j in i..DIM {
+            cov[(i, j)] = y[k];
+            cov[(j, i)] = y[k];
+            k += 1;
+        }
+    }
+    (mean, cov)
+}
+
+/// The moment equations as an ODE on the packed state, with a positive-semi-definiteness check
+/// after every accepted step.
+pub struct MomentSystem {
+    model: Stochastic,
+    noise_outer: Matrix,
+    /// Variances below this are treated as zero by the PSD check [unit²].
+    variance_floor: f64,
+    /// Allowed negative eigenvalue of the correlation matrix.
+    psd_tolerance: f64,
+}
+
+/// Tolerance of the positive-semi-definiteness check: the smallest eigenvalue of the correlation
+/// matrix (of the components whose variance exceeds the absolute tolerance) may not fall below
+/// −1e-6.
+pub const PSD_TOLERANCE: f64 = 1e-6;
+
+impl MomentSystem {
+    /// The moment ODE for the model; `variance_floor` is the absolute tolerance of the variances.
+    pub fn new(model: Stochastic, variance_floor: f64) -> Self {
+        let b = model.diffusion();
+        MomentSystem {
+            noise_outer: b * b.transpose(),
+            model,
+            variance_floor,
+            psd_tolerance: PSD_TOLERANCE,
+        }
+    }
+}
+
+impl OdeSystem for MomentSystem {
+    type State = MomentState;
+
+    #[inline]
+    fn rhs(&self, t: f64, y: &MomentState, dy: &mut MomentState) {
+        let Ok(c) = self.model.coefficients(t) else {
+            dy.fill(f64::NAN);
+            return;
+        };
+        let (mean, cov) = unpack(y);
+        let lin = self.model.linearize_with(&c, &mean, &cov);
+        let bs = lin.jacobian * cov;
+        dy.fixed_rows_mut::<DIM>(0).copy_from(&lin.expected_drift);
+        let mut k = DIM;
+        for i in 0..DIM {
+            for j in i..DIM {
+                dy[k] = bs[(i, j)] + bs[(j, i)] + self.noise_outer[(i, j)];
+                k += 1;
+            }
+        }
+    }
+
+    fn check(&self, _t: f64, y: &MomentState) -> Result<(), FailureKind> {
+        let (_, cov) = unpack(y);
+        psd_check(&cov, self.variance_floor, self.psd_tolerance)
+    }
+}
+
+/// Checks that Σ is positive semi-definite within tolerance: no variance below −floor, and the
+/// correlation matrix of the components with variance above `floor` has no eigenvalue below
+/// −tolerance.
+pub fn psd_check(cov: &Matrix, floor: f64, tolerance: f64) -> Result<(), FailureKind> {
+    let diag: Vec<f64> = (0..DIM).map(|i| cov[(i, i)]).collect();
+    if let Some(&d) = diag.iter().find(|d| !d.is_finite()) {
+        let _ = d;
+        return Err(FailureKind::NonFinite);
+    }
+    if let Some(&d) = diag.iter().find(|&&d| d < -floor) {
+        return Err(FailureKind::NotPositiveSemidefinite { min_eigenvalue: d, tolerance: floor });
+    }
+    let keep: Vec<usize> = (0..DIM).filter(|&i| diag[i] > floor).collect();
+    let n = keep.len();
+    if n == 0 {
+        return Ok(());
+    }
+    let mut r = nalgebra::DMatrix::<f64>::zeros(n, n);
+    for (a, &i) in keep.iter().enumerate() {
+        for (b, &j) in keep.iter().enumerate() {
+            r[(a, b)] = cov[(i, j)] / (diag[i] * diag[j]).sqrt();
+        }
+        r[(a, a)] += tolerance;
+    }
+    if nalgebra::Cholesky::new(r.clone()).is_some() {
+        return Ok(());
+    }
+    let min = nalgebra::SymmetricEigen::new(r).eigenvalues.min() - tolerance;
+    if min < -tolerance {
+        Err(FailureKind::NotPositiveSemidefinite { min_eigenvalue: min, tolerance })
+    } else {
+        Ok(())
+    }
+}
+
+/// Default relative tolerance of [`solve`].
+pub const DEFAULT_RTOL: f64 = 1e-8;
+/// Default absolute tolerance of [`solve`]: resolves covariances of order 1e-9 to ~1e-4.
+pub const DEFAULT_ATOL: f64 = 1e-13;
+
+/// Integrates the moment equations on [0, duration_s] from (mean0, cov0); `None` means §7's
+/// initial state.
+pub fn solve(
+    p: &Params,
+    mean0: Option<State>,
+    cov0: Option<Matrix>,
+    output: Output,
+    options: &Options,
+) -> Result<Solution<MomentState>> {
+    let model = Stochastic::new(p)?;
+    let mean0 = mean0.unwrap_or_else(|| model.initial_mean());
+    let cov0 = cov0.unwrap_or_else(Matrix::zeros);
+    check_initial(&mean0, &cov0)?;
+    let floor = match &options.atol {
+        ode::Atol::Scalar(a) => *a,
+        ode::Atol::PerComponent(v) => v[DIM..].iter().copied().fold(0.0, f64::max),
+    };
+    let system = MomentSystem::new(model, floor);
+    ode::integrate(&system, 0.0, pack(&mean0, &cov0), p.duration_s, output, options)
+}
+
+/// Checks an initial mean and covariance: finite, Σ symmetric and positive semi-definite.
+pub fn check_initial(mean0: &State, cov0: &Matrix) -> Result<()> {
+    if mean0.iter().any(|x| !x.is_finite()) {
+        return Err(CablersError::invalid("mean0", "non-finite entry", "must be finite"));
+    }
+    if cov0.iter().any(|x| !x.is_finite()) {
+        return Err(CablersError::invalid("cov0", "non-finite entry", "must be finite"));
+    }
+    let asym = (cov0 - cov0.transpose()).abs().max();
+    if asym > 1e-12 * cov0.abs().max() {
+        return Err(CablersError::invalid("cov0", format!("asymmetry {asym:e}"), "must be symmetric"));
+    }
+    if cov0.abs().max() > 0.0 {
+        let min = nalgebra::SymmetricEigen::new(*cov0).eigenvalues.min();
+        if min < -1e-12 * cov0.abs().max() {
+            return Err(CablersError::invalid(
+                "cov0",
+                format!("smallest eigenvalue {min:e}"),
+                "must be positive semi-definite",
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random_gaussian(seed: u64) -> (State, Matrix) {
+        let mut rng = crate::rng::Xoshiro256pp::seed_from(seed, 0);
+        let mean = State::from_fn(|i, _| 0.01 * rng.normal() * (1.0 + i as f64));
+        let a = Matrix::from_fn(|_, _| 0.01 * rng.normal());
+        (mean, a * a.transpose())
+    }
+
+    #[test]
+    fn jacobian_is_the_derivative_of_the_expected_drift() {
+        let p = Params { sway_amplitude_m: 0.5, ..Params::default() };
+        let model = Stochastic::new(&p).unwrap();
+        for seed in 0..5 {
+            let (mean, cov) = random_gaussian(seed);
+            let lin = model.linearize(30.0, &mean, &cov).unwrap();
+            for j in 0..DIM {
+                let h = 1e-6;
+                let mut up = mean;
+                up[j] += h;
+                let mut down = mean;
+                down[j] -= h;
+                let fd = (model.linearize(30.0, &up, &cov).unwrap().expected_drift
+                    - model.linearize(30.0, &down, &cov).unwrap().expected_drift)
+                    / (2.0 * h);
+                for i in 0..DIM {
+                    let scale = lin.jacobian[(i, j)].abs().max(1e-6);
+                    assert!(
+                        (fd[i] - lin.jacobian[(i, j)]).abs() < 1e-6 * scale,
+                        "B[{i},{j}] = {} vs fd {}",
+                        lin.jacobian[(i, j)],
+                        fd[i]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn zero_covariance_gives_the_drift() {
+        let model = Stochastic::new(&Params::default()).unwrap();
+        let (mean, _) = random_gaussian(9);
+        let lin = model.linearize(10.0, &mean, &Matrix::zeros()).unwrap();
+        let c = model.drift(10.0, &mean).unwrap();
+        assert!((lin.expected_drift - c).norm() <= 1e-14 * c.norm());
+    }
+
+    #[test]
+    fn pack_round_trip() {
+        let (mean, cov) = random_gaussian(3);
+        let (m2, c2) = unpack(&pack(&mean, &cov));
+        assert_eq!(mean, m2);
+        assert_eq!(cov, c2);
+    }
+
+    #[test]
+    fn psd_check_flags_an_indefinite_matrix() {
+        let (_, mut cov) = random_gaussian(4);
+        assert!(psd_check(&cov, 1e-15, PSD_TOLERANCE).is_ok());
+        cov[(0, 1)] = 2.0 * (cov[(0, 0)] * cov[(1, 1)]).sqrt();
+        cov[(1, 0)] = cov[(0, 1)];
+        assert!(psd_check(&cov, 1e-15, PSD_TOLERANCE).is_err());
+    }
+}

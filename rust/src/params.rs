@@ -1,0 +1,330 @@
+//! Model parameters (MODEL.md §1) and their validation.
+//!
+//! Field names and defaults are exactly those of the Python dataclass `cablers.Params`.
+
+use crate::error::{CablersError, Result};
+use std::f64::consts::PI;
+
+/// Which printed or corrected form of the equations to use (MODEL.md §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formulation {
+    /// The equations as printed in the paper (they reproduce its figures).
+    Paper,
+    /// The dimensionally consistent equations derived from the same PDEs (MODEL.md §5).
+    Consistent,
+}
+
+impl Formulation {
+    /// Parses `"paper"` or `"consistent"`.
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "paper" => Ok(Formulation::Paper),
+            "consistent" => Ok(Formulation::Consistent),
+            other => Err(CablersError::invalid(
+                "formulation",
+                format!("{other:?}"),
+                "must be \"paper\" or \"consistent\"",
+            )),
+        }
+    }
+}
+
+/// The parameters of the hoist cable, car, TMD, sway and run (MODEL.md §1). SI units throughout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    /// Number of ropes n_r acting together (m = n_r m₁, EA = n_r EA₁).
+    pub rope_count: usize,
+    /// Mass per unit length of one rope m₁ [kg/m].
+    pub rope_mass_per_length_kg_per_m: f64,
+    /// Axial stiffness of one rope EA₁ [N]; 0 is the linear limit.
+    pub rope_axial_stiffness_n: f64,
+    /// Car (main) mass M at the lower end [kg].
+    pub car_mass_kg: f64,
+    /// Downward transport speed V [m/s]; negative is upward travel.
+    pub speed_m_per_s: f64,
+    /// Transport acceleration a [m/s²].
+    pub acceleration_m_per_s2: f64,
+    /// Gravitational acceleration g [m/s²].
+    pub gravity_m_per_s2: f64,
+    /// Height of the host structure Z₀ [m].
+    pub building_height_m: f64,
+    /// Cable length at t = 0, L₀ [m].
+    pub initial_length_m: f64,
+    /// Lateral guide spring at the car k [N/m].
+    pub guide_stiffness_n_per_m: f64,
+    /// Sway frequency f₀ [Hz]; Ω₀ = 2π f₀.
+    pub sway_frequency_hz: f64,
+    /// Sway amplitude at the top A₀ [m].
+    pub sway_amplitude_m: f64,
+    /// Structural damping ratio ζ_r of the cable mode [–].
+    pub cable_damping_ratio: f64,
+    /// TMD mass m_d [kg].
+    pub tmd_mass_kg: f64,
+    /// TMD stiffness k_d [N/m].
+    pub tmd_stiffness_n_per_m: f64,
+    /// TMD damping c_d [N s/m].
+    pub tmd_damping_n_s_per_m: f64,
+    /// First mode kept, r ≥ 1.
+    pub mode: usize,
+    /// Number of modes kept N ≥ 1 (the solvers implement N = 1, the paper's model).
+    pub mode_count: usize,
+    /// End of the run t_end [s].
+    pub duration_s: f64,
+    /// Damping ratio ζ_f of the second-order sway filter [–] (eq. 13).
+    pub filter_damping_ratio: f64,
+    /// Intensity S₀ of the white noise driving the filter [m²/s³] (eq. 13).
+    pub noise_intensity_m2_per_s3: f64,
+    /// Printed or consistent equations (MODEL.md §5).
+    pub formulation: Formulation,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            rope_count: 6,
+            rope_mass_per_length_kg_per_m: 2.18,
+            rope_axial_stiffness_n: 22.889e6,
+            car_mass_kg: 6768.0,
+            speed_m_per_s: 2.5,
+            acceleration_m_per_s2: 0.0,
+            gravity_m_per_s2: 9.81,
+            building_height_m: 261.86,
+            initial_length_m: 58.66,
+            guide_stiffness_n_per_m: 2800.0,
+            sway_frequency_hz: 0.105,
+            sway_amplitude_m: 0.1,
+            cable_damping_ratio: 0.01,
+            tmd_mass_kg: 382.85,
+            tmd_stiffness_n_per_m: 150.20,
+            tmd_damping_n_s_per_m: 61.04,
+            mode: 1,
+            mode_count: 1,
+            duration_s: 80.0,
+            filter_damping_ratio: 0.001,
+            noise_intensity_m2_per_s3: 0.9,
+            formulation: Formulation::Paper,
+        }
+    }
+}
+
+impl Params {
+    /// Mass per unit length of the cable m = n_r m₁ [kg/m].
+    pub fn mass_per_length_kg_per_m(&self) -> f64 {
+        self.rope_count as f64 * self.rope_mass_per_length_kg_per_m
+    }
+    /// Axial stiffness of the cable EA = n_r EA₁ [N].
+    pub fn axial_stiffness_n(&self) -> f64 {
+        self.rope_count as f64 * self.rope_axial_stiffness_n
+    }
+    /// Sway angular frequency Ω₀ = 2π f₀ [rad/s].
+    pub fn sway_omega_rad_per_s(&self) -> f64 {
+        2.0 * PI * self.sway_frequency_hz
+    }
+    /// Tension at the car T_Md = (M + m_d)(g − a) [N] (eq. 9).
+    pub fn bottom_tension_n(&self) -> f64 {
+        (self.car_mass_kg + self.tmd_mass_kg) * (self.gravity_m_per_s2 - self.acceleration_m_per_s2)
+    }
+    /// Mass that moves with u_M, M + m_d [kg].
+    pub fn suspended_mass_kg(&self) -> f64 {
+        self.car_mass_kg + self.tmd_mass_kg
+    }
+    /// Cable length L(t) = L₀ + V t + a t²/2 [m] (§2).
+    #[inline]
+    pub fn length_m(&self, t_s: f64) -> f64 {
+        self.initial_length_m + self.speed_m_per_s * t_s + 0.5 * self.acceleration_m_per_s2 * t_s * t_s
+    }
+
+    /// Checks every rule of MODEL.md §1 except the stochastic one (eq. 14).
+    pub fn validate(&self) -> Result<()> {
+        let finite: [(&str, f64); 18] = [
+            ("rope_mass_per_length_kg_per_m", self.rope_mass_per_length_kg_per_m),
+            ("rope_axial_stiffness_n", self.rope_axial_stiffness_n),
+            ("car_mass_kg", self.car_mass_kg),
+            ("speed_m_per_s", self.speed_m_per_s),
+            ("acceleration_m_per_s2", self.acceleration_m_per_s2),
+            ("gravity_m_per_s2", self.gravity_m_per_s2),
+            ("building_height_m", self.building_height_m),
+            ("initial_length_m", self.initial_length_m),
+            ("guide_stiffness_n_per_m", self.guide_stiffness_n_per_m),
+            ("sway_frequency_hz", self.sway_frequency_hz),
+            ("sway_amplitude_m", self.sway_amplitude_m),
+            ("cable_damping_ratio", self.cable_damping_ratio),
+            ("tmd_mass_kg", self.tmd_mass_kg),
+            ("tmd_stiffness_n_per_m", self.tmd_stiffness_n_per_m),
+            ("tmd_damping_n_s_per_m", self.tmd_damping_n_s_per_m),
+            ("duration_s", self.duration_s),
+            ("filter_damping_ratio", self.filter_damping_ratio),
+            ("noise_intensity_m2_per_s3", self.noise_intensity_m2_per_s3),
+        ];
+        for (name, value) in finite {
+            if !value.is_finite() {
+                return Err(CablersError::invalid(name, value, "must be finite"));
+            }
+        }
+        if self.rope_count == 0 {
+            return Err(CablersError::invalid("rope_count", 0, "must be ≥ 1"));
+        }
+        if self.mode == 0 {
+            return Err(CablersError::invalid("mode", 0, "must be ≥ 1"));
+        }
+        if self.mode_count == 0 {
+            return Err(CablersError::invalid("mode_count", 0, "must be ≥ 1"));
+        }
+        let positive = [
+            ("rope_mass_per_length_kg_per_m", self.rope_mass_per_length_kg_per_m),
+            ("car_mass_kg", self.car_mass_kg),
+            ("tmd_mass_kg", self.tmd_mass_kg),
+            ("building_height_m", self.building_height_m),
+            ("sway_frequency_hz", self.sway_frequency_hz),
+            ("duration_s", self.duration_s),
+        ];
+        for (name, value) in positive {
+            if value <= 0.0 {
+                return Err(CablersError::invalid(name, value, "must be > 0"));
+            }
+        }
+        let non_negative = [
+            ("rope_axial_stiffness_n", self.rope_axial_stiffness_n),
+            ("guide_stiffness_n_per_m", self.guide_stiffness_n_per_m),
+            ("tmd_stiffness_n_per_m", self.tmd_stiffness_n_per_m),
+            ("tmd_damping_n_s_per_m", self.tmd_damping_n_s_per_m),
+            ("sway_amplitude_m", self.sway_amplitude_m),
+            ("cable_damping_ratio", self.cable_damping_ratio),
+            ("filter_damping_ratio", self.filter_damping_ratio),
+            ("noise_intensity_m2_per_s3", self.noise_intensity_m2_per_s3),
+        ];
+        for (name, value) in non_negative {
+            if value < 0.0 {
+                return Err(CablersError::invalid(name, value, "must be ≥ 0"));
+            }
+        }
+        if self.gravity_m_per_s2 <= self.acceleration_m_per_s2 {
+            return Err(CablersError::invalid(
+                "acceleration_m_per_s2",
+                self.acceleration_m_per_s2,
+                format!(
+                    "must be < gravity_m_per_s2 = {} (the cable must stay in tension)",
+                    self.gravity_m_per_s2
+                ),
+            ));
+        }
+        self.validate_length_history()
+    }
+
+    /// 0 < L(t) < Z₀ for all t in [0, t_end]; the error names the first time it leaves.
+    fn validate_length_history(&self) -> Result<()> {
+        let l0 = self.initial_length_m;
+        if !(l0 > 0.0 && l0 < self.building_height_m) {
+            return Err(CablersError::invalid(
+                "initial_length_m",
+                l0,
+                format!("must lie in (0, building_height_m = {})", self.building_height_m),
+            ));
+        }
+        // First time in (0, t_end] at which L(t) reaches 0 or Z₀.
+        let mut exit: Option<(f64, f64)> = None;
+        for level in [0.0, self.building_height_m] {
+            if let Some(t) = first_crossing(
+                0.5 * self.acceleration_m_per_s2,
+                self.speed_m_per_s,
+                l0 - level,
+                self.duration_s,
+            ) {
+                if exit.is_none_or(|(te, _)| t < te) {
+                    exit = Some((t, level));
+                }
+            }
+        }
+        if let Some((t, level)) = exit {
+            let (name, value) = if self.acceleration_m_per_s2 != 0.0 && self.speed_m_per_s == 0.0 {
+                ("acceleration_m_per_s2", self.acceleration_m_per_s2)
+            } else {
+                ("speed_m_per_s", self.speed_m_per_s)
+            };
+            return Err(CablersError::invalid(
+                name,
+                value,
+                format!(
+                    "the cable length L(t) = L0 + V t + a t²/2 must stay in (0, building_height_m = {}) \
+                     for t in [0, duration_s = {}]; it reaches {} m at t = {:.6} s",
+                    self.building_height_m, self.duration_s, level, t
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The stochastic model's extra rule π S₀ > ζ_f Ω₀³ A₀² (eq. 14), on top of [`Params::validate`].
+    pub fn validate_stochastic(&self) -> Result<()> {
+        self.validate()?;
+        let omega = self.sway_omega_rad_per_s();
+        let threshold =
+            self.filter_damping_ratio * omega.powi(3) * self.sway_amplitude_m.powi(2) / PI;
+        if self.noise_intensity_m2_per_s3 <= threshold || self.noise_intensity_m2_per_s3 <= 0.0 {
+            return Err(CablersError::invalid(
+                "noise_intensity_m2_per_s3",
+                self.noise_intensity_m2_per_s3,
+                format!(
+                    "must exceed ζ_f Ω₀³ A₀² / π = {threshold:.6e} m²/s³ (eq. 14: the filtered noise \
+                     must be able to carry the harmonic sway's mean square A₀²/2) and be > 0"
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Smallest t in (0, t_end] with c2 t² + c1 t + c0 = 0, given c0 ≠ 0 at t = 0.
+fn first_crossing(c2: f64, c1: f64, c0: f64, t_end: f64) -> Option<f64> {
+    let mut roots = [f64::NAN; 2];
+    if c2 == 0.0 {
+        if c1 != 0.0 {
+            roots[0] = -c0 / c1;
+        }
+    } else {
+        let disc = c1 * c1 - 4.0 * c2 * c0;
+        if disc >= 0.0 {
+            // Numerically stable quadratic roots.
+            let sign = if c1 >= 0.0 { 1.0 } else { -1.0 };
+            let q = -0.5 * (c1 + sign * disc.sqrt());
+            roots = [q / c2, if q != 0.0 { c0 / q } else { f64::NAN }];
+        }
+    }
+    roots
+        .into_iter()
+        .filter(|t| t.is_finite() && *t > 0.0 && *t <= t_end)
+        .min_by(f64::total_cmp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        Params::default().validate_stochastic().unwrap();
+        assert!((Params::default().length_m(80.0) - 258.66).abs() < 1e-12);
+    }
+
+    #[test]
+    fn length_leaving_the_building_names_the_time() {
+        let p = Params { speed_m_per_s: 5.0, ..Params::default() };
+        let msg = p.validate().unwrap_err().to_string();
+        // L0 + 5 t = 261.86 → t = 40.64 s
+        assert!(msg.contains("speed_m_per_s") && msg.contains("t = 40.64"), "{msg}");
+        let up = Params { speed_m_per_s: -1.0, ..Params::default() };
+        assert!(up.validate().unwrap_err().to_string().contains("t = 58.66"));
+        let braking = Params { acceleration_m_per_s2: -0.1, ..Params::default() };
+        // 58.66 + 2.5 t − 0.05 t² = 0 → t ≈ 70.2 s
+        let msg = braking.validate().unwrap_err().to_string();
+        assert!(msg.contains("reaches 0 m"), "{msg}");
+    }
+
+    #[test]
+    fn eq14_rule() {
+        let p = Params { noise_intensity_m2_per_s3: 1e-9, ..Params::default() };
+        assert!(p.validate().is_ok());
+        let msg = p.validate_stochastic().unwrap_err().to_string();
+        assert!(msg.contains("noise_intensity_m2_per_s3"), "{msg}");
+    }
+}
