@@ -234,9 +234,7 @@ pub struct MomentSystem {
     psd_tolerance: f64,
 }
 
-/// Tolerance of the positive-semi-definiteness check: the smallest eigenvalue of the correlation
-/// matrix (of the components whose variance exceeds the absolute tolerance) may not fall below
-/// −1e-6.
+/// Relative slack of the positive-semi-definiteness check (see [`psd_check`]).
 pub const PSD_TOLERANCE: f64 = 1e-6;
 
 impl MomentSystem {
@@ -280,39 +278,28 @@ impl OdeSystem for MomentSystem {
     }
 }
 
-/// Checks that Σ is positive semi-definite within tolerance: no variance below −floor, and the
-/// correlation matrix of the components with variance above `floor` has no eigenvalue below
-/// −tolerance.
+/// Checks that Σ is positive semi-definite within its integration tolerance: Σ + diag(τ) must
+/// have a Cholesky factor, with τᵢ = 10·floor + tolerance·Σᵢᵢ (`floor` is the absolute tolerance
+/// of the covariances). Near-singular covariances (the state starts deterministic and the noise
+/// enters one component) are PSD only to within the integration error, which this slack admits;
+/// a genuine loss of definiteness is far larger. The error reports the smallest eigenvalue of
+/// D^(−1/2) Σ D^(−1/2), D = diag(Σᵢᵢ + 10·floor).
 pub fn psd_check(cov: &Matrix, floor: f64, tolerance: f64) -> Result<(), FailureKind> {
-    let diag: Vec<f64> = (0..DIM).map(|i| cov[(i, i)]).collect();
-    if let Some(&d) = diag.iter().find(|d| !d.is_finite()) {
-        let _ = d;
+    if cov.iter().any(|x| !x.is_finite()) {
         return Err(FailureKind::NonFinite);
     }
-    if let Some(&d) = diag.iter().find(|&&d| d < -floor) {
-        return Err(FailureKind::NotPositiveSemidefinite { min_eigenvalue: d, tolerance: floor });
+    let slack = |i: usize| 10.0 * floor + tolerance * cov[(i, i)].abs();
+    let mut shifted = *cov;
+    for i in 0..DIM {
+        shifted[(i, i)] += slack(i);
     }
-    let keep: Vec<usize> = (0..DIM).filter(|&i| diag[i] > floor).collect();
-    let n = keep.len();
-    if n == 0 {
+    if nalgebra::Cholesky::new(shifted).is_some() {
         return Ok(());
     }
-    let mut r = nalgebra::DMatrix::<f64>::zeros(n, n);
-    for (a, &i) in keep.iter().enumerate() {
-        for (b, &j) in keep.iter().enumerate() {
-            r[(a, b)] = cov[(i, j)] / (diag[i] * diag[j]).sqrt();
-        }
-        r[(a, a)] += tolerance;
-    }
-    if nalgebra::Cholesky::new(r.clone()).is_some() {
-        return Ok(());
-    }
-    let min = nalgebra::SymmetricEigen::new(r).eigenvalues.min() - tolerance;
-    if min < -tolerance {
-        Err(FailureKind::NotPositiveSemidefinite { min_eigenvalue: min, tolerance })
-    } else {
-        Ok(())
-    }
+    let scale = State::from_fn(|i, _| 1.0 / (cov[(i, i)].max(0.0) + 10.0 * floor).sqrt());
+    let normalised = Matrix::from_fn(|i, j| cov[(i, j)] * scale[i] * scale[j]);
+    let min_eigenvalue = nalgebra::SymmetricEigen::new(normalised).eigenvalues.min();
+    Err(FailureKind::NotPositiveSemidefinite { min_eigenvalue, tolerance })
 }
 
 /// Default relative tolerance of [`solve`].
@@ -427,6 +414,7 @@ mod tests {
     fn psd_check_flags_an_indefinite_matrix() {
         let (_, mut cov) = random_gaussian(4);
         assert!(psd_check(&cov, 1e-15, PSD_TOLERANCE).is_ok());
+        assert!(psd_check(&Matrix::zeros(), 0.0, PSD_TOLERANCE).is_ok());
         cov[(0, 1)] = 2.0 * (cov[(0, 0)] * cov[(1, 1)]).sqrt();
         cov[(1, 0)] = cov[(0, 1)];
         assert!(psd_check(&cov, 1e-15, PSD_TOLERANCE).is_err());

@@ -235,8 +235,9 @@ impl std::fmt::Display for Failure {
             FailureKind::NonFinite => write!(f, "non-finite state at t = {} s", self.t),
             FailureKind::NotPositiveSemidefinite { min_eigenvalue, tolerance } => write!(
                 f,
-                "covariance is not positive semi-definite at t = {} s (smallest eigenvalue of the \
-                 correlation matrix {min_eigenvalue:e} < −{tolerance:e})",
+                "covariance is not positive semi-definite at t = {} s beyond the integration \
+                 tolerance (relative slack {tolerance:e}); smallest eigenvalue of the normalised \
+                 covariance {min_eigenvalue:e}",
                 self.t
             ),
         }

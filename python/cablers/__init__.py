@@ -1,0 +1,70 @@
+"""cablers: stochastic dynamics of moving hoist cables with a tuned mass damper.
+
+A Rust core (mode shapes, equations of motion, Dormand–Prince RK45 stepper, equivalent
+linearization, Monte Carlo) behind a typed Python API. SI units throughout. The model is that of
+Weber, Kaczmarczyk & Iwankiewicz, Meccanica (2020); see ``docs/model.md``.
+"""
+
+from cablers import _core
+from cablers.api import (
+    DEFAULT_MOMENT_ATOL,
+    DEFAULT_MOMENT_RTOL,
+    PSD_TOLERANCE,
+    deterministic_rhs,
+    diffusion,
+    drift,
+    eigenvalue,
+    filter_alpha,
+    linearize,
+    modal_properties,
+    moment_rhs,
+    monte_carlo,
+    resonance_length,
+    solve_deterministic,
+    solve_moments,
+    stationary_v0_variance,
+    tune_tmd,
+)
+from cablers.errors import IntegrationError
+from cablers.params import Params
+from cablers.results import (
+    STATE_LABELS,
+    DeterministicSolution,
+    ModalProperties,
+    MomentSolution,
+    MonteCarloResult,
+    SolverStats,
+    TmdTuning,
+)
+
+__version__: str = _core.__version__
+
+__all__ = [
+    "DEFAULT_MOMENT_ATOL",
+    "DEFAULT_MOMENT_RTOL",
+    "PSD_TOLERANCE",
+    "STATE_LABELS",
+    "DeterministicSolution",
+    "IntegrationError",
+    "ModalProperties",
+    "MomentSolution",
+    "MonteCarloResult",
+    "Params",
+    "SolverStats",
+    "TmdTuning",
+    "__version__",
+    "deterministic_rhs",
+    "diffusion",
+    "drift",
+    "eigenvalue",
+    "filter_alpha",
+    "linearize",
+    "modal_properties",
+    "moment_rhs",
+    "monte_carlo",
+    "resonance_length",
+    "solve_deterministic",
+    "solve_moments",
+    "stationary_v0_variance",
+    "tune_tmd",
+]

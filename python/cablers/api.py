@@ -1,0 +1,376 @@
+"""The public functions of cablers: typed, documented, thin wrappers of the Rust core."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from cablers import _core
+from cablers.errors import IntegrationError
+from cablers.params import Params
+from cablers.results import (
+    DeterministicSolution,
+    FloatArray,
+    ModalProperties,
+    MomentSolution,
+    MonteCarloResult,
+    SolverStats,
+    TmdTuning,
+)
+
+Frequency = Literal["omega", "omega_tilde"]
+
+#: Default relative tolerance of :func:`solve_moments`.
+DEFAULT_MOMENT_RTOL: float = _core.DEFAULT_MOMENT_RTOL
+#: Default absolute tolerance of :func:`solve_moments` (resolves covariances of order 1e-9).
+DEFAULT_MOMENT_ATOL: float = _core.DEFAULT_MOMENT_ATOL
+#: Allowed negative eigenvalue of the correlation matrix before a solve fails as not PSD.
+PSD_TOLERANCE: float = _core.PSD_TOLERANCE
+
+
+def _check_params(params: Any) -> Params:
+    if not isinstance(params, Params):
+        raise TypeError(f"params must be a cablers.Params, got {type(params).__name__}")
+    return params
+
+
+def _real(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
+    return float(value)
+
+
+def _int(name: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise TypeError(f"{name} must be an int, got {type(value).__name__}")
+    if value < minimum:
+        raise ValueError(f"invalid `{name}` = {value}: must be ≥ {minimum}")
+    return int(value)
+
+
+def _float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be an array of real numbers: {exc}") from None
+    if arr.ndim != ndim:
+        raise ValueError(f"invalid `{name}` with shape {arr.shape}: must be {ndim}-dimensional")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"invalid `{name}`: all entries must be finite")
+    return np.ascontiguousarray(arr)
+
+
+def _times(params: Params, t_eval_s: ArrayLike | None) -> FloatArray | None:
+    if t_eval_s is None:
+        return None
+    t = _float_array("t_eval_s", t_eval_s, 1)
+    if t.size and (t[0] < 0.0 or t[-1] > params.duration_s):
+        bad = t[0] if t[0] < 0.0 else t[-1]
+        raise ValueError(
+            f"invalid `t_eval_s` entry {bad}: every time must lie in "
+            f"[0, duration_s = {params.duration_s}]"
+        )
+    if np.any(np.diff(t) < 0):
+        raise ValueError("invalid `t_eval_s`: must be sorted ascending")
+    return t
+
+
+def _atol(value: Any) -> float | FloatArray:
+    if isinstance(value, int | float | np.floating | np.integer) and not isinstance(value, bool):
+        return float(value)
+    return _float_array("atol", value, 1)
+
+
+def _stats(d: dict[str, int]) -> SolverStats:
+    return SolverStats(**d)
+
+
+def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
+    """Modal properties of mode ``params.mode`` at one or many cable lengths (MODEL.md §3).
+
+    Parameters
+    ----------
+    params : the model parameters.
+    length_m : cable length(s) L [m], each in (0, building_height_m).
+
+    Returns
+    -------
+    ModalProperties whose attributes have the shape of ``length_m`` (floats for a scalar).
+    """
+    _check_params(params)
+    lengths = np.asarray(length_m, dtype=np.float64)
+    flat = _float_array("length_m", lengths.reshape(-1), 1)
+    raw = _core.modal_properties(params, flat)
+    shaped: dict[str, Any] = {}
+    for key, value in raw.items():
+        arr = np.asarray(value).reshape(lengths.shape)
+        shaped[key] = float(arr) if lengths.ndim == 0 else arr
+    return ModalProperties(**shaped)
+
+
+def eigenvalue(params: Params, length_m: float, n: int = 1) -> float:
+    """λ_n [1/m], the n-th positive root of the frequency equation (eq. 9) at length L [m]."""
+    _check_params(params)
+    return float(_core.eigenvalue(params, _real("length_m", length_m), _int("n", n, 1)))
+
+
+def tune_tmd(
+    params: Params,
+    length_m: float,
+    mass_ratio: float = 0.05,
+    frequency: Frequency = "omega_tilde",
+) -> TmdTuning:
+    """Classic TMD tuning (MODEL.md §5.4) to mode ``params.mode`` at length L [m].
+
+    μ = m_d U(L)²/m_r, ζ_d = √(3μ/(8(1+μ)³)), m_d = μ m_r/U(L)², k_d = m_d (ω/(1+μ))²,
+    c_d = 2 m_d ζ_d ω/(1+μ), with ω = ω̃_r (``"omega_tilde"``) or ω_r (``"omega"``). The modal
+    properties are those of ``params`` as given (no iteration on m_d inside T_Md).
+    """
+    _check_params(params)
+    raw = _core.tune_tmd(
+        params, _real("length_m", length_m), _real("mass_ratio", mass_ratio), frequency
+    )
+    return TmdTuning(**raw)
+
+
+def resonance_length(params: Params, frequency: Frequency = "omega_tilde") -> float:
+    """The shortest cable length L [m] at which ω̃_r (or ω_r) equals the sway frequency Ω₀."""
+    _check_params(params)
+    return float(_core.resonance_length(params, frequency))
+
+
+def _raise_on_failure(raw: dict[str, Any], partial: Any) -> None:
+    if raw["failure"] is not None:
+        raise IntegrationError(raw["failure"], partial=partial, time_s=raw["failure_time_s"])
+
+
+def solve_deterministic(
+    params: Params,
+    t_eval_s: ArrayLike | None = None,
+    rtol: float = 1e-8,
+    atol: float | ArrayLike = 1e-10,
+    *,
+    max_steps: int = 1_000_000,
+    first_step: float | None = None,
+    max_step: float = math.inf,
+) -> DeterministicSolution:
+    """Deterministic nonlinear response to harmonic sway v₀ = A₀ sin(Ω₀t) (MODEL.md §4, §5).
+
+    Integrated from the zero state over [0, ``params.duration_s``] by the Rust Dormand–Prince
+    5(4) stepper (SciPy's ``RK45`` controller constants); the GIL is released and Ctrl-C works.
+
+    Parameters
+    ----------
+    params : the model parameters (``formulation`` chooses §4 or §5).
+    t_eval_s : output times [s], sorted, in [0, duration_s]; ``None`` reports every accepted step.
+    rtol, atol : relative and absolute tolerances (atol: a scalar or 6 values).
+    max_steps : limit on step attempts.
+    first_step, max_step : initial step (``None``: automatic) and largest step [s].
+
+    Returns
+    -------
+    DeterministicSolution with ``t_s`` (n,), ``state`` (n, 6) = [q, q̇, z_d, ż_d, u_M, u̇_M],
+    ``v0`` (n,), ``length_m`` (n,) and ``stats``.
+
+    Raises
+    ------
+    ValueError : invalid parameters or arguments.
+    IntegrationError : the solve stopped early; ``.partial`` holds the solution so far.
+    """
+    _check_params(params)
+    raw = _core.solve_deterministic(
+        params,
+        _times(params, t_eval_s),
+        _real("rtol", rtol),
+        _atol(atol),
+        _int("max_steps", max_steps, 1),
+        None if first_step is None else _real("first_step", first_step),
+        _real("max_step", max_step),
+    )
+    sol = DeterministicSolution(
+        t_s=raw["t_s"],
+        state=raw["state"],
+        v0=raw["v0"],
+        length_m=raw["length_m"],
+        stats=_stats(raw["stats"]),
+    )
+    _raise_on_failure(raw, sol)
+    return sol
+
+
+def deterministic_rhs(params: Params, t_s: float, y: ArrayLike) -> FloatArray:
+    """The right-hand side of MODEL.md §4 at time t [s] and state y (6,)."""
+    _check_params(params)
+    return np.asarray(_core.deterministic_rhs(params, _real("t_s", t_s), _float_array("y", y, 1)))
+
+
+def filter_alpha(params: Params) -> float:
+    """α [1/s] of eq. 14: the filter pole that makes the stationary Var[v₀] equal A₀²/2.
+
+    Raises ``ValueError`` if π S₀ ≤ ζ_f Ω₀³ A₀², naming the smallest admissible S₀.
+    """
+    _check_params(params)
+    return float(_core.filter_alpha(params))
+
+
+def stationary_v0_variance(params: Params, alpha: float | None = None) -> float:
+    """Stationary Var[v₀] [m²] of the filtered-noise sway for α (default: eq. 14's)."""
+    _check_params(params)
+    a = filter_alpha(params) if alpha is None else _real("alpha", alpha)
+    return float(_core.stationary_v0_variance(params, a))
+
+
+def drift(params: Params, t_s: float, y: ArrayLike) -> FloatArray:
+    """The drift c(Y, t) of the 9-state Itô system (eq. 17)."""
+    _check_params(params)
+    return np.asarray(_core.drift(params, _real("t_s", t_s), _float_array("y", y, 1)))
+
+
+def diffusion(params: Params) -> FloatArray:
+    """The diffusion vector b = [0, …, 0, α√(2πS₀)] of the Itô system."""
+    _check_params(params)
+    return np.asarray(_core.diffusion(params))
+
+
+def linearize(
+    params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """E[c(Y)] (9,) and B = E[∂c/∂Y] (9, 9) for Y ~ N(mean, cov) at time t (MODEL.md §7)."""
+    _check_params(params)
+    e, b = _core.linearize(
+        params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)
+    )
+    return np.asarray(e), np.asarray(b)
+
+
+def moment_rhs(
+    params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """(μ̇, Σ̇) = (E[c], BΣ + ΣBᵀ + bbᵀ) at time t (eq. 30)."""
+    _check_params(params)
+    dm, dc = _core.moment_rhs(
+        params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)
+    )
+    return np.asarray(dm), np.asarray(dc)
+
+
+def solve_moments(
+    params: Params,
+    t_eval_s: ArrayLike | None = None,
+    rtol: float = DEFAULT_MOMENT_RTOL,
+    atol: float | ArrayLike | None = None,
+    mean0: ArrayLike | None = None,
+    cov0: ArrayLike | None = None,
+    *,
+    max_steps: int = 1_000_000,
+    first_step: float | None = None,
+    max_step: float = math.inf,
+) -> MomentSolution:
+    """Mean and covariance of the response by equivalent (Gaussian) linearization (MODEL.md §7).
+
+    Integrates μ̇ = E[c(Y)], Σ̇ = BΣ + ΣBᵀ + bbᵀ (9 means, 45 distinct covariances, so Σ stays
+    exactly symmetric) by the Rust Dormand–Prince 5(4) stepper, with ζ_f and S₀ from ``params``.
+    After each accepted step Σ is checked for positive semi-definiteness.
+
+    Parameters
+    ----------
+    params : the model parameters; must satisfy π S₀ > ζ_f Ω₀³ A₀² (eq. 14).
+    t_eval_s : output times [s], sorted, in [0, duration_s]; ``None`` reports every accepted step.
+    rtol : relative tolerance, default 1e-8.
+    atol : absolute tolerance, a scalar or 54 values (9 means, then the upper triangle of Σ row by
+        row); default 1e-13, which resolves covariances of order 1e-9 to about 1e-4 relative.
+    mean0, cov0 : initial mean (9,) and covariance (9, 9); default MODEL.md §7:
+        μ(0) = [0, 0, 0, 0, 0, 0, 0, A₀Ω₀, 0], Σ(0) = 0.
+
+    Returns
+    -------
+    MomentSolution with ``t_s``, ``mean`` (n, 9), ``cov`` (n, 9, 9), ``std`` (n, 9), ``labels``
+    and ``stats``.
+
+    Raises
+    ------
+    ValueError : invalid parameters or arguments.
+    IntegrationError : the solve stopped early (``.partial`` holds the solution so far).
+    """
+    _check_params(params)
+    raw = _core.solve_moments(
+        params,
+        _times(params, t_eval_s),
+        _real("rtol", rtol),
+        DEFAULT_MOMENT_ATOL if atol is None else _atol(atol),
+        None if mean0 is None else _float_array("mean0", mean0, 1),
+        None if cov0 is None else _float_array("cov0", cov0, 2),
+        _int("max_steps", max_steps, 1),
+        None if first_step is None else _real("first_step", first_step),
+        _real("max_step", max_step),
+    )
+    cov = raw["cov"]
+    std = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
+    sol = MomentSolution(
+        t_s=raw["t_s"], mean=raw["mean"], cov=cov, std=std, stats=_stats(raw["stats"])
+    )
+    _raise_on_failure(raw, sol)
+    return sol
+
+
+def monte_carlo(
+    params: Params,
+    n_paths: int,
+    seed: int,
+    t_eval_s: ArrayLike | None = None,
+    step_s: float = 5e-3,
+    *,
+    threads: int | None = None,
+) -> MonteCarloResult:
+    """Monte Carlo simulation of the nonlinear SDE (MODEL.md §8).
+
+    The filter (v₀, v̇₀, X) is sampled exactly on the half-step grid (matrix exponential and Van
+    Loan covariance); the mechanical states are advanced by classical RK4 with step ``step_s``.
+    Paths run in parallel in Rust with the GIL released; each path has its own random stream and
+    the statistics are merged in a fixed order, so a given ``seed`` gives bitwise the same result
+    for any ``threads``.
+
+    Parameters
+    ----------
+    params : the model parameters (as for :func:`solve_moments`).
+    n_paths : number of sample paths (≥ 2).
+    seed : seed of the random streams (0 ≤ seed < 2⁶⁴).
+    t_eval_s : output times [s], multiples of ``step_s`` in [0, duration_s]; default every 0.1 s.
+    step_s : RK4 step h [s].
+    threads : number of worker threads (default: all cores).
+
+    Returns
+    -------
+    MonteCarloResult with ``mean``, ``cov`` (divisor n − 1), ``mean_stderr`` (n, 9), ``std``,
+    ``n_paths``.
+    """
+    _check_params(params)
+    n = _int("n_paths", n_paths, 2)
+    s = _int("seed", seed, 0)
+    if s >= 2**64:
+        raise ValueError(f"invalid `seed` = {s}: must be < 2**64")
+    h = _real("step_s", step_s)
+    if not (math.isfinite(h) and 0.0 < h <= params.duration_s):
+        raise ValueError(f"invalid `step_s` = {h}: must be finite and in (0, duration_s]")
+    if t_eval_s is None:
+        stride = max(1, round(0.1 / h))
+        count = int(math.floor(params.duration_s / (stride * h) + 1e-9))
+        times = np.arange(count + 1) * (stride * h)
+    else:
+        times = _times(params, t_eval_s)  # type: ignore[assignment]
+    raw = _core.monte_carlo(
+        params, n, s, times, h, None if threads is None else _int("threads", threads, 1)
+    )
+    cov = raw["cov"]
+    std = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
+    return MonteCarloResult(
+        t_s=raw["t_s"],
+        mean=raw["mean"],
+        cov=cov,
+        mean_stderr=raw["mean_stderr"],
+        std=std,
+        n_paths=int(raw["n_paths"]),
+    )

@@ -1,0 +1,134 @@
+"""Model parameters (MODEL.md §1): one frozen dataclass, validated in the Rust core."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from cablers import _core
+
+Formulation = Literal["paper", "consistent"]
+
+_INT_FIELDS = frozenset({"rope_count", "mode", "mode_count"})
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Params:
+    """Parameters of the hoist cable, car, tuned mass damper, sway and run. SI units throughout.
+
+    The defaults are those of the paper (Weber, Kaczmarczyk & Iwankiewicz, Meccanica 2020, §5).
+    Constructing an instance validates it (MODEL.md §1) and raises ``ValueError`` naming the field,
+    its value and the rule; the stochastic rule π S₀ > ζ_f Ω₀³ A₀² (eq. 14) is checked by the
+    stochastic functions.
+
+    Attributes
+    ----------
+    rope_count : int
+        Number of ropes n_r acting together (m = n_r m₁, EA = n_r EA₁).
+    rope_mass_per_length_kg_per_m : float
+        Mass per unit length of one rope m₁ [kg/m].
+    rope_axial_stiffness_n : float
+        Axial stiffness of one rope EA₁ [N]; 0 is the linear limit.
+    car_mass_kg : float
+        Car mass M [kg].
+    speed_m_per_s : float
+        Downward transport speed V [m/s] (L grows); negative is upward travel.
+    acceleration_m_per_s2 : float
+        Transport acceleration a [m/s²].
+    gravity_m_per_s2 : float
+        Gravitational acceleration g [m/s²].
+    building_height_m : float
+        Height of the host structure Z₀ [m].
+    initial_length_m : float
+        Cable length at t = 0, L₀ [m].
+    guide_stiffness_n_per_m : float
+        Lateral guide spring at the car k [N/m].
+    sway_frequency_hz : float
+        Sway frequency f₀ [Hz]; Ω₀ = 2π f₀.
+    sway_amplitude_m : float
+        Sway amplitude at the top of the building A₀ [m].
+    cable_damping_ratio : float
+        Structural damping ratio ζ_r of the cable mode [-].
+    tmd_mass_kg, tmd_stiffness_n_per_m, tmd_damping_n_s_per_m : float
+        TMD mass m_d [kg], stiffness k_d [N/m] and damping c_d [N s/m].
+    mode : int
+        The mode r kept (≥ 1).
+    mode_count : int
+        Number of modes N (the solvers implement N = 1, the paper's model).
+    duration_s : float
+        End of the run t_end [s].
+    filter_damping_ratio : float
+        Damping ratio ζ_f of the sway filter [-] (eq. 13).
+    noise_intensity_m2_per_s3 : float
+        Intensity S₀ of the white noise driving the filter [m²/s³] (eq. 13).
+    formulation : {"paper", "consistent"}
+        The printed equations (reproduce the paper) or the consistent ones (MODEL.md §5).
+    """
+
+    rope_count: int = 6
+    rope_mass_per_length_kg_per_m: float = 2.18
+    rope_axial_stiffness_n: float = 22.889e6
+    car_mass_kg: float = 6768.0
+    speed_m_per_s: float = 2.5
+    acceleration_m_per_s2: float = 0.0
+    gravity_m_per_s2: float = 9.81
+    building_height_m: float = 261.86
+    initial_length_m: float = 58.66
+    guide_stiffness_n_per_m: float = 2800.0
+    sway_frequency_hz: float = 0.105
+    sway_amplitude_m: float = 0.1
+    cable_damping_ratio: float = 0.01
+    tmd_mass_kg: float = 382.85
+    tmd_stiffness_n_per_m: float = 150.20
+    tmd_damping_n_s_per_m: float = 61.04
+    mode: int = 1
+    mode_count: int = 1
+    duration_s: float = 80.0
+    filter_damping_ratio: float = 0.001
+    noise_intensity_m2_per_s3: float = 0.9
+    formulation: Formulation = "paper"
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "formulation":
+                if not isinstance(value, str):
+                    raise TypeError(f"Params.formulation must be a str, got {type(value).__name__}")
+            elif f.name in _INT_FIELDS:
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise TypeError(
+                        f"Params.{f.name} must be an int, got {type(value).__name__} ({value!r})"
+                    )
+            elif isinstance(value, bool) or not isinstance(value, int | float):
+                raise TypeError(
+                    f"Params.{f.name} must be a real number, got {type(value).__name__} "
+                    f"({value!r})"
+                )
+            elif isinstance(value, int):
+                object.__setattr__(self, f.name, float(value))
+            elif not math.isfinite(value):
+                raise ValueError(f"invalid `{f.name}` = {value}: must be finite")
+        _core.validate_params(self, False)
+
+    def replace(self, **changes: Any) -> Params:
+        """A copy with some fields changed (validated like a new instance)."""
+        return dataclasses.replace(self, **changes)
+
+    def length_m(self, t_s: float) -> float:
+        """Cable length L(t) = L₀ + V t + a t²/2 [m] (MODEL.md §2)."""
+        return (
+            self.initial_length_m
+            + self.speed_m_per_s * t_s
+            + 0.5 * self.acceleration_m_per_s2 * t_s * t_s
+        )
+
+    @property
+    def sway_omega_rad_per_s(self) -> float:
+        """Ω₀ = 2π f₀ [rad/s]."""
+        return 2.0 * math.pi * self.sway_frequency_hz
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a plain dict."""
+        return dataclasses.asdict(self)

@@ -1,0 +1,167 @@
+//! Python ↔ core conversions: parameters, arrays, errors.
+
+use crate::error::CablersError;
+use crate::ode::{Atol, Stats};
+use crate::params::{Formulation, Params};
+use numpy::{PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// The field names of `cablers.Params`, in order (checked against the dataclass by the tests).
+pub const PARAMS_FIELDS: [&str; 22] = [
+    "rope_count",
+    "rope_mass_per_length_kg_per_m",
+    "rope_axial_stiffness_n",
+    "car_mass_kg",
+    "speed_m_per_s",
+    "acceleration_m_per_s2",
+    "gravity_m_per_s2",
+    "building_height_m",
+    "initial_length_m",
+    "guide_stiffness_n_per_m",
+    "sway_frequency_hz",
+    "sway_amplitude_m",
+    "cable_damping_ratio",
+    "tmd_mass_kg",
+    "tmd_stiffness_n_per_m",
+    "tmd_damping_n_s_per_m",
+    "mode",
+    "mode_count",
+    "duration_s",
+    "filter_damping_ratio",
+    "noise_intensity_m2_per_s3",
+    "formulation",
+];
+
+/// Mirror of the Python dataclass, read attribute by attribute.
+#[derive(FromPyObject)]
+pub struct PyParams {
+    rope_count: i64,
+    rope_mass_per_length_kg_per_m: f64,
+    rope_axial_stiffness_n: f64,
+    car_mass_kg: f64,
+    speed_m_per_s: f64,
+    acceleration_m_per_s2: f64,
+    gravity_m_per_s2: f64,
+    building_height_m: f64,
+    initial_length_m: f64,
+    guide_stiffness_n_per_m: f64,
+    sway_frequency_hz: f64,
+    sway_amplitude_m: f64,
+    cable_damping_ratio: f64,
+    tmd_mass_kg: f64,
+    tmd_stiffness_n_per_m: f64,
+    tmd_damping_n_s_per_m: f64,
+    mode: i64,
+    mode_count: i64,
+    duration_s: f64,
+    filter_damping_ratio: f64,
+    noise_intensity_m2_per_s3: f64,
+    formulation: String,
+}
+
+fn count(name: &str, value: i64) -> Result<usize, CablersError> {
+    usize::try_from(value)
+        .ok()
+        .filter(|&v| v >= 1)
+        .ok_or_else(|| CablersError::invalid(name, value, "must be an integer ≥ 1"))
+}
+
+impl PyParams {
+    /// The core parameters, with the basic rules of MODEL.md §1 checked.
+    pub fn into_params(self) -> Result<Params, CablersError> {
+        let p = Params {
+            rope_count: count("rope_count", self.rope_count)?,
+            rope_mass_per_length_kg_per_m: self.rope_mass_per_length_kg_per_m,
+            rope_axial_stiffness_n: self.rope_axial_stiffness_n,
+            car_mass_kg: self.car_mass_kg,
+            speed_m_per_s: self.speed_m_per_s,
+            acceleration_m_per_s2: self.acceleration_m_per_s2,
+            gravity_m_per_s2: self.gravity_m_per_s2,
+            building_height_m: self.building_height_m,
+            initial_length_m: self.initial_length_m,
+            guide_stiffness_n_per_m: self.guide_stiffness_n_per_m,
+            sway_frequency_hz: self.sway_frequency_hz,
+            sway_amplitude_m: self.sway_amplitude_m,
+            cable_damping_ratio: self.cable_damping_ratio,
+            tmd_mass_kg: self.tmd_mass_kg,
+            tmd_stiffness_n_per_m: self.tmd_stiffness_n_per_m,
+            tmd_damping_n_s_per_m: self.tmd_damping_n_s_per_m,
+            mode: count("mode", self.mode)?,
+            mode_count: count("mode_count", self.mode_count)?,
+            duration_s: self.duration_s,
+            filter_damping_ratio: self.filter_damping_ratio,
+            noise_intensity_m2_per_s3: self.noise_intensity_m2_per_s3,
+            formulation: Formulation::parse(&self.formulation)?,
+        };
+        p.validate()?;
+        Ok(p)
+    }
+}
+
+/// Core errors become `ValueError` (bad input) or `RuntimeError`.
+pub fn to_pyerr(err: CablersError) -> PyErr {
+    match err {
+        CablersError::InvalidParameter { .. } => PyValueError::new_err(err.to_string()),
+        _ => PyRuntimeError::new_err(err.to_string()),
+    }
+}
+
+/// An absolute tolerance: a float or a 1-D array of one per component.
+#[derive(FromPyObject)]
+pub enum PyAtol<'py> {
+    Scalar(f64),
+    Array(PyReadonlyArray1<'py, f64>),
+}
+
+impl PyAtol<'_> {
+    pub fn into_atol(self) -> Atol {
+        match self {
+            PyAtol::Scalar(a) => Atol::Scalar(a),
+            PyAtol::Array(a) => Atol::PerComponent(a.as_array().to_vec()),
+        }
+    }
+}
+
+/// A 1-D float array as a Vec.
+pub fn vec1(a: &PyReadonlyArray1<'_, f64>) -> Vec<f64> {
+    a.as_array().to_vec()
+}
+
+/// A fixed-size vector from a 1-D array, checking the length.
+pub fn svector<const D: usize>(
+    a: &PyReadonlyArray1<'_, f64>,
+    name: &str,
+) -> Result<nalgebra::SVector<f64, D>, CablersError> {
+    let v = a.as_array();
+    if v.len() != D {
+        return Err(CablersError::invalid(name, format!("shape ({},)", v.len()), format!("must have shape ({D},)")));
+    }
+    Ok(nalgebra::SVector::<f64, D>::from_fn(|i, _| v[i]))
+}
+
+/// A fixed-size square matrix from a 2-D array, checking the shape.
+pub fn smatrix<const D: usize>(
+    a: &PyReadonlyArray2<'_, f64>,
+    name: &str,
+) -> Result<nalgebra::SMatrix<f64, D, D>, CablersError> {
+    let v = a.as_array();
+    if v.shape() != [D, D] {
+        return Err(CablersError::invalid(
+            name,
+            format!("shape {:?}", v.shape()),
+            format!("must have shape ({D}, {D})"),
+        ));
+    }
+    Ok(nalgebra::SMatrix::<f64, D, D>::from_fn(|i, j| v[[i, j]]))
+}
+
+/// Solver counters as a dict.
+pub fn stats_dict<'py>(py: Python<'py>, s: &Stats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("n_rhs_evals", s.n_rhs_evals)?;
+    d.set_item("n_accepted", s.n_accepted)?;
+    d.set_item("n_rejected", s.n_rejected)?;
+    Ok(d)
+}
