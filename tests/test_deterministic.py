@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import reference
 import scipy.integrate
 
 import cablers
+
+import reference
 
 FORMULATIONS = ["paper", "consistent"]
 
@@ -129,13 +130,13 @@ def test_integration_error_carries_partial_solution() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "fragment"),
     [
-        (dict(t_eval_s=[0.0, 90.0]), "t_eval_s"),
-        (dict(t_eval_s=[2.0, 1.0]), "sorted"),
-        (dict(t_eval_s=[[0.0]]), "t_eval_s"),
-        (dict(rtol=0.0), "rtol"),
-        (dict(atol=-1.0), "atol"),
-        (dict(atol=np.ones(3)), "atol"),
-        (dict(max_steps=0), "max_steps"),
+        ({"t_eval_s": [0.0, 90.0]}, "t_eval_s"),
+        ({"t_eval_s": [2.0, 1.0]}, "sorted"),
+        ({"t_eval_s": [[0.0]]}, "t_eval_s"),
+        ({"rtol": 0.0}, "rtol"),
+        ({"atol": -1.0}, "atol"),
+        ({"atol": np.ones(3)}, "atol"),
+        ({"max_steps": 0}, "max_steps"),
     ],
 )
 def test_bad_arguments(kwargs: dict[str, object], fragment: str) -> None:

@@ -6,43 +6,44 @@ import math
 
 import numpy as np
 import pytest
-import reference
 
 import cablers
+
+import reference
 
 LENGTHS = np.linspace(50.0, 260.0, 20)
 
 
 def test_reference_values_model_md_section_3(defaults: cablers.Params) -> None:
     table = {
-        58.66: dict(
-            eigenvalue_per_m=0.010294671102,
-            omega_rad_per_s=0.7539142323,
-            omega_tilde_rad_per_s=0.7603295426,
-            modal_mass_kg=2269.025415,
-            modal_stiffness_n_per_m=1289.683799,
-            geometric_stiffness_n_per_m=22.04209253,
-            kappa_per_m=5.514334258e-3,
-            end_value=0.5678449680,
-            bending_at_car=0.8719374654,
-            b0=0.02726836888,
-            b1=0.01389825121,
-            b2=-1.191712403,
-        ),
-        161.0: dict(
-            eigenvalue_per_m=0.008915552147,
-            omega_rad_per_s=0.6529165998,
-            omega_tilde_rad_per_s=0.6626775306,
-            modal_mass_kg=7599.523495,
-            modal_stiffness_n_per_m=3239.677522,
-            geometric_stiffness_n_per_m=97.58869741,
-            kappa_per_m=6.994909459e-3,
-            end_value=0.9908484375,
-            bending_at_car=0.3307799369,
-            b0=0.05191850789,
-            b1=0.02646203256,
-            b2=-0.8472008205,
-        ),
+        58.66: {
+            "eigenvalue_per_m": 0.010294671102,
+            "omega_rad_per_s": 0.7539142323,
+            "omega_tilde_rad_per_s": 0.7603295426,
+            "modal_mass_kg": 2269.025415,
+            "modal_stiffness_n_per_m": 1289.683799,
+            "geometric_stiffness_n_per_m": 22.04209253,
+            "kappa_per_m": 5.514334258e-3,
+            "end_value": 0.5678449680,
+            "bending_at_car": 0.8719374654,
+            "b0": 0.02726836888,
+            "b1": 0.01389825121,
+            "b2": -1.191712403,
+        },
+        161.0: {
+            "eigenvalue_per_m": 0.008915552147,
+            "omega_rad_per_s": 0.6529165998,
+            "omega_tilde_rad_per_s": 0.6626775306,
+            "modal_mass_kg": 7599.523495,
+            "modal_stiffness_n_per_m": 3239.677522,
+            "geometric_stiffness_n_per_m": 97.58869741,
+            "kappa_per_m": 6.994909459e-3,
+            "end_value": 0.9908484375,
+            "bending_at_car": 0.3307799369,
+            "b0": 0.05191850789,
+            "b1": 0.02646203256,
+            "b2": -0.8472008205,
+        },
     }
     for length, expected in table.items():
         m = cablers.modal_properties(defaults, length)

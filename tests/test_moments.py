@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import reference
 import scipy.integrate
 import scipy.linalg
 
 import cablers
+
+import reference
 
 FORMULATIONS = ["paper", "consistent"]
 
@@ -28,7 +29,9 @@ def test_drift_matches_numpy_transcription(formulation: str) -> None:
         t = rng.uniform(0, 80)
         y, _ = random_gaussian(rng)
         ref = reference.drift(p, t, y)
-        np.testing.assert_allclose(cablers.drift(p, t, y), ref, rtol=1e-12, atol=1e-13 * abs(ref).max())
+        np.testing.assert_allclose(
+            cablers.drift(p, t, y), ref, rtol=1e-12, atol=1e-13 * abs(ref).max()
+        )
     b = cablers.diffusion(p)
     np.testing.assert_allclose(b, reference.diffusion(p), rtol=1e-14)
 
@@ -78,7 +81,9 @@ def test_jacobian_is_derivative_of_expected_drift() -> None:
         up, down = mean.copy(), mean.copy()
         up[j] += h
         down[j] -= h
-        fd[:, j] = (cablers.linearize(p, 50.0, up, cov)[0] - cablers.linearize(p, 50.0, down, cov)[0]) / (2 * h)
+        fd[:, j] = (
+            cablers.linearize(p, 50.0, up, cov)[0] - cablers.linearize(p, 50.0, down, cov)[0]
+        ) / (2 * h)
     np.testing.assert_allclose(b, fd, rtol=1e-6, atol=1e-8 * abs(b).max())
 
 
@@ -106,8 +111,13 @@ def _linear_moments(p: cablers.Params, t: np.ndarray) -> tuple[np.ndarray, np.nd
         return np.concatenate([a @ mean, (a @ cov + cov @ a.T + np.outer(b, b)).ravel()])
 
     sol = scipy.integrate.solve_ivp(
-        rhs, (0, p.duration_s), np.concatenate([mean0, cov0.ravel()]), method="DOP853",
-        t_eval=t, rtol=1e-11, atol=1e-16,
+        rhs,
+        (0, p.duration_s),
+        np.concatenate([mean0, cov0.ravel()]),
+        method="DOP853",
+        t_eval=t,
+        rtol=1e-11,
+        atol=1e-16,
     )
     return sol.y[:9].T, sol.y[9:].T.reshape(-1, 9, 9)
 

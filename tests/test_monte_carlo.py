@@ -75,12 +75,12 @@ def test_result_contract() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "fragment"),
     [
-        (dict(n_paths=1, seed=0), "n_paths"),
-        (dict(n_paths=10, seed=-1), "seed"),
-        (dict(n_paths=10, seed=0, step_s=0.0), "step_s"),
-        (dict(n_paths=10, seed=0, t_eval_s=[0.0, 0.0123]), "multiple of step_s"),
-        (dict(n_paths=10, seed=0, t_eval_s=[1.0, 0.5]), "sorted"),
-        (dict(n_paths=10, seed=0, threads=0), "threads"),
+        ({"n_paths": 1, "seed": 0}, "n_paths"),
+        ({"n_paths": 10, "seed": -1}, "seed"),
+        ({"n_paths": 10, "seed": 0, "step_s": 0.0}, "step_s"),
+        ({"n_paths": 10, "seed": 0, "t_eval_s": [0.0, 0.0123]}, "multiple of step_s"),
+        ({"n_paths": 10, "seed": 0, "t_eval_s": [1.0, 0.5]}, "sorted"),
+        ({"n_paths": 10, "seed": 0, "threads": 0}, "threads"),
     ],
 )
 def test_bad_arguments(kwargs: dict[str, object], fragment: str) -> None:

@@ -6,10 +6,11 @@ import dataclasses
 import re
 
 import pytest
-import reference
 
 import cablers
 from cablers import _core
+
+import reference
 
 
 def test_fields_and_defaults_match_model_md_table() -> None:

@@ -357,10 +357,12 @@ def monte_carlo(
         raise ValueError(f"invalid `step_s` = {h}: must be finite and in (0, duration_s]")
     if t_eval_s is None:
         stride = max(1, round(0.1 / h))
-        count = int(math.floor(params.duration_s / (stride * h) + 1e-9))
-        times = np.arange(count + 1) * (stride * h)
+        count = math.floor(params.duration_s / (stride * h) + 1e-9)
+        times = np.arange(count + 1, dtype=np.float64) * (stride * h)
     else:
-        times = _times(params, t_eval_s)  # type: ignore[assignment]
+        checked = _times(params, t_eval_s)
+        assert checked is not None
+        times = checked
     raw = _core.monte_carlo(
         params, n, s, times, h, None if threads is None else _int("threads", threads, 1)
     )

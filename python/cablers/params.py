@@ -103,8 +103,7 @@ class Params:
                     )
             elif isinstance(value, bool) or not isinstance(value, int | float):
                 raise TypeError(
-                    f"Params.{f.name} must be a real number, got {type(value).__name__} "
-                    f"({value!r})"
+                    f"Params.{f.name} must be a real number, got {type(value).__name__} ({value!r})"
                 )
             elif isinstance(value, int):
                 object.__setattr__(self, f.name, float(value))

@@ -129,7 +129,9 @@ class _Tabular:
         import pandas as pd
 
         cols = self._columns()
-        df = pd.DataFrame({k: v for k, (v, _) in cols.items()}, index=pd.Index(self.t_s, name="t_s"))
+        df = pd.DataFrame(
+            {k: v for k, (v, _) in cols.items()}, index=pd.Index(self.t_s, name="t_s")
+        )
         df.attrs["units"] = {k: u for k, (_, u) in cols.items()} | {"t_s": "s"}
         return df
 
@@ -178,14 +180,12 @@ class DeterministicSolution(_Tabular):
         return self.state[:, 2]
 
     @property
-    def u_M(self) -> FloatArray:  # noqa: N802 (the model's symbol)
+    def u_M(self) -> FloatArray:
         """Car's vertical displacement u_M(t) [m]."""
         return self.state[:, 4]
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
-        cols = {
-            name: (self.state[:, i], STATE_UNITS[i]) for i, name in enumerate(self.labels)
-        }
+        cols = {name: (self.state[:, i], STATE_UNITS[i]) for i, name in enumerate(self.labels)}
         cols["v0"] = (self.v0, "m")
         cols["length_m"] = (self.length_m, "m")
         return cols

@@ -17,7 +17,11 @@ pub fn harmonic_sway(p: &Params, t_s: f64) -> Sway {
     let omega = p.sway_omega_rad_per_s();
     let (s, c) = (omega * t_s).sin_cos();
     let a = p.sway_amplitude_m;
-    Sway { v0: a * s, v0_dot: a * omega * c, v0_ddot: -a * omega * omega * s }
+    Sway {
+        v0: a * s,
+        v0_dot: a * omega * c,
+        v0_ddot: -a * omega * omega * s,
+    }
 }
 
 /// The ODE of §4 with coefficients evaluated at L(t) on every stage.
@@ -29,7 +33,9 @@ impl Deterministic {
     /// The system for validated parameters.
     pub fn new(params: &Params) -> Result<Self> {
         params.validate()?;
-        Ok(Deterministic { params: params.clone() })
+        Ok(Deterministic {
+            params: params.clone(),
+        })
     }
 }
 
@@ -63,16 +69,27 @@ mod tests {
 
     #[test]
     fn paper_ranges_model_md_section_4() {
-        let opts = Options { rtol: 1e-8, atol: Atol::Scalar(1e-10), ..Options::default() };
+        let opts = Options {
+            rtol: 1e-8,
+            atol: Atol::Scalar(1e-10),
+            ..Options::default()
+        };
         let sol = solve(&Params::default(), Output::Steps, &opts).unwrap();
         assert!(sol.failure.is_none());
         let ext = |i: usize| {
-            sol.y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(y[i]), hi.max(y[i])))
+            sol.y
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
+                    (lo.min(y[i]), hi.max(y[i]))
+                })
         };
         let (qlo, qhi) = ext(0);
         let (zlo, zhi) = ext(2);
         let (ulo, uhi) = ext(4);
-        assert!(qhi > 0.045 && qhi < 0.07 && qlo < -0.045 && qlo > -0.07, "q {qlo} {qhi}");
+        assert!(
+            qhi > 0.045 && qhi < 0.07 && qlo < -0.045 && qlo > -0.07,
+            "q {qlo} {qhi}"
+        );
         assert!(zhi > 0.17 && zhi < 0.25 && zlo < -0.17, "z_d {zlo} {zhi}");
         // MODEL.md §9.8: the u_M extreme at N = 1 is −3.5995e-3 m.
         assert!((ulo + 3.5995e-3).abs() < 5e-6, "u_M {ulo} {uhi}");

@@ -35,7 +35,11 @@ pub enum CablersError {
 
 impl CablersError {
     /// Shorthand for [`CablersError::InvalidParameter`].
-    pub fn invalid(name: &str, value: impl std::fmt::Display, constraint: impl Into<String>) -> Self {
+    pub fn invalid(
+        name: &str,
+        value: impl std::fmt::Display,
+        constraint: impl Into<String>,
+    ) -> Self {
         CablersError::InvalidParameter {
             name: name.to_owned(),
             value: value.to_string(),

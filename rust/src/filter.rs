@@ -34,14 +34,27 @@ pub fn stationary_v0_variance(p: &Params, alpha: f64) -> f64 {
     let omega = p.sway_omega_rad_per_s();
     let zeta = p.filter_damping_ratio;
     PI * p.noise_intensity_m2_per_s3 * alpha * (alpha + 2.0 * zeta * omega)
-        / (2.0 * zeta * omega.powi(3) * (omega * omega + 2.0 * zeta * omega * alpha + alpha * alpha))
+        / (2.0
+            * zeta
+            * omega.powi(3)
+            * (omega * omega + 2.0 * zeta * omega * alpha + alpha * alpha))
 }
 
 /// Drift matrix F of the filter state [v₀, v̇₀, X]: d[v₀, v̇₀, X] = F [v₀, v̇₀, X] dt + g dW.
 pub fn drift_matrix(p: &Params, alpha: f64) -> Matrix3<f64> {
     let omega = p.sway_omega_rad_per_s();
     let zeta = p.filter_damping_ratio;
-    Matrix3::new(0.0, 1.0, 0.0, -omega * omega, -2.0 * zeta * omega, 1.0, 0.0, 0.0, -alpha)
+    Matrix3::new(
+        0.0,
+        1.0,
+        0.0,
+        -omega * omega,
+        -2.0 * zeta * omega,
+        1.0,
+        0.0,
+        0.0,
+        -alpha,
+    )
 }
 
 /// Exact discretisation of the filter over a step τ: F_{k+1} = Φ F_k + L ζ_k, ζ_k ~ N(0, I₃),
@@ -62,9 +75,15 @@ impl ExactStep {
         let f = drift_matrix(p, alpha);
         let g = Vector3::new(0.0, 0.0, noise_amplitude(p, alpha));
         let mut van_loan = Matrix6::zeros();
-        van_loan.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-f * tau_s));
-        van_loan.fixed_view_mut::<3, 3>(0, 3).copy_from(&(g * g.transpose() * tau_s));
-        van_loan.fixed_view_mut::<3, 3>(3, 3).copy_from(&(f.transpose() * tau_s));
+        van_loan
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(-f * tau_s));
+        van_loan
+            .fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(g * g.transpose() * tau_s));
+        van_loan
+            .fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(f.transpose() * tau_s));
         let e = van_loan.exp();
         let phi_t: Matrix3<f64> = e.fixed_view::<3, 3>(3, 3).into_owned();
         let transition = phi_t.transpose();
@@ -78,7 +97,11 @@ impl ExactStep {
                 noise_factor[(i, j)] *= s;
             }
         }
-        ExactStep { transition, noise_factor, noise_covariance: q }
+        ExactStep {
+            transition,
+            noise_factor,
+            noise_covariance: q,
+        }
     }
 }
 
@@ -89,17 +112,26 @@ mod tests {
     #[test]
     fn alpha_gives_the_harmonic_mean_square() {
         for zeta in [0.05, 0.01, 0.005, 0.001] {
-            let p = Params { filter_damping_ratio: zeta, ..Params::default() };
+            let p = Params {
+                filter_damping_ratio: zeta,
+                ..Params::default()
+            };
             let a = alpha(&p).unwrap();
             let var = stationary_v0_variance(&p, a);
-            assert!((var / (0.5 * p.sway_amplitude_m.powi(2)) - 1.0).abs() < 1e-12, "{zeta}: {var}");
+            assert!(
+                (var / (0.5 * p.sway_amplitude_m.powi(2)) - 1.0).abs() < 1e-12,
+                "{zeta}: {var}"
+            );
         }
     }
 
     #[test]
     fn exact_step_matches_fine_integration() {
         // Q(τ) by summing e^{Fs} g gᵀ e^{Fᵀs} with a fine midpoint rule.
-        let p = Params { filter_damping_ratio: 0.05, ..Params::default() };
+        let p = Params {
+            filter_damping_ratio: 0.05,
+            ..Params::default()
+        };
         let a = alpha(&p).unwrap();
         let tau = 0.3;
         let step = ExactStep::new(&p, a, tau);

@@ -62,7 +62,11 @@ impl Coefficients {
             c_per_m: m.c_per_m,
             w_per_m: m.w_per_m,
             bending_at_car: m.bending_at_car,
-            strain: [m.kappa_per_m / m.length_m, m.strain_qv, m.w_per_m * m.w_per_m],
+            strain: [
+                m.kappa_per_m / m.length_m,
+                m.strain_qv,
+                m.w_per_m * m.w_per_m,
+            ],
             excitation: m.excitation,
             axial_stiffness_n: p.axial_stiffness_n(),
             tmd_stiffness_n_per_m: p.tmd_stiffness_n_per_m,
@@ -89,7 +93,10 @@ impl Coefficients {
     #[inline]
     pub fn stretch_forces(&self, q: f64, u_m: f64, v0: f64) -> StretchForces {
         let axial = self.axial_stiffness_n * self.strain(q, u_m, v0);
-        StretchForces { modal_n: axial * self.strain_projection(q, v0), axial_n: axial }
+        StretchForces {
+            modal_n: axial * self.strain_projection(q, v0),
+            axial_n: axial,
+        }
     }
 }
 
@@ -125,7 +132,12 @@ pub type Mechanical = [f64; 6];
 /// (M + m_d) ü_M = −EA ε
 /// ```
 #[inline]
-pub fn accelerations(c: &Coefficients, x: &Mechanical, sway: Sway, stretch: StretchForces) -> [f64; 3] {
+pub fn accelerations(
+    c: &Coefficients,
+    x: &Mechanical,
+    sway: Sway,
+    stretch: StretchForces,
+) -> [f64; 3] {
     let [q, q_dot, z_d, z_d_dot, _u_m, _u_m_dot] = *x;
     let u_l = c.end_value;
     let tmd_force = c.tmd_stiffness_n_per_m * (z_d - u_l * q)
@@ -148,7 +160,12 @@ pub fn accelerations(c: &Coefficients, x: &Mechanical, sway: Sway, stretch: Stre
 
 /// Time derivative of the mechanical state for given sway and stretching forces.
 #[inline]
-pub fn mechanical_rhs(c: &Coefficients, x: &Mechanical, sway: Sway, stretch: StretchForces) -> Mechanical {
+pub fn mechanical_rhs(
+    c: &Coefficients,
+    x: &Mechanical,
+    sway: Sway,
+    stretch: StretchForces,
+) -> Mechanical {
     let [q_ddot, z_d_ddot, u_m_ddot] = accelerations(c, x, sway, stretch);
     [x[1], q_ddot, x[3], z_d_ddot, x[5], u_m_ddot]
 }

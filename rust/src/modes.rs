@@ -31,7 +31,11 @@ fn scaled_frequency_function(a: f64, beta: f64, z: f64) -> (f64, f64) {
     let (s, c) = z.sin_cos();
     let amp = a - beta * z * z;
     let sc = sinc(z);
-    let dsc = if z.abs() < 1e-4 { -z / 3.0 } else { (z * c - s) / (z * z) };
+    let dsc = if z.abs() < 1e-4 {
+        -z / 3.0
+    } else {
+        (z * c - s) / (z * z)
+    };
     (amp * sc + c, -2.0 * beta * z * sc + amp * dsc - s)
 }
 
@@ -53,7 +57,11 @@ pub fn eigenvalue(p: &Params, length_m: f64, n: usize) -> Result<f64> {
         return Err(CablersError::invalid("mode", 0, "must be ≥ 1"));
     }
     if !(length_m > 0.0 && length_m.is_finite()) {
-        return Err(CablersError::invalid("length_m", length_m, "must be finite and > 0"));
+        return Err(CablersError::invalid(
+            "length_m",
+            length_m,
+            "must be finite and > 0",
+        ));
     }
     let tension = p.bottom_tension_n();
     let a = p.guide_stiffness_n_per_m * length_m / tension;
@@ -61,7 +69,7 @@ pub fn eigenvalue(p: &Params, length_m: f64, n: usize) -> Result<f64> {
     let mut lo = (n - 1) as f64 * PI;
     let mut hi = n as f64 * PI;
     // Sign of g at the low end: (−1)^(n−1) (g(0) = a + 1 > 0 for n = 1).
-    let sign_lo = if n % 2 == 1 { 1.0 } else { -1.0 };
+    let sign_lo = if n.is_multiple_of(2) { -1.0 } else { 1.0 };
     let (g_hi, _) = scaled_frequency_function(a, beta, hi);
     if g_hi * sign_lo >= 0.0 {
         return Err(CablersError::RootNotBracketed { mode: n, length_m });
@@ -196,7 +204,7 @@ pub fn modal_properties_from_eigenvalue(
     let bending = bending_at_car(p, l);
     let w = (bending - 1.0) / l;
     let rpi = r as f64 * PI;
-    let parity = if r % 2 == 0 { 1.0 } else { -1.0 }; // (−1)^r
+    let parity = if r.is_multiple_of(2) { 1.0 } else { -1.0 }; // (−1)^r
     let b0 = 2.0 * g / rpi * w * (parity - 1.0);
     let b1 = 4.0 * p.speed_m_per_s / rpi * w * (parity - 1.0);
     let b2 = 2.0 / rpi * (parity * bending - 1.0);
@@ -205,7 +213,8 @@ pub fn modal_properties_from_eigenvalue(
         Formulation::Consistent => (
             // MODEL.md §5.2: projections on U_r with the boundary terms at x = L.
             [
-                -m * g * w * i1 - tension * w * end_value
+                -m * g * w * i1
+                    - tension * w * end_value
                     - p.tmd_stiffness_n_per_m * bending * end_value,
                 -2.0 * m * p.speed_m_per_s * w * i1 - p.tmd_damping_n_s_per_m * bending * end_value,
                 -m * (i1 + w * i2) - p.car_mass_kg * bending * end_value,
@@ -301,7 +310,11 @@ pub fn tune_tmd(
     frequency: TuningFrequency,
 ) -> Result<TmdTuning> {
     if !(mass_ratio > 0.0 && mass_ratio.is_finite()) {
-        return Err(CablersError::invalid("mass_ratio", mass_ratio, "must be finite and > 0"));
+        return Err(CablersError::invalid(
+            "mass_ratio",
+            mass_ratio,
+            "must be finite and > 0",
+        ));
     }
     check_length(p, length_m)?;
     let modal = modal_properties(p, length_m, p.mode)?;
@@ -328,7 +341,10 @@ pub fn check_length(p: &Params, length_m: f64) -> Result<()> {
         Err(CablersError::invalid(
             "length_m",
             length_m,
-            format!("must lie in (0, building_height_m = {})", p.building_height_m),
+            format!(
+                "must lie in (0, building_height_m = {})",
+                p.building_height_m
+            ),
         ))
     }
 }
@@ -337,9 +353,8 @@ pub fn check_length(p: &Params, length_m: f64) -> Result<()> {
 /// frequency Ω₀ [m]: a scan of 400 points, then bisection to round-off.
 pub fn resonance_length(p: &Params, frequency: TuningFrequency) -> Result<f64> {
     let omega0 = p.sway_omega_rad_per_s();
-    let detuning = |l: f64| -> Result<f64> {
-        Ok(frequency.of(&modal_properties(p, l, p.mode)?) - omega0)
-    };
+    let detuning =
+        |l: f64| -> Result<f64> { Ok(frequency.of(&modal_properties(p, l, p.mode)?) - omega0) };
     let n = 400;
     let z0 = p.building_height_m;
     let mut lo = z0 * 1e-3;
@@ -371,7 +386,10 @@ pub fn resonance_length(p: &Params, frequency: TuningFrequency) -> Result<f64> {
     Err(CablersError::invalid(
         "sway_frequency_hz",
         p.sway_frequency_hz,
-        format!("no cable length in (0, building_height_m = {z0}) puts mode {} in resonance", p.mode),
+        format!(
+            "no cable length in (0, building_height_m = {z0}) puts mode {} in resonance",
+            p.mode
+        ),
     ))
 }
 

@@ -31,8 +31,9 @@ pub const MOMENT_DIM: usize = DIM + COV_PACKED;
 pub type MomentState = SVector<f64, MOMENT_DIM>;
 
 /// Names of the state components in MODEL.md §6 order.
-pub const STATE_LABELS: [&str; DIM] =
-    ["q", "q_dot", "z_d", "z_d_dot", "u_M", "u_M_dot", "v0", "v0_dot", "X"];
+pub const STATE_LABELS: [&str; DIM] = [
+    "q", "q_dot", "z_d", "z_d_dot", "u_M", "u_M_dot", "v0", "v0_dot", "X",
+];
 
 /// Indices into Y.
 pub mod idx {
@@ -109,10 +110,24 @@ impl Stochastic {
         let zeta = self.params.filter_damping_ratio;
         let w = self.omega0;
         let v0_ddot = y[idx::X] - 2.0 * zeta * w * y[idx::V0_DOT] - w * w * y[idx::V0];
-        let sway = Sway { v0: y[idx::V0], v0_dot: y[idx::V0_DOT], v0_ddot };
+        let sway = Sway {
+            v0: y[idx::V0],
+            v0_dot: y[idx::V0_DOT],
+            v0_ddot,
+        };
         let x = [y[0], y[1], y[2], y[3], y[4], y[5]];
         let m = mechanical_rhs(c, &x, sway, stretch);
-        State::from([m[0], m[1], m[2], m[3], m[4], m[5], sway.v0_dot, v0_ddot, -self.alpha * y[idx::X]])
+        State::from([
+            m[0],
+            m[1],
+            m[2],
+            m[3],
+            m[4],
+            m[5],
+            sway.v0_dot,
+            v0_ddot,
+            -self.alpha * y[idx::X],
+        ])
     }
 
     /// The nonlinear drift c(Y, t) of eq. 17.
@@ -148,11 +163,16 @@ impl Stochastic {
         let g_mz = g[0] * mz[0] + g[1] * mz[1];
         // G Σ_zz (row vector) and G Σ_zz S μ_z, G Σ_zz S.
         let g_szz = [g[0] * szz_qq + g[1] * szz_qv, g[0] * szz_qv + g[1] * szz_vv];
-        let g_szz_s = [g_szz[0] * sqq + g_szz[1] * sqv, g_szz[0] * sqv + g_szz[1] * svv];
+        let g_szz_s = [
+            g_szz[0] * sqq + g_szz[1] * sqv,
+            g_szz[0] * sqv + g_szz[1] * svv,
+        ];
         let g_szu = g[0] * cov[(Q, U_M)] + g[1] * cov[(V0, U_M)];
-        let e_modal =
-            e_strain * g_mz + g_szu / l + g_szz_s[0] * mz[0] + g_szz_s[1] * mz[1];
-        let stretch = StretchForces { modal_n: ea * e_modal, axial_n: ea * e_strain };
+        let e_modal = e_strain * g_mz + g_szu / l + g_szz_s[0] * mz[0] + g_szz_s[1] * mz[1];
+        let stretch = StretchForces {
+            modal_n: ea * e_modal,
+            axial_n: ea * e_strain,
+        };
         let expected_drift = self.drift_with(c, mean, stretch);
 
         // B = A + the gradients of the expected stretching forces.
@@ -175,7 +195,10 @@ impl Stochastic {
         jacobian[(axial_row, Q)] -= ea * s_mz[0] * inv_mtot;
         jacobian[(axial_row, V0)] -= ea * s_mz[1] * inv_mtot;
         jacobian[(axial_row, U_M)] -= ea / l * inv_mtot;
-        Linearization { expected_drift, jacobian }
+        Linearization {
+            expected_drift,
+            jacobian,
+        }
     }
 
     /// The moment right-hand side (μ̇, Σ̇) at time t.
@@ -299,7 +322,10 @@ pub fn psd_check(cov: &Matrix, floor: f64, tolerance: f64) -> Result<(), Failure
     let scale = State::from_fn(|i, _| 1.0 / (cov[(i, i)].max(0.0) + 10.0 * floor).sqrt());
     let normalised = Matrix::from_fn(|i, j| cov[(i, j)] * scale[i] * scale[j]);
     let min_eigenvalue = nalgebra::SymmetricEigen::new(normalised).eigenvalues.min();
-    Err(FailureKind::NotPositiveSemidefinite { min_eigenvalue, tolerance })
+    Err(FailureKind::NotPositiveSemidefinite {
+        min_eigenvalue,
+        tolerance,
+    })
 }
 
 /// Default relative tolerance of [`solve`].
@@ -325,20 +351,39 @@ pub fn solve(
         ode::Atol::PerComponent(v) => v[DIM..].iter().copied().fold(0.0, f64::max),
     };
     let system = MomentSystem::new(model, floor);
-    ode::integrate(&system, 0.0, pack(&mean0, &cov0), p.duration_s, output, options)
+    ode::integrate(
+        &system,
+        0.0,
+        pack(&mean0, &cov0),
+        p.duration_s,
+        output,
+        options,
+    )
 }
 
 /// Checks an initial mean and covariance: finite, Σ symmetric and positive semi-definite.
 pub fn check_initial(mean0: &State, cov0: &Matrix) -> Result<()> {
     if mean0.iter().any(|x| !x.is_finite()) {
-        return Err(CablersError::invalid("mean0", "non-finite entry", "must be finite"));
+        return Err(CablersError::invalid(
+            "mean0",
+            "non-finite entry",
+            "must be finite",
+        ));
     }
     if cov0.iter().any(|x| !x.is_finite()) {
-        return Err(CablersError::invalid("cov0", "non-finite entry", "must be finite"));
+        return Err(CablersError::invalid(
+            "cov0",
+            "non-finite entry",
+            "must be finite",
+        ));
     }
     let asym = (cov0 - cov0.transpose()).abs().max();
     if asym > 1e-12 * cov0.abs().max() {
-        return Err(CablersError::invalid("cov0", format!("asymmetry {asym:e}"), "must be symmetric"));
+        return Err(CablersError::invalid(
+            "cov0",
+            format!("asymmetry {asym:e}"),
+            "must be symmetric",
+        ));
     }
     if cov0.abs().max() > 0.0 {
         let min = nalgebra::SymmetricEigen::new(*cov0).eigenvalues.min();
@@ -366,7 +411,10 @@ mod tests {
 
     #[test]
     fn jacobian_is_the_derivative_of_the_expected_drift() {
-        let p = Params { sway_amplitude_m: 0.5, ..Params::default() };
+        let p = Params {
+            sway_amplitude_m: 0.5,
+            ..Params::default()
+        };
         let model = Stochastic::new(&p).unwrap();
         for seed in 0..5 {
             let (mean, cov) = random_gaussian(seed);

@@ -49,7 +49,11 @@ pub struct Moments {
 
 impl Moments {
     fn empty(n_out: usize) -> Self {
-        Moments { count: 0, mean: vec![State::zeros(); n_out], m2: vec![Matrix::zeros(); n_out] }
+        Moments {
+            count: 0,
+            mean: vec![State::zeros(); n_out],
+            m2: vec![Matrix::zeros(); n_out],
+        }
     }
 
     /// Merges `other` into `self` (order matters for round-off; callers merge in chunk order).
@@ -123,7 +127,11 @@ impl Plan {
                 ));
             }
             if i > 0 && t <= t_eval[i - 1] {
-                return Err(CablersError::invalid("t_eval_s", t, "must be strictly increasing"));
+                return Err(CablersError::invalid(
+                    "t_eval_s",
+                    t,
+                    "must be strictly increasing",
+                ));
             }
             output_steps.push(k as usize);
         }
@@ -156,7 +164,11 @@ impl Plan {
     #[inline]
     fn sway(&self, f: &Vector3<f64>) -> Sway {
         let w = self.omega0;
-        Sway { v0: f[0], v0_dot: f[1], v0_ddot: f[2] - 2.0 * self.zeta_f * w * f[1] - w * w * f[0] }
+        Sway {
+            v0: f[0],
+            v0_dot: f[1],
+            v0_ddot: f[2] - 2.0 * self.zeta_f * w * f[1] - w * w * f[0],
+        }
     }
 
     /// Simulates one path; writes Y at the output steps into `out` (n_out states).
@@ -182,8 +194,11 @@ impl Plan {
             let f_half = phi * f + lq * xi1;
             let f_next = phi * f_half + lq * xi2;
             let (s0, s_half, s1) = (self.sway(&f), self.sway(&f_half), self.sway(&f_next));
-            let (c0, c_half, c1) =
-                (&self.coefficients[2 * n], &self.coefficients[2 * n + 1], &self.coefficients[2 * n + 2]);
+            let (c0, c_half, c1) = (
+                &self.coefficients[2 * n],
+                &self.coefficients[2 * n + 1],
+                &self.coefficients[2 * n + 2],
+            );
             let k1 = mechanical_rhs_nonlinear(c0, &x, s0);
             let k2 = mechanical_rhs_nonlinear(c_half, &axpy(&x, 0.5 * h, &k1), s_half);
             let k3 = mechanical_rhs_nonlinear(c_half, &axpy(&x, 0.5 * h, &k2), s_half);
@@ -193,7 +208,10 @@ impl Plan {
             }
             f = f_next;
             if !x.iter().all(|v| v.is_finite()) {
-                return Err(CablersError::PathDiverged { path, t_s: (n + 1) as f64 * h });
+                return Err(CablersError::PathDiverged {
+                    path,
+                    t_s: (n + 1) as f64 * h,
+                });
             }
             while next_out < out.len() && self.output_steps[next_out] == n + 1 {
                 out[next_out] = record(&x, &f);
@@ -230,7 +248,10 @@ impl Plan {
 
     /// Runs chunks `range` in parallel and merges them in chunk order.
     pub fn run_chunks(&self, range: std::ops::Range<usize>) -> Result<Moments> {
-        let parts = range.into_par_iter().map(|c| self.run_chunk(c)).collect::<Result<Vec<_>>>()?;
+        let parts = range
+            .into_par_iter()
+            .map(|c| self.run_chunk(c))
+            .collect::<Result<Vec<_>>>()?;
         let mut total = Moments::empty(self.output_times.len());
         for part in &parts {
             total.merge(part);
@@ -242,9 +263,17 @@ impl Plan {
     pub fn finish(&self, m: Moments) -> McResult {
         let n = m.count as f64;
         let cov: Vec<Matrix> = m.m2.iter().map(|m2| m2 / (n - 1.0)).collect();
-        let mean_stderr =
-            cov.iter().map(|c| State::from_fn(|i, _| (c[(i, i)].max(0.0) / n).sqrt())).collect();
-        McResult { t: self.output_times.clone(), mean: m.mean, cov, mean_stderr, n_paths: m.count }
+        let mean_stderr = cov
+            .iter()
+            .map(|c| State::from_fn(|i, _| (c[(i, i)].max(0.0) / n).sqrt()))
+            .collect();
+        McResult {
+            t: self.output_times.clone(),
+            mean: m.mean,
+            cov,
+            mean_stderr,
+            n_paths: m.count,
+        }
     }
 }
 
@@ -286,15 +315,29 @@ mod tests {
     #[test]
     fn noise_free_limit_is_the_deterministic_response() {
         // ζ_f = 0 makes α = 0: no noise, and the filter reproduces A₀ sin Ω₀t exactly.
-        let p = Params { filter_damping_ratio: 0.0, duration_s: 40.0, ..Params::default() };
+        let p = Params {
+            filter_damping_ratio: 0.0,
+            duration_s: 40.0,
+            ..Params::default()
+        };
         let ts: Vec<f64> = (0..=80).map(|i| i as f64 * 0.5).collect();
         let mc = run(&p, 2, 1, &ts, 5e-3, Some(1)).unwrap();
-        let opts = Options { rtol: 1e-11, atol: Atol::Scalar(1e-13), ..Options::default() };
+        let opts = Options {
+            rtol: 1e-11,
+            atol: Atol::Scalar(1e-13),
+            ..Options::default()
+        };
         let det = deterministic::solve(&p, Output::Times(ts.clone()), &opts).unwrap();
         for (k, y) in det.y.iter().enumerate() {
             for (i, scale) in [(0, 0.06), (2, 0.2), (4, 3.6e-3)] {
                 let err = (mc.mean[k][i] - y[i]).abs();
-                assert!(err < 2e-6 * scale, "t = {}: comp {i} {} vs {}", ts[k], mc.mean[k][i], y[i]);
+                assert!(
+                    err < 2e-6 * scale,
+                    "t = {}: comp {i} {} vs {}",
+                    ts[k],
+                    mc.mean[k][i],
+                    y[i]
+                );
             }
             assert!(mc.cov[k].abs().max() < 1e-20);
         }
@@ -302,7 +345,10 @@ mod tests {
 
     #[test]
     fn thread_count_does_not_change_the_result() {
-        let p = Params { duration_s: 2.0, ..Params::default() };
+        let p = Params {
+            duration_s: 2.0,
+            ..Params::default()
+        };
         let ts = [0.5, 1.0, 2.0];
         let a = run(&p, 200, 7, &ts, 5e-3, Some(1)).unwrap();
         let b = run(&p, 200, 7, &ts, 5e-3, Some(2)).unwrap();

@@ -131,13 +131,18 @@ impl Params {
     /// Cable length L(t) = L₀ + V t + a t²/2 [m] (§2).
     #[inline]
     pub fn length_m(&self, t_s: f64) -> f64 {
-        self.initial_length_m + self.speed_m_per_s * t_s + 0.5 * self.acceleration_m_per_s2 * t_s * t_s
+        self.initial_length_m
+            + self.speed_m_per_s * t_s
+            + 0.5 * self.acceleration_m_per_s2 * t_s * t_s
     }
 
     /// Checks every rule of MODEL.md §1 except the stochastic one (eq. 14).
     pub fn validate(&self) -> Result<()> {
         let finite: [(&str, f64); 18] = [
-            ("rope_mass_per_length_kg_per_m", self.rope_mass_per_length_kg_per_m),
+            (
+                "rope_mass_per_length_kg_per_m",
+                self.rope_mass_per_length_kg_per_m,
+            ),
             ("rope_axial_stiffness_n", self.rope_axial_stiffness_n),
             ("car_mass_kg", self.car_mass_kg),
             ("speed_m_per_s", self.speed_m_per_s),
@@ -171,7 +176,10 @@ impl Params {
             return Err(CablersError::invalid("mode_count", 0, "must be ≥ 1"));
         }
         let positive = [
-            ("rope_mass_per_length_kg_per_m", self.rope_mass_per_length_kg_per_m),
+            (
+                "rope_mass_per_length_kg_per_m",
+                self.rope_mass_per_length_kg_per_m,
+            ),
             ("car_mass_kg", self.car_mass_kg),
             ("tmd_mass_kg", self.tmd_mass_kg),
             ("building_height_m", self.building_height_m),
@@ -218,7 +226,10 @@ impl Params {
             return Err(CablersError::invalid(
                 "initial_length_m",
                 l0,
-                format!("must lie in (0, building_height_m = {})", self.building_height_m),
+                format!(
+                    "must lie in (0, building_height_m = {})",
+                    self.building_height_m
+                ),
             ));
         }
         // First time in (0, t_end] at which L(t) reaches 0 or Z₀.
@@ -308,13 +319,25 @@ mod tests {
 
     #[test]
     fn length_leaving_the_building_names_the_time() {
-        let p = Params { speed_m_per_s: 5.0, ..Params::default() };
+        let p = Params {
+            speed_m_per_s: 5.0,
+            ..Params::default()
+        };
         let msg = p.validate().unwrap_err().to_string();
         // L0 + 5 t = 261.86 → t = 40.64 s
-        assert!(msg.contains("speed_m_per_s") && msg.contains("t = 40.64"), "{msg}");
-        let up = Params { speed_m_per_s: -1.0, ..Params::default() };
+        assert!(
+            msg.contains("speed_m_per_s") && msg.contains("t = 40.64"),
+            "{msg}"
+        );
+        let up = Params {
+            speed_m_per_s: -1.0,
+            ..Params::default()
+        };
         assert!(up.validate().unwrap_err().to_string().contains("t = 58.66"));
-        let braking = Params { acceleration_m_per_s2: -0.1, ..Params::default() };
+        let braking = Params {
+            acceleration_m_per_s2: -0.1,
+            ..Params::default()
+        };
         // 58.66 + 2.5 t − 0.05 t² = 0 → t ≈ 70.2 s
         let msg = braking.validate().unwrap_err().to_string();
         assert!(msg.contains("reaches 0 m"), "{msg}");
@@ -322,7 +345,10 @@ mod tests {
 
     #[test]
     fn eq14_rule() {
-        let p = Params { noise_intensity_m2_per_s3: 1e-9, ..Params::default() };
+        let p = Params {
+            noise_intensity_m2_per_s3: 1e-9,
+            ..Params::default()
+        };
         assert!(p.validate().is_ok());
         let msg = p.validate_stochastic().unwrap_err().to_string();
         assert!(msg.contains("noise_intensity_m2_per_s3"), "{msg}");

@@ -30,7 +30,10 @@ impl Xoshiro256pp {
         if s.iter().all(|&v| v == 0) {
             s[0] = 1;
         }
-        Xoshiro256pp { s, spare_normal: None }
+        Xoshiro256pp {
+            s,
+            spare_normal: None,
+        }
     }
 
     /// The next 64 random bits.
@@ -96,8 +99,13 @@ mod tests {
 
     #[test]
     fn streams_differ_and_repeat() {
-        let a: Vec<u64> = (0..4).map(|_| Xoshiro256pp::seed_from(1, 0).next_u64()).collect();
+        let a: Vec<u64> = (0..4)
+            .map(|_| Xoshiro256pp::seed_from(1, 0).next_u64())
+            .collect();
         assert!(a.windows(2).all(|w| w[0] == w[1]));
-        assert_ne!(Xoshiro256pp::seed_from(1, 0).next_u64(), Xoshiro256pp::seed_from(1, 1).next_u64());
+        assert_ne!(
+            Xoshiro256pp::seed_from(1, 0).next_u64(),
+            Xoshiro256pp::seed_from(1, 1).next_u64()
+        );
     }
 }

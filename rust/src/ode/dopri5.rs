@@ -10,10 +10,31 @@ const A: [[f64; 6]; 7] = [
     [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
     [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
     // Row 7 = the 5th-order weights B (FSAL: stage 7 is f(t + h, y_new)).
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
 ];
 /// Error weights E = B(5th) − B̂(4th), as in SciPy's RK45.
 const E: [f64; 7] = [
@@ -28,13 +49,43 @@ const E: [f64; 7] = [
 /// Coefficients of the free 4th-order interpolant (Shampine 1986, as in SciPy's RK45):
 /// y(t + θh) = y + h Σ_j k_j Σ_c P[j][c] θ^(c+1).
 const P: [[f64; 4]; 7] = [
-    [1.0, -8048581381.0 / 2820520608.0, 8663915743.0 / 2820520608.0, -12715105075.0 / 11282082432.0],
+    [
+        1.0,
+        -8048581381.0 / 2820520608.0,
+        8663915743.0 / 2820520608.0,
+        -12715105075.0 / 11282082432.0,
+    ],
     [0.0, 0.0, 0.0, 0.0],
-    [0.0, 131558114200.0 / 32700410799.0, -68118460800.0 / 10900136933.0, 87487479700.0 / 32700410799.0],
-    [0.0, -1754552775.0 / 470086768.0, 14199869525.0 / 1410260304.0, -10690763975.0 / 1880347072.0],
-    [0.0, 127303824393.0 / 49829197408.0, -318862633887.0 / 49829197408.0, 701980252875.0 / 199316789632.0],
-    [0.0, -282668133.0 / 205662961.0, 2019193451.0 / 616988883.0, -1453857185.0 / 822651844.0],
-    [0.0, 40617522.0 / 29380423.0, -110615467.0 / 29380423.0, 69997945.0 / 29380423.0],
+    [
+        0.0,
+        131558114200.0 / 32700410799.0,
+        -68118460800.0 / 10900136933.0,
+        87487479700.0 / 32700410799.0,
+    ],
+    [
+        0.0,
+        -1754552775.0 / 470086768.0,
+        14199869525.0 / 1410260304.0,
+        -10690763975.0 / 1880347072.0,
+    ],
+    [
+        0.0,
+        127303824393.0 / 49829197408.0,
+        -318862633887.0 / 49829197408.0,
+        701980252875.0 / 199316789632.0,
+    ],
+    [
+        0.0,
+        -282668133.0 / 205662961.0,
+        2019193451.0 / 616988883.0,
+        -1453857185.0 / 822651844.0,
+    ],
+    [
+        0.0,
+        40617522.0 / 29380423.0,
+        -110615467.0 / 29380423.0,
+        69997945.0 / 29380423.0,
+    ],
 ];
 /// Order of the error estimator; the controller exponent is 1/(ORDER + 1).
 const ERROR_ORDER: f64 = 4.0;
@@ -82,7 +133,11 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         let dim = y0.as_slice().len();
         options.validate(dim)?;
         if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(CablersError::invalid("t_end", t_end, format!("must be finite and ≥ t0 = {t0}")));
+            return Err(CablersError::invalid(
+                "t_end",
+                t_end,
+                format!("must be finite and ≥ t0 = {t0}"),
+            ));
         }
         if let Output::Times(ts) = &output {
             if let Some(bad) = ts.iter().find(|&&t| !(t >= t0 && t <= t_end)) {
@@ -93,13 +148,25 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
                 ));
             }
             if ts.windows(2).any(|w| w[1] < w[0]) {
-                return Err(CablersError::invalid("t_eval_s", "unsorted", "must be sorted ascending"));
+                return Err(CablersError::invalid(
+                    "t_eval_s",
+                    "unsorted",
+                    "must be sorted ascending",
+                ));
             }
         }
         let mut f0 = y0.clone();
         system.rhs(t0, &y0, &mut f0);
-        let mut stats = Stats { n_rhs_evals: 1, ..Stats::default() };
-        let mut solution = Solution { t: Vec::new(), y: Vec::new(), stats, failure: None };
+        let mut stats = Stats {
+            n_rhs_evals: 1,
+            ..Stats::default()
+        };
+        let mut solution = Solution {
+            t: Vec::new(),
+            y: Vec::new(),
+            stats,
+            failure: None,
+        };
         let mut next_output = 0;
         match &output {
             Output::Steps => {
@@ -178,11 +245,17 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     fn attempt_step(&mut self) -> Result<(), FailureKind> {
         let stats = &mut self.solution.stats;
         if stats.n_accepted + stats.n_rejected >= self.options.max_steps {
-            return Err(FailureKind::MaxStepsExceeded { max_steps: self.options.max_steps });
+            return Err(FailureKind::MaxStepsExceeded {
+                max_steps: self.options.max_steps,
+            });
         }
         let min_step = 10.0 * (next_up(self.t) - self.t);
         let h_abs = self.h_abs.min(self.options.max_step).max(min_step);
-        let t_new = if self.t + h_abs >= self.t_end { self.t_end } else { self.t + h_abs };
+        let t_new = if self.t + h_abs >= self.t_end {
+            self.t_end
+        } else {
+            self.t + h_abs
+        };
         let h = t_new - self.t;
         self.rk_stages(h, t_new);
         self.solution.stats.n_rhs_evals += 6;
@@ -253,7 +326,9 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
             self.system.rhs(t_stage, &self.stage, &mut rest[0]);
             if s == 6 {
                 // Stage 7 is evaluated at y_new (FSAL).
-                self.y_new.as_mut_slice().copy_from_slice(self.stage.as_slice());
+                self.y_new
+                    .as_mut_slice()
+                    .copy_from_slice(self.stage.as_slice());
             }
         }
     }
@@ -271,7 +346,8 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
                     err += e * self.k[j].as_slice()[i];
                 }
             }
-            let scale = self.options.atol.get(i) + self.options.rtol * y[i].abs().max(y_new[i].abs());
+            let scale =
+                self.options.atol.get(i) + self.options.rtol * y[i].abs().max(y_new[i].abs());
             let r = h * err / scale;
             sum += r * r;
         }
@@ -312,7 +388,12 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     /// The free 4th-order interpolant at θ ∈ [0, 1] of the current step of size h.
     fn interpolate(&self, theta: f64, h: f64) -> S::State {
         let mut out = self.y.clone();
-        let powers = [theta, theta * theta, theta * theta * theta, theta * theta * theta * theta];
+        let powers = [
+            theta,
+            theta * theta,
+            theta * theta * theta,
+            theta * theta * theta * theta,
+        ];
         let mut weights = [0.0; 7];
         for (w, p) in weights.iter_mut().zip(P.iter()) {
             *w = h * (p[0] * powers[0] + p[1] * powers[1] + p[2] * powers[2] + p[3] * powers[3]);
@@ -373,13 +454,19 @@ fn initial_step<S: OdeSystem>(
     if n == 0 || interval == 0.0 {
         return (interval.max(f64::MIN_POSITIVE), 0);
     }
-    let scale: Vec<f64> =
-        (0..n).map(|i| options.atol.get(i) + y[i].abs() * options.rtol).collect();
+    let scale: Vec<f64> = (0..n)
+        .map(|i| options.atol.get(i) + y[i].abs() * options.rtol)
+        .collect();
     let rms = |v: &mut dyn Iterator<Item = f64>| (v.map(|x| x * x).sum::<f64>() / n as f64).sqrt();
     let f = f0.as_slice();
     let d0 = rms(&mut (0..n).map(|i| y[i] / scale[i]));
     let d1 = rms(&mut (0..n).map(|i| f[i] / scale[i]));
-    let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 }.min(interval);
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    }
+    .min(interval);
     let mut y1 = y0.clone();
     for (x, d) in y1.as_mut_slice().iter_mut().zip(f) {
         *x += h0 * d;
@@ -436,29 +523,67 @@ mod tests {
         }
         for i in 1..hs.len() {
             let slope = (errors[i - 1] / errors[i]).ln() / (hs[i - 1] / hs[i]).ln();
-            assert!((slope - 5.0).abs() < 0.3, "slope {slope}, errors {errors:?}");
+            assert!(
+                (slope - 5.0).abs() < 0.3,
+                "slope {slope}, errors {errors:?}"
+            );
         }
     }
 
     #[test]
     fn dense_output_is_fourth_order_and_tolerances_are_met() {
         let ts: Vec<f64> = (0..=200).map(|i| i as f64 * 0.05).collect();
-        let opts = Options { rtol: 1e-10, atol: Atol::Scalar(1e-12), ..Options::default() };
-        let sol = integrate(&Oscillator, 0.0, SVector::from([0.0, 1.0]), 10.0, Output::Times(ts.clone()), &opts)
-            .unwrap();
+        let opts = Options {
+            rtol: 1e-10,
+            atol: Atol::Scalar(1e-12),
+            ..Options::default()
+        };
+        let sol = integrate(
+            &Oscillator,
+            0.0,
+            SVector::from([0.0, 1.0]),
+            10.0,
+            Output::Times(ts.clone()),
+            &opts,
+        )
+        .unwrap();
         assert!(sol.failure.is_none());
         assert_eq!(sol.t, ts);
-        let worst = sol.t.iter().zip(&sol.y).map(|(t, y)| (y[0] - t.sin()).abs()).fold(0.0, f64::max);
+        let worst = sol
+            .t
+            .iter()
+            .zip(&sol.y)
+            .map(|(t, y)| (y[0] - t.sin()).abs())
+            .fold(0.0, f64::max);
         assert!(worst < 1e-8, "{worst}");
-        assert_eq!(sol.stats.n_rhs_evals, 2 + 6 * (sol.stats.n_accepted + sol.stats.n_rejected));
+        assert_eq!(
+            sol.stats.n_rhs_evals,
+            2 + 6 * (sol.stats.n_accepted + sol.stats.n_rejected)
+        );
     }
 
     #[test]
     fn max_steps_is_reported_with_partial_solution() {
-        let opts = Options { rtol: 1e-12, atol: Atol::Scalar(1e-14), max_steps: 10, ..Options::default() };
-        let sol = integrate(&Oscillator, 0.0, SVector::from([0.0, 1.0]), 100.0, Output::Steps, &opts).unwrap();
+        let opts = Options {
+            rtol: 1e-12,
+            atol: Atol::Scalar(1e-14),
+            max_steps: 10,
+            ..Options::default()
+        };
+        let sol = integrate(
+            &Oscillator,
+            0.0,
+            SVector::from([0.0, 1.0]),
+            100.0,
+            Output::Steps,
+            &opts,
+        )
+        .unwrap();
         let failure = sol.failure.unwrap();
-        assert!(matches!(failure.kind, FailureKind::MaxStepsExceeded { max_steps: 10 }));
+        assert!(matches!(
+            failure.kind,
+            FailureKind::MaxStepsExceeded { max_steps: 10 }
+        ));
         assert_eq!(sol.t.len(), sol.stats.n_accepted + 1);
         assert!(failure.t > 0.0 && failure.t < 100.0);
     }
@@ -474,7 +599,15 @@ mod tests {
 
     #[test]
     fn blow_up_stops_with_a_failure_not_a_hang() {
-        let sol = integrate(&BlowUp, 0.0, SVector::from([1.0]), 2.0, Output::Steps, &Options::default()).unwrap();
+        let sol = integrate(
+            &BlowUp,
+            0.0,
+            SVector::from([1.0]),
+            2.0,
+            Output::Steps,
+            &Options::default(),
+        )
+        .unwrap();
         let f = sol.failure.unwrap();
         assert!(f.t < 1.0 + 1e-6 && f.t > 0.99, "{f:?}");
     }

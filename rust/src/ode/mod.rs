@@ -148,7 +148,11 @@ impl Options {
                     ));
                 }
                 if let Some(a) = v.iter().find(|a| !(a.is_finite() && **a >= 0.0)) {
-                    return Err(CablersError::invalid("atol", a, "entries must be finite and ≥ 0"));
+                    return Err(CablersError::invalid(
+                        "atol",
+                        a,
+                        "entries must be finite and ≥ 0",
+                    ));
                 }
             }
         }
@@ -157,23 +161,47 @@ impl Options {
         }
         if let Some(h) = self.first_step {
             if !(h.is_finite() && h > 0.0) {
-                return Err(CablersError::invalid("first_step", h, "must be finite and > 0"));
+                return Err(CablersError::invalid(
+                    "first_step",
+                    h,
+                    "must be finite and > 0",
+                ));
             }
         }
-        if !(self.max_step > 0.0) {
-            return Err(CablersError::invalid("max_step", self.max_step, "must be > 0"));
+        if self.max_step.is_nan() || self.max_step <= 0.0 {
+            return Err(CablersError::invalid(
+                "max_step",
+                self.max_step,
+                "must be > 0",
+            ));
         }
         if !(self.safety > 0.0 && self.safety < 1.0) {
-            return Err(CablersError::invalid("safety", self.safety, "must lie in (0, 1)"));
+            return Err(CablersError::invalid(
+                "safety",
+                self.safety,
+                "must lie in (0, 1)",
+            ));
         }
         if !(self.min_factor > 0.0 && self.min_factor < 1.0) {
-            return Err(CablersError::invalid("min_factor", self.min_factor, "must lie in (0, 1)"));
+            return Err(CablersError::invalid(
+                "min_factor",
+                self.min_factor,
+                "must lie in (0, 1)",
+            ));
         }
         if !(self.max_factor > 1.0 && self.max_factor.is_finite()) {
-            return Err(CablersError::invalid("max_factor", self.max_factor, "must be finite and > 1"));
+            return Err(CablersError::invalid(
+                "max_factor",
+                self.max_factor,
+                "must be finite and > 1",
+            ));
         }
         if !(self.beta >= 0.0 && self.beta < 0.2) {
-            return Err(CablersError::invalid("beta", self.beta, "must lie in [0, 0.2)"));
+            return Err(CablersError::invalid(
+                "beta",
+                self.beta,
+                "must lie in [0, 0.2)",
+            ));
         }
         Ok(())
     }
@@ -230,10 +258,17 @@ impl std::fmt::Display for Failure {
                 write!(f, "step size underflow at t = {} s (h = {h:e} s)", self.t)
             }
             FailureKind::MaxStepsExceeded { max_steps } => {
-                write!(f, "more than max_steps = {max_steps} steps; stopped at t = {} s", self.t)
+                write!(
+                    f,
+                    "more than max_steps = {max_steps} steps; stopped at t = {} s",
+                    self.t
+                )
             }
             FailureKind::NonFinite => write!(f, "non-finite state at t = {} s", self.t),
-            FailureKind::NotPositiveSemidefinite { min_eigenvalue, tolerance } => write!(
+            FailureKind::NotPositiveSemidefinite {
+                min_eigenvalue,
+                tolerance,
+            } => write!(
                 f,
                 "covariance is not positive semi-definite at t = {} s beyond the integration \
                  tolerance (relative slack {tolerance:e}); smallest eigenvalue of the normalised \

@@ -136,7 +136,11 @@ pub fn svector<const D: usize>(
 ) -> Result<nalgebra::SVector<f64, D>, CablersError> {
     let v = a.as_array();
     if v.len() != D {
-        return Err(CablersError::invalid(name, format!("shape ({},)", v.len()), format!("must have shape ({D},)")));
+        return Err(CablersError::invalid(
+            name,
+            format!("shape ({},)", v.len()),
+            format!("must have shape ({D},)"),
+        ));
     }
     Ok(nalgebra::SVector::<f64, D>::from_fn(|i, _| v[i]))
 }

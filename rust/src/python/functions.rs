@@ -5,8 +5,8 @@ use crate::error::CablersError;
 use crate::model::Coefficients;
 use crate::modes::{self, TuningFrequency};
 use crate::moments::{self, Stochastic, DIM};
-use crate::ode::{Dopri5, OdeSystem, Options, Output, Progress, Solution};
 use crate::monte_carlo as mc;
+use crate::ode::{Dopri5, OdeSystem, Options, Output, Progress, Solution};
 use crate::{deterministic, filter};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
@@ -15,13 +15,26 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
+/// A 1-D and a 2-D array.
+type VectorAndMatrix<'py> = (
+    Bound<'py, numpy::PyArray1<f64>>,
+    Bound<'py, numpy::PyArray2<f64>>,
+);
+
 /// Step attempts between checks for Ctrl-C (a few milliseconds of work).
 const STEPS_PER_SIGNAL_CHECK: usize = 500;
 
 /// Runs `f` with the GIL released; a panic becomes a `RuntimeError`, never an abort.
-fn detached<T: Send>(py: Python<'_>, f: impl Send + FnOnce() -> Result<T, CablersError>) -> PyResult<T> {
+fn detached<T: Send>(
+    py: Python<'_>,
+    f: impl Send + FnOnce() -> Result<T, CablersError>,
+) -> PyResult<T> {
     py.detach(|| catch_unwind(AssertUnwindSafe(f)))
-        .map_err(|_| PyRuntimeError::new_err("internal error in the cablers core (a Rust panic); please report it"))?
+        .map_err(|_| {
+            PyRuntimeError::new_err(
+                "internal error in the cablers core (a Rust panic); please report it",
+            )
+        })?
         .map_err(to_pyerr)
 }
 
@@ -55,8 +68,21 @@ fn output(t_eval: Option<PyReadonlyArray1<'_, f64>>) -> Output {
     }
 }
 
-fn options(rtol: f64, atol: PyAtol<'_>, max_steps: usize, first_step: Option<f64>, max_step: f64) -> Options {
-    Options { rtol, atol: atol.into_atol(), max_steps, first_step, max_step, ..Options::default() }
+fn options(
+    rtol: f64,
+    atol: PyAtol<'_>,
+    max_steps: usize,
+    first_step: Option<f64>,
+    max_step: f64,
+) -> Options {
+    Options {
+        rtol,
+        atol: atol.into_atol(),
+        max_steps,
+        first_step,
+        max_step,
+        ..Options::default()
+    }
 }
 
 fn failure_items(d: &Bound<'_, PyDict>, failure: &Option<crate::ode::Failure>) -> PyResult<()> {
@@ -114,20 +140,36 @@ fn modal_properties<'py>(
         modes::check_length(&p, l).map_err(to_pyerr)?;
     }
     let props = detached(py, || {
-        lengths.iter().map(|&l| modes::modal_properties(&p, l, p.mode)).collect::<Result<Vec<_>, _>>()
+        lengths
+            .iter()
+            .map(|&l| modes::modal_properties(&p, l, p.mode))
+            .collect::<Result<Vec<_>, _>>()
     })?;
     let d = PyDict::new(py);
     let column = |f: fn(&modes::ModalProperties) -> f64| -> Bound<'py, numpy::PyArray1<f64>> {
-        props.iter().map(f).collect::<Array1<f64>>().into_pyarray(py)
+        props
+            .iter()
+            .map(f)
+            .collect::<Array1<f64>>()
+            .into_pyarray(py)
     };
     d.set_item("length_m", column(|m| m.length_m))?;
     d.set_item("eigenvalue_per_m", column(|m| m.eigenvalue_per_m))?;
     d.set_item("modal_mass_kg", column(|m| m.modal_mass_kg))?;
     d.set_item("omega_rad_per_s", column(|m| m.omega_rad_per_s))?;
     d.set_item("omega_tilde_rad_per_s", column(|m| m.omega_tilde_rad_per_s))?;
-    d.set_item("modal_stiffness_n_per_m", column(|m| m.modal_stiffness_n_per_m))?;
-    d.set_item("geometric_stiffness_n_per_m", column(|m| m.geometric_stiffness_n_per_m))?;
-    d.set_item("modal_damping_n_s_per_m", column(|m| m.modal_damping_n_s_per_m))?;
+    d.set_item(
+        "modal_stiffness_n_per_m",
+        column(|m| m.modal_stiffness_n_per_m),
+    )?;
+    d.set_item(
+        "geometric_stiffness_n_per_m",
+        column(|m| m.geometric_stiffness_n_per_m),
+    )?;
+    d.set_item(
+        "modal_damping_n_s_per_m",
+        column(|m| m.modal_damping_n_s_per_m),
+    )?;
     d.set_item("kappa_per_m", column(|m| m.kappa_per_m))?;
     d.set_item("c_per_m", column(|m| m.c_per_m))?;
     d.set_item("shape_integral_m", column(|m| m.shape_integral_m))?;
@@ -213,13 +255,24 @@ fn solve_deterministic<'py>(
     let p = params(params_)?;
     let system = deterministic::Deterministic::new(&p).map_err(to_pyerr)?;
     let opts = options(rtol, atol, max_steps, first_step, max_step);
-    let sol = integrate_interruptible(py, &system, deterministic::State::zeros(), p.duration_s, output(t_eval_s), opts)?;
+    let sol = integrate_interruptible(
+        py,
+        &system,
+        deterministic::State::zeros(),
+        p.duration_s,
+        output(t_eval_s),
+        opts,
+    )?;
     let n = sol.t.len();
     let d = PyDict::new(py);
     let state = Array2::from_shape_fn((n, deterministic::DIM), |(k, i)| sol.y[k][i]);
     d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
     d.set_item("state", state.into_pyarray(py))?;
-    let sway: Array1<f64> = sol.t.iter().map(|&t| deterministic::harmonic_sway(&p, t).v0).collect();
+    let sway: Array1<f64> = sol
+        .t
+        .iter()
+        .map(|&t| deterministic::harmonic_sway(&p, t).v0)
+        .collect();
     d.set_item("v0", sway.into_pyarray(py))?;
     let lengths: Array1<f64> = sol.t.iter().map(|&t| p.length_m(t)).collect();
     d.set_item("length_m", lengths.into_pyarray(py))?;
@@ -262,9 +315,17 @@ fn drift<'py>(
 
 /// The diffusion vector b.
 #[pyfunction]
-fn diffusion<'py>(py: Python<'py>, params_: PyParams) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+fn diffusion<'py>(
+    py: Python<'py>,
+    params_: PyParams,
+) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     let model = stochastic(params_)?;
-    Ok(model.diffusion().iter().copied().collect::<Array1<f64>>().into_pyarray(py))
+    Ok(model
+        .diffusion()
+        .iter()
+        .copied()
+        .collect::<Array1<f64>>()
+        .into_pyarray(py))
 }
 
 /// (E[c], B) for Y ~ N(mean, cov) at time t.
@@ -275,12 +336,17 @@ fn linearize<'py>(
     t_s: f64,
     mean: PyReadonlyArray1<'py, f64>,
     cov: PyReadonlyArray2<'py, f64>,
-) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray2<f64>>)> {
+) -> PyResult<VectorAndMatrix<'py>> {
     let model = stochastic(params_)?;
     let mean: moments::State = svector(&mean, "mean").map_err(to_pyerr)?;
     let cov: moments::Matrix = smatrix(&cov, "cov").map_err(to_pyerr)?;
     let lin = model.linearize(t_s, &mean, &cov).map_err(to_pyerr)?;
-    let e = lin.expected_drift.iter().copied().collect::<Array1<f64>>().into_pyarray(py);
+    let e = lin
+        .expected_drift
+        .iter()
+        .copied()
+        .collect::<Array1<f64>>()
+        .into_pyarray(py);
     let b = Array2::from_shape_fn((DIM, DIM), |(i, j)| lin.jacobian[(i, j)]).into_pyarray(py);
     Ok((e, b))
 }
@@ -293,7 +359,7 @@ fn moment_rhs<'py>(
     t_s: f64,
     mean: PyReadonlyArray1<'py, f64>,
     cov: PyReadonlyArray2<'py, f64>,
-) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray2<f64>>)> {
+) -> PyResult<VectorAndMatrix<'py>> {
     let model = stochastic(params_)?;
     let mean: moments::State = svector(&mean, "mean").map_err(to_pyerr)?;
     let cov: moments::Matrix = smatrix(&cov, "cov").map_err(to_pyerr)?;
@@ -305,7 +371,11 @@ fn moment_rhs<'py>(
 
 /// Length-dependent coefficients at one length (for tests and inspection).
 #[pyfunction]
-fn coefficients<'py>(py: Python<'py>, params_: PyParams, length_m: f64) -> PyResult<Bound<'py, PyDict>> {
+fn coefficients<'py>(
+    py: Python<'py>,
+    params_: PyParams,
+    length_m: f64,
+) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
     modes::check_length(&p, length_m).map_err(to_pyerr)?;
     let c = Coefficients::at(&p, length_m).map_err(to_pyerr)?;
@@ -352,7 +422,10 @@ fn solve_moments<'py>(
                 return Err(to_pyerr(CablersError::invalid(
                     "atol",
                     format!("array of length {}", v.len()),
-                    format!("must be a scalar or have {} entries (9 means, 45 covariances)", moments::MOMENT_DIM),
+                    format!(
+                        "must be a scalar or have {} entries (9 means, 45 covariances)",
+                        moments::MOMENT_DIM
+                    ),
                 )));
             }
             v[DIM..].iter().copied().fold(0.0, f64::max)
@@ -360,13 +433,26 @@ fn solve_moments<'py>(
     };
     let t_end = model.params().duration_s;
     let system = moments::MomentSystem::new(model, floor);
-    let sol = integrate_interruptible(py, &system, moments::pack(&mean0, &cov0), t_end, output(t_eval_s), opts)?;
+    let sol = integrate_interruptible(
+        py,
+        &system,
+        moments::pack(&mean0, &cov0),
+        t_end,
+        output(t_eval_s),
+        opts,
+    )?;
     let n = sol.t.len();
     let unpacked: Vec<_> = sol.y.iter().map(moments::unpack).collect();
     let d = PyDict::new(py);
     d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
-    d.set_item("mean", Array2::from_shape_fn((n, DIM), |(k, i)| unpacked[k].0[i]).into_pyarray(py))?;
-    d.set_item("cov", Array3::from_shape_fn((n, DIM, DIM), |(k, i, j)| unpacked[k].1[(i, j)]).into_pyarray(py))?;
+    d.set_item(
+        "mean",
+        Array2::from_shape_fn((n, DIM), |(k, i)| unpacked[k].0[i]).into_pyarray(py),
+    )?;
+    d.set_item(
+        "cov",
+        Array3::from_shape_fn((n, DIM, DIM), |(k, i, j)| unpacked[k].1[(i, j)]).into_pyarray(py),
+    )?;
     d.set_item("stats", stats_dict(py, &sol.stats)?)?;
     failure_items(&d, &sol.failure)?;
     Ok(d)
@@ -387,7 +473,13 @@ fn monte_carlo<'py>(
     let p = params(params_)?;
     let t_eval = vec1(&t_eval_s);
     let pool = match threads {
-        Some(0) => return Err(to_pyerr(CablersError::invalid("threads", 0, "must be ≥ 1 or None"))),
+        Some(0) => {
+            return Err(to_pyerr(CablersError::invalid(
+                "threads",
+                0,
+                "must be ≥ 1 or None",
+            )))
+        }
         Some(n) => Some(
             rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
@@ -402,7 +494,9 @@ fn monte_carlo<'py>(
     };
     let plan = detached(py, || mc::Plan::new(&p, n_paths, seed, &t_eval, step_s))?;
     // Chunks in batches, so that Ctrl-C is noticed between batches.
-    let batch = 2 * rayon::current_num_threads().max(threads.unwrap_or(1)).max(1);
+    let batch = 2 * rayon::current_num_threads()
+        .max(threads.unwrap_or(1))
+        .max(1);
     let mut total: Option<mc::Moments> = None;
     let mut start = 0;
     while start < plan.n_chunks() {
@@ -419,9 +513,18 @@ fn monte_carlo<'py>(
     let n = result.t.len();
     let d = PyDict::new(py);
     d.set_item("t_s", Array1::from(result.t.clone()).into_pyarray(py))?;
-    d.set_item("mean", Array2::from_shape_fn((n, DIM), |(k, i)| result.mean[k][i]).into_pyarray(py))?;
-    d.set_item("cov", Array3::from_shape_fn((n, DIM, DIM), |(k, i, j)| result.cov[k][(i, j)]).into_pyarray(py))?;
-    d.set_item("mean_stderr", Array2::from_shape_fn((n, DIM), |(k, i)| result.mean_stderr[k][i]).into_pyarray(py))?;
+    d.set_item(
+        "mean",
+        Array2::from_shape_fn((n, DIM), |(k, i)| result.mean[k][i]).into_pyarray(py),
+    )?;
+    d.set_item(
+        "cov",
+        Array3::from_shape_fn((n, DIM, DIM), |(k, i, j)| result.cov[k][(i, j)]).into_pyarray(py),
+    )?;
+    d.set_item(
+        "mean_stderr",
+        Array2::from_shape_fn((n, DIM), |(k, i)| result.mean_stderr[k][i]).into_pyarray(py),
+    )?;
     d.set_item("n_paths", result.n_paths)?;
     Ok(d)
 }

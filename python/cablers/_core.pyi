@@ -1,0 +1,88 @@
+"""Stubs of the private Rust extension (checked by ``python -m mypy.stubtest cablers._core``)."""
+
+from typing import Any, TypeAlias
+
+import numpy as np
+from numpy.typing import NDArray
+
+_F: TypeAlias = NDArray[np.float64]
+
+__all__ = [
+    "DEFAULT_MOMENT_ATOL",
+    "DEFAULT_MOMENT_RTOL",
+    "MC_CHUNK_PATHS",
+    "PARAMS_FIELDS",
+    "PSD_TOLERANCE",
+    "STATE_LABELS",
+    "__version__",
+    "coefficients",
+    "deterministic_rhs",
+    "diffusion",
+    "drift",
+    "eigenvalue",
+    "filter_alpha",
+    "frequency_function",
+    "linearize",
+    "modal_properties",
+    "moment_rhs",
+    "monte_carlo",
+    "resonance_length",
+    "solve_deterministic",
+    "solve_moments",
+    "stationary_v0_variance",
+    "tune_tmd",
+    "validate_params",
+]
+
+__version__: str
+STATE_LABELS: list[str]
+PARAMS_FIELDS: list[str]
+DEFAULT_MOMENT_RTOL: float
+DEFAULT_MOMENT_ATOL: float
+PSD_TOLERANCE: float
+MC_CHUNK_PATHS: int
+
+def validate_params(params_: Any, stochastic: bool) -> None: ...
+def eigenvalue(params_: Any, length_m: float, n: int) -> float: ...
+def frequency_function(params_: Any, length_m: float, lambda_per_m: float) -> float: ...
+def modal_properties(params_: Any, length_m: _F) -> dict[str, _F]: ...
+def tune_tmd(
+    params_: Any, length_m: float, mass_ratio: float, frequency: str
+) -> dict[str, float]: ...
+def resonance_length(params_: Any, frequency: str) -> float: ...
+def deterministic_rhs(params_: Any, t_s: float, y: _F) -> _F: ...
+def solve_deterministic(
+    params_: Any,
+    t_eval_s: _F | None,
+    rtol: float,
+    atol: float | _F,
+    max_steps: int,
+    first_step: float | None,
+    max_step: float,
+) -> dict[str, Any]: ...
+def filter_alpha(params_: Any) -> float: ...
+def stationary_v0_variance(params_: Any, alpha: float) -> float: ...
+def drift(params_: Any, t_s: float, y: _F) -> _F: ...
+def diffusion(params_: Any) -> _F: ...
+def linearize(params_: Any, t_s: float, mean: _F, cov: _F) -> tuple[_F, _F]: ...
+def moment_rhs(params_: Any, t_s: float, mean: _F, cov: _F) -> tuple[_F, _F]: ...
+def coefficients(params_: Any, length_m: float) -> dict[str, Any]: ...
+def solve_moments(
+    params_: Any,
+    t_eval_s: _F | None,
+    rtol: float,
+    atol: float | _F,
+    mean0: _F | None,
+    cov0: _F | None,
+    max_steps: int,
+    first_step: float | None,
+    max_step: float,
+) -> dict[str, Any]: ...
+def monte_carlo(
+    params_: Any,
+    n_paths: int,
+    seed: int,
+    t_eval_s: _F,
+    step_s: float,
+    threads: int | None,
+) -> dict[str, Any]: ...
