@@ -1,7 +1,7 @@
 //! The deterministic response to harmonic sway v₀ = A₀ sin(Ω₀ t) (MODEL.md §4, §5).
 
 use crate::error::Result;
-use crate::model::{mechanical_rhs_nonlinear, Coefficients, Sway};
+use crate::model::{mechanical_rhs_nonlinear, CoefficientSource, Sway};
 use crate::ode::{self, OdeSystem, Options, Output, Solution};
 use crate::params::Params;
 use nalgebra::SVector;
@@ -27,6 +27,7 @@ pub fn harmonic_sway(p: &Params, t_s: f64) -> Sway {
 /// The ODE of §4 with coefficients evaluated at L(t) on every stage.
 pub struct Deterministic {
     params: Params,
+    coefficients: CoefficientSource,
 }
 
 impl Deterministic {
@@ -35,6 +36,7 @@ impl Deterministic {
         params.validate()?;
         Ok(Deterministic {
             params: params.clone(),
+            coefficients: CoefficientSource::default(),
         })
     }
 }
@@ -44,7 +46,7 @@ impl OdeSystem for Deterministic {
     #[inline]
     fn rhs(&self, t: f64, y: &State, dy: &mut State) {
         let p = &self.params;
-        match Coefficients::at(p, p.length_m(t)) {
+        match self.coefficients.at(p, p.length_m(t)) {
             Ok(c) => {
                 let x = [y[0], y[1], y[2], y[3], y[4], y[5]];
                 *dy = State::from(mechanical_rhs_nonlinear(&c, &x, harmonic_sway(p, t)));

@@ -7,8 +7,11 @@
 //! the stretching forces ([`StretchForces`]).
 
 use crate::error::Result;
-use crate::modes::{modal_properties, ModalProperties};
+use crate::modes::{
+    eigenvalue_near, modal_properties, modal_properties_from_eigenvalue, ModalProperties,
+};
 use crate::params::Params;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Length-dependent coefficients of the single-mode equations at one L (MODEL.md §3–§5).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,12 +46,46 @@ pub struct Coefficients {
     pub tmd_mass_kg: f64,
     /// M + m_d [kg].
     pub suspended_mass_kg: f64,
+    /// (1/m_r, 1/m_d, 1/(M + m_d)) [1/kg], so the equations multiply instead of divide.
+    pub inverse_masses: [f64; 3],
+    /// z = λL, the root of the frequency equation these coefficients use.
+    pub eigenvalue_times_length: f64,
+}
+
+/// Evaluates [`Coefficients`] along a run, starting each root search from the last root found
+/// (consecutive right-hand-side stages are at nearby lengths). Thread-safe; the result does not
+/// depend on the start beyond the last bit of the root.
+#[derive(Debug, Default)]
+pub struct CoefficientSource {
+    last_root: AtomicU64,
+}
+
+impl CoefficientSource {
+    /// The coefficients at length L [m].
+    #[inline]
+    pub fn at(&self, p: &Params, length_m: f64) -> Result<Coefficients> {
+        let bits = self.last_root.load(Ordering::Relaxed);
+        let guess = (bits != 0).then(|| f64::from_bits(bits));
+        let c = Coefficients::near(p, length_m, guess)?;
+        self.last_root
+            .store(c.eigenvalue_times_length.to_bits(), Ordering::Relaxed);
+        Ok(c)
+    }
 }
 
 impl Coefficients {
     /// The coefficients at length L [m], for mode `p.mode`.
     pub fn at(p: &Params, length_m: f64) -> Result<Self> {
         Ok(Self::from_modal(p, &modal_properties(p, length_m, p.mode)?))
+    }
+
+    /// As [`Coefficients::at`], with the root search started from `guess` = λL.
+    pub fn near(p: &Params, length_m: f64, guess: Option<f64>) -> Result<Self> {
+        let lam = eigenvalue_near(p, length_m, p.mode, guess)?;
+        Ok(Self::from_modal(
+            p,
+            &modal_properties_from_eigenvalue(p, length_m, p.mode, lam),
+        ))
     }
 
     /// The coefficients from already computed modal properties.
@@ -73,6 +110,12 @@ impl Coefficients {
             tmd_damping_n_s_per_m: p.tmd_damping_n_s_per_m,
             tmd_mass_kg: p.tmd_mass_kg,
             suspended_mass_kg: p.suspended_mass_kg(),
+            inverse_masses: [
+                1.0 / m.modal_mass_kg,
+                1.0 / p.tmd_mass_kg,
+                1.0 / p.suspended_mass_kg(),
+            ],
+            eigenvalue_times_length: m.eigenvalue_per_m * m.length_m,
         }
     }
 
@@ -149,12 +192,12 @@ pub fn accelerations(
         + e0 * sway.v0
         + e1 * sway.v0_dot
         + e2 * sway.v0_ddot)
-        / c.modal_mass_kg;
+        * c.inverse_masses[0];
     let z_d_ddot = (-tmd_force
         + c.tmd_stiffness_n_per_m * c.bending_at_car * sway.v0
         + c.tmd_damping_n_s_per_m * c.bending_at_car * sway.v0_dot)
-        / c.tmd_mass_kg;
-    let u_m_ddot = -stretch.axial_n / c.suspended_mass_kg;
+        * c.inverse_masses[1];
+    let u_m_ddot = -stretch.axial_n * c.inverse_masses[2];
     [q_ddot, z_d_ddot, u_m_ddot]
 }
 

@@ -53,6 +53,12 @@ pub fn frequency_function(p: &Params, length_m: f64, lambda_per_m: f64) -> f64 {
 /// The root is bracketed in ((n−1)π/L, nπ/L) and refined by Newton's method safeguarded by
 /// bisection, to round-off. Errors if `n = 0`, `L ≤ 0` or the bracket has no sign change.
 pub fn eigenvalue(p: &Params, length_m: f64, n: usize) -> Result<f64> {
+    eigenvalue_near(p, length_m, n, None)
+}
+
+/// [`eigenvalue`] with Newton started from `guess` = λL (e.g. the root at a nearby length), which
+/// saves most iterations on the hot path; the bracket safeguard and stopping rule are unchanged.
+pub fn eigenvalue_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) -> Result<f64> {
     if n == 0 {
         return Err(CablersError::invalid("mode", 0, "must be ≥ 1"));
     }
@@ -74,7 +80,12 @@ pub fn eigenvalue(p: &Params, length_m: f64, n: usize) -> Result<f64> {
     if g_hi * sign_lo >= 0.0 {
         return Err(CablersError::RootNotBracketed { mode: n, length_m });
     }
-    let mut z = 0.5 * (lo + hi);
+    let mut z = match guess {
+        Some(g) if g > lo && g < hi => g,
+        _ => 0.5 * (lo + hi),
+    };
+    // Once a Newton step is below 1e-8 z, quadratic convergence makes the next one final.
+    let mut final_step = false;
     for _ in 0..200 {
         let (g, dg) = scaled_frequency_function(a, beta, z);
         if g == 0.0 {
@@ -86,16 +97,20 @@ pub fn eigenvalue(p: &Params, length_m: f64, n: usize) -> Result<f64> {
             hi = z;
         }
         let newton = z - g / dg;
-        let next = if newton > lo && newton < hi && dg.is_finite() {
+        // A Newton step may land on a bracket end (it is the last iterate there, not a bisection).
+        let next = if newton >= lo && newton <= hi && dg.is_finite() {
             newton
         } else {
             0.5 * (lo + hi)
         };
         let step = (next - z).abs();
+        let was_newton = next == newton;
         z = next;
-        if step <= 2.0 * f64::EPSILON * z.abs() || hi - lo <= 2.0 * f64::EPSILON * hi {
+        if final_step || step <= 2.0 * f64::EPSILON * z.abs() || hi - lo <= 2.0 * f64::EPSILON * hi
+        {
             break;
         }
+        final_step = was_newton && step < 1e-8 * z.abs();
     }
     Ok(z / length_m)
 }
@@ -184,7 +199,7 @@ pub fn modal_properties_from_eigenvalue(
     let acc = p.acceleration_m_per_s2;
     let z = lam * l;
     let (sz, cz) = z.sin_cos();
-    let (s2z, c2z) = (2.0 * z).sin_cos();
+    let (s2z, c2z) = (2.0 * sz * cz, (cz - sz) * (cz + sz));
     let shape = 0.5 * l - s2z / (4.0 * lam);
     let kappa = lam * lam * (0.5 * l + s2z / (4.0 * lam));
     let gamma = -lam * lam * shape;

@@ -12,7 +12,7 @@
 
 use crate::error::{CablersError, Result};
 use crate::filter;
-use crate::model::{mechanical_rhs, Coefficients, StretchForces, Sway};
+use crate::model::{mechanical_rhs, CoefficientSource, Coefficients, StretchForces, Sway};
 use crate::ode::{self, FailureKind, OdeSystem, Options, Output, Solution};
 use crate::params::Params;
 use nalgebra::{SMatrix, SVector};
@@ -52,12 +52,13 @@ pub mod idx {
 }
 
 /// The stochastic model: validated parameters and the filter constants.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Stochastic {
     params: Params,
     omega0: f64,
     alpha: f64,
     noise: f64,
+    source: CoefficientSource,
 }
 
 /// E[c] and B = E[∂c/∂Y] at one (t, μ, Σ).
@@ -78,6 +79,7 @@ impl Stochastic {
             omega0: p.sway_omega_rad_per_s(),
             alpha,
             noise: filter::noise_amplitude(p, alpha),
+            source: CoefficientSource::default(),
         })
     }
 
@@ -93,7 +95,7 @@ impl Stochastic {
 
     /// The coefficients at time t.
     pub fn coefficients(&self, t_s: f64) -> Result<Coefficients> {
-        Coefficients::at(&self.params, self.params.length_m(t_s))
+        self.source.at(&self.params, self.params.length_m(t_s))
     }
 
     /// The diffusion vector b = [0, …, 0, α√(2πS₀)].
@@ -183,8 +185,7 @@ impl Stochastic {
         }
         let modal_row = 1; // q̈
         let axial_row = 5; // ü_M
-        let inv_m = 1.0 / c.modal_mass_kg;
-        let inv_mtot = 1.0 / c.suspended_mass_kg;
+        let [inv_m, _, inv_mtot] = c.inverse_masses;
         let d_modal_dz = [
             g_mz * s_mz[0] + e_strain * g[0] + g_szz_s[0],
             g_mz * s_mz[1] + e_strain * g[1] + g_szz_s[1],
@@ -215,6 +216,28 @@ impl Stochastic {
         m[idx::V0_DOT] = self.params.sway_amplitude_m * self.omega0;
         m
     }
+}
+
+/// B Σ, using the structure of B: rows 0, 2, 4, 6 are the kinematic rows (ẋ = velocity, a unit
+/// entry one column to the right), row 8 is −α e₈ (the filter pole); only the acceleration rows
+/// 1, 3, 5, 7 are general. Equal to the full product (tested).
+#[inline]
+pub fn jacobian_times(b: &Matrix, cov: &Matrix) -> Matrix {
+    let mut out = Matrix::zeros();
+    for i in [0, 2, 4, 6] {
+        out.set_row(i, &cov.row(i + 1));
+    }
+    for i in [1, 3, 5, 7] {
+        for j in 0..DIM {
+            let mut acc = 0.0;
+            for k in 0..DIM {
+                acc += b[(i, k)] * cov[(k, j)];
+            }
+            out[(i, j)] = acc;
+        }
+    }
+    out.set_row(8, &(cov.row(8) * b[(8, 8)]));
+    out
 }
 
 /// Packs (μ, Σ) into the moment state (upper triangle of Σ, row by row).
@@ -284,7 +307,7 @@ impl OdeSystem for MomentSystem {
         };
         let (mean, cov) = unpack(y);
         let lin = self.model.linearize_with(&c, &mean, &cov);
-        let bs = lin.jacobian * cov;
+        let bs = jacobian_times(&lin.jacobian, &cov);
         dy.fixed_rows_mut::<DIM>(0).copy_from(&lin.expected_drift);
         let mut k = DIM;
         for i in 0..DIM {
@@ -302,7 +325,8 @@ impl OdeSystem for MomentSystem {
 }
 
 /// Checks that Σ is positive semi-definite within its integration tolerance: Σ + diag(τ) must
-/// have a Cholesky factor, with τᵢ = 10·floor + tolerance·Σᵢᵢ (`floor` is the absolute tolerance
+/// have a Cholesky factor, with τᵢ = 10·floor + tolerance·Σᵢᵢ (+ the smallest normal f64, so an
+/// exactly zero Σ passes; `floor` is the absolute tolerance
 /// of the covariances). Near-singular covariances (the state starts deterministic and the noise
 /// enters one component) are PSD only to within the integration error, which this slack admits;
 /// a genuine loss of definiteness is far larger. The error reports the smallest eigenvalue of
@@ -311,7 +335,7 @@ pub fn psd_check(cov: &Matrix, floor: f64, tolerance: f64) -> Result<(), Failure
     if cov.iter().any(|x| !x.is_finite()) {
         return Err(FailureKind::NonFinite);
     }
-    let slack = |i: usize| 10.0 * floor + tolerance * cov[(i, i)].abs();
+    let slack = |i: usize| 10.0 * floor + tolerance * cov[(i, i)].abs() + f64::MIN_POSITIVE;
     let mut shifted = *cov;
     for i in 0..DIM {
         shifted[(i, i)] += slack(i);
@@ -448,6 +472,18 @@ mod tests {
         let lin = model.linearize(10.0, &mean, &Matrix::zeros()).unwrap();
         let c = model.drift(10.0, &mean).unwrap();
         assert!((lin.expected_drift - c).norm() <= 1e-14 * c.norm());
+    }
+
+    #[test]
+    fn structured_product_equals_full_product() {
+        let model = Stochastic::new(&Params::default()).unwrap();
+        for seed in 0..4 {
+            let (mean, cov) = random_gaussian(seed);
+            let lin = model.linearize(20.0, &mean, &cov).unwrap();
+            let full = lin.jacobian * cov;
+            let fast = jacobian_times(&lin.jacobian, &cov);
+            assert!((full - fast).abs().max() <= 1e-15 * full.abs().max());
+        }
     }
 
     #[test]

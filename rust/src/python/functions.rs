@@ -442,17 +442,20 @@ fn solve_moments<'py>(
         opts,
     )?;
     let n = sol.t.len();
-    let unpacked: Vec<_> = sol.y.iter().map(moments::unpack).collect();
+    let mut means: Vec<f64> = Vec::with_capacity(n * DIM);
+    let mut covs: Vec<f64> = Vec::with_capacity(n * DIM * DIM);
+    for y in &sol.y {
+        let (mean, cov) = moments::unpack(y);
+        means.extend(mean.iter());
+        // nalgebra is column-major and Σ is symmetric, so its storage is also row-major.
+        covs.extend(cov.iter());
+    }
+    let means = Array2::from_shape_vec((n, DIM), means).expect("n·9 values");
+    let covs = Array3::from_shape_vec((n, DIM, DIM), covs).expect("n·81 values");
     let d = PyDict::new(py);
     d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
-    d.set_item(
-        "mean",
-        Array2::from_shape_fn((n, DIM), |(k, i)| unpacked[k].0[i]).into_pyarray(py),
-    )?;
-    d.set_item(
-        "cov",
-        Array3::from_shape_fn((n, DIM, DIM), |(k, i, j)| unpacked[k].1[(i, j)]).into_pyarray(py),
-    )?;
+    d.set_item("mean", means.into_pyarray(py))?;
+    d.set_item("cov", covs.into_pyarray(py))?;
     d.set_item("stats", stats_dict(py, &sol.stats)?)?;
     failure_items(&d, &sol.failure)?;
     Ok(d)
