@@ -11,6 +11,7 @@ use crate::modes::{
     eigenvalue_near, modal_properties, modal_properties_from_eigenvalue, ModalProperties,
 };
 use crate::params::Params;
+use crate::real::Real;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Length-dependent coefficients of the single-mode equations at one L (MODEL.md §3–§5).
@@ -50,6 +51,8 @@ pub struct Coefficients {
     pub inverse_masses: [f64; 3],
     /// z = λL, the root of the frequency equation these coefficients use.
     pub eigenvalue_times_length: f64,
+    /// 1/L [1/m].
+    pub inverse_length_per_m: f64,
 }
 
 /// Evaluates [`Coefficients`] along a run, starting each root search from the last root found
@@ -116,26 +119,27 @@ impl Coefficients {
                 1.0 / p.suspended_mass_kg(),
             ],
             eigenvalue_times_length: m.eigenvalue_per_m * m.length_m,
+            inverse_length_per_m: 1.0 / m.length_m,
         }
     }
 
     /// Axial strain ε of eq. 12 (§4; s_qv per formulation, §5.1) [–].
-    #[inline]
-    pub fn strain(&self, q: f64, u_m: f64, v0: f64) -> f64 {
+    #[inline(always)]
+    pub fn strain<T: Real>(&self, q: T, u_m: T, v0: T) -> T {
         let [sqq, sqv, svv] = self.strain;
-        u_m / self.length_m + 0.5 * (sqq * q * q + 2.0 * sqv * q * v0 + svv * v0 * v0)
+        u_m * self.inverse_length_per_m + (q * q * sqq + q * v0 * (2.0 * sqv) + v0 * v0 * svv) * 0.5
     }
 
     /// The generalized coordinate multiplying EA ε in the modal equation: C_rr q − w U(L) v₀.
-    #[inline]
-    pub fn strain_projection(&self, q: f64, v0: f64) -> f64 {
-        self.c_per_m * q - self.w_per_m * self.end_value * v0
+    #[inline(always)]
+    pub fn strain_projection<T: Real>(&self, q: T, v0: T) -> T {
+        q * self.c_per_m - v0 * (self.w_per_m * self.end_value)
     }
 
     /// The stretching forces of a definite state.
-    #[inline]
-    pub fn stretch_forces(&self, q: f64, u_m: f64, v0: f64) -> StretchForces {
-        let axial = self.axial_stiffness_n * self.strain(q, u_m, v0);
+    #[inline(always)]
+    pub fn stretch_forces<T: Real>(&self, q: T, u_m: T, v0: T) -> StretchForces<T> {
+        let axial = self.strain(q, u_m, v0) * self.axial_stiffness_n;
         StretchForces {
             modal_n: axial * self.strain_projection(q, v0),
             axial_n: axial,
@@ -146,26 +150,26 @@ impl Coefficients {
 /// The cable-stretching forces: EA ε (C_rr q − w U(L) v₀) on the mode and EA ε on the car
 /// (their Gaussian expectations in the linearized model) [N].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct StretchForces {
+pub struct StretchForces<T = f64> {
     /// EA ε (C_rr q − w U(L) v₀) [N].
-    pub modal_n: f64,
+    pub modal_n: T,
     /// EA ε [N].
-    pub axial_n: f64,
+    pub axial_n: T,
 }
 
 /// The sway at the top: v₀ [m], v̇₀ [m/s], v̈₀ [m/s²].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Sway {
+pub struct Sway<T = f64> {
     /// v₀ [m].
-    pub v0: f64,
+    pub v0: T,
     /// v̇₀ [m/s].
-    pub v0_dot: f64,
+    pub v0_dot: T,
     /// v̈₀ [m/s²].
-    pub v0_ddot: f64,
+    pub v0_ddot: T,
 }
 
 /// Mechanical state [q, q̇, z_d, ż_d, u_M, u̇_M] (units: –, 1/s, m, m/s, m, m/s).
-pub type Mechanical = [f64; 6];
+pub type Mechanical<T = f64> = [T; 6];
 
 /// The accelerations (q̈ [1/s²], z̈_d [m/s²], ü_M [m/s²]) of MODEL.md §4:
 ///
@@ -174,47 +178,50 @@ pub type Mechanical = [f64; 6];
 /// m_d z̈_d = −F_d + k_d W_L v₀ + c_d W_L v̇₀,   F_d = k_d (z_d − U(L) q) + c_d (ż_d − U(L) q̇)
 /// (M + m_d) ü_M = −EA ε
 /// ```
-#[inline]
-pub fn accelerations(
+#[inline(always)]
+pub fn accelerations<T: Real>(
     c: &Coefficients,
-    x: &Mechanical,
-    sway: Sway,
-    stretch: StretchForces,
-) -> [f64; 3] {
+    x: &Mechanical<T>,
+    sway: Sway<T>,
+    stretch: StretchForces<T>,
+) -> [T; 3] {
     let [q, q_dot, z_d, z_d_dot, _u_m, _u_m_dot] = *x;
     let u_l = c.end_value;
-    let tmd_force = c.tmd_stiffness_n_per_m * (z_d - u_l * q)
-        + c.tmd_damping_n_s_per_m * (z_d_dot - u_l * q_dot);
+    let tmd_force = (z_d - q * u_l) * c.tmd_stiffness_n_per_m
+        + (z_d_dot - q_dot * u_l) * c.tmd_damping_n_s_per_m;
     let [e0, e1, e2] = c.excitation;
-    let q_ddot = (-c.damping_n_s_per_m * q_dot - c.stiffness_n_per_m * q
-        + u_l * tmd_force
+    let q_ddot = (tmd_force * u_l - q_dot * c.damping_n_s_per_m - q * c.stiffness_n_per_m
         + stretch.modal_n
-        + e0 * sway.v0
-        + e1 * sway.v0_dot
-        + e2 * sway.v0_ddot)
+        + sway.v0 * e0
+        + sway.v0_dot * e1
+        + sway.v0_ddot * e2)
         * c.inverse_masses[0];
-    let z_d_ddot = (-tmd_force
-        + c.tmd_stiffness_n_per_m * c.bending_at_car * sway.v0
-        + c.tmd_damping_n_s_per_m * c.bending_at_car * sway.v0_dot)
+    let z_d_ddot = (sway.v0 * (c.tmd_stiffness_n_per_m * c.bending_at_car)
+        + sway.v0_dot * (c.tmd_damping_n_s_per_m * c.bending_at_car)
+        - tmd_force)
         * c.inverse_masses[1];
-    let u_m_ddot = -stretch.axial_n * c.inverse_masses[2];
+    let u_m_ddot = -(stretch.axial_n * c.inverse_masses[2]);
     [q_ddot, z_d_ddot, u_m_ddot]
 }
 
 /// Time derivative of the mechanical state for given sway and stretching forces.
-#[inline]
-pub fn mechanical_rhs(
+#[inline(always)]
+pub fn mechanical_rhs<T: Real>(
     c: &Coefficients,
-    x: &Mechanical,
-    sway: Sway,
-    stretch: StretchForces,
-) -> Mechanical {
+    x: &Mechanical<T>,
+    sway: Sway<T>,
+    stretch: StretchForces<T>,
+) -> Mechanical<T> {
     let [q_ddot, z_d_ddot, u_m_ddot] = accelerations(c, x, sway, stretch);
     [x[1], q_ddot, x[3], z_d_ddot, x[5], u_m_ddot]
 }
 
 /// Mechanical right-hand side with the stretching forces of the state itself (no expectation).
-#[inline]
-pub fn mechanical_rhs_nonlinear(c: &Coefficients, x: &Mechanical, sway: Sway) -> Mechanical {
+#[inline(always)]
+pub fn mechanical_rhs_nonlinear<T: Real>(
+    c: &Coefficients,
+    x: &Mechanical<T>,
+    sway: Sway<T>,
+) -> Mechanical<T> {
     mechanical_rhs(c, x, sway, c.stretch_forces(x[0], x[4], sway.v0))
 }

@@ -12,12 +12,15 @@ use crate::filter::{self, ExactStep};
 use crate::model::{mechanical_rhs_nonlinear, Coefficients, Mechanical, Sway};
 use crate::moments::{Matrix, State};
 use crate::params::Params;
+use crate::real::{Lanes, Real};
 use crate::rng::Xoshiro256pp;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 use rayon::prelude::*;
 
 /// Paths per chunk (fixed, so that results do not depend on the thread count).
 pub const CHUNK_PATHS: usize = 64;
+/// Paths advanced in lockstep (structure of arrays) inside a chunk.
+pub const LANES: usize = 8;
 
 /// Everything shared by all paths of one run.
 pub struct Plan {
@@ -34,6 +37,8 @@ pub struct Plan {
     output_steps: Vec<usize>,
     n_paths: usize,
     seed: u64,
+    /// The CPU has AVX2 and FMA (then the batches run in the AVX2 build).
+    use_avx2: bool,
 }
 
 /// Running statistics of a set of paths at every output time (Chan et al.'s pairwise merge).
@@ -153,6 +158,7 @@ impl Plan {
             output_steps,
             n_paths,
             seed,
+            use_avx2: cpu_has_avx2_fma(),
         })
     }
 
@@ -161,38 +167,69 @@ impl Plan {
         self.n_paths.div_ceil(CHUNK_PATHS)
     }
 
-    #[inline]
-    fn sway(&self, f: &Vector3<f64>) -> Sway {
+    #[inline(always)]
+    fn sway(&self, f: &[Lanes<LANES>; 3]) -> Sway<Lanes<LANES>> {
         let w = self.omega0;
         Sway {
             v0: f[0],
             v0_dot: f[1],
-            v0_ddot: f[2] - 2.0 * self.zeta_f * w * f[1] - w * w * f[0],
+            v0_ddot: f[2] - f[1] * (2.0 * self.zeta_f * w) - f[0] * (w * w),
         }
     }
 
-    /// Simulates one path; writes Y at the output steps into `out` (n_out states).
-    fn simulate_path(&self, path: usize, out: &mut [State]) -> Result<()> {
-        let mut rng = Xoshiro256pp::seed_from(self.seed, path as u64);
+    /// Simulates paths `first .. first + LANES` in lockstep; writes Y at the output steps into
+    /// `out` (path-major: LANES × n_out states).
+    #[inline(always)]
+    fn simulate_batch_generic(&self, first: usize, out: &mut [State]) -> Result<()> {
+        let n_out = self.output_times.len();
+        let mut rngs: [Xoshiro256pp; LANES] =
+            std::array::from_fn(|l| Xoshiro256pp::seed_from(self.seed, (first + l) as u64));
         let h = self.step_s;
         let phi: &Matrix3<f64> = &self.filter_step.transition;
         let lq: &Matrix3<f64> = &self.filter_step.noise_factor;
-        let mut x: Mechanical = [0.0; 6];
+        let zero = Lanes::<LANES>::default();
+        let mut x: Mechanical<Lanes<LANES>> = [zero; 6];
         // §7: the harmonic sway's initial state v₀ = 0, v̇₀ = A₀Ω₀, X = 0.
-        let mut f = Vector3::new(0.0, self.params.sway_amplitude_m * self.omega0, 0.0);
+        let mut f = [
+            zero,
+            Lanes::splat(self.params.sway_amplitude_m * self.omega0),
+            zero,
+        ];
         let mut next_out = 0;
-        let record = |x: &Mechanical, f: &Vector3<f64>| {
-            State::from([x[0], x[1], x[2], x[3], x[4], x[5], f[0], f[1], f[2]])
-        };
-        while next_out < out.len() && self.output_steps[next_out] == 0 {
-            out[next_out] = record(&x, &f);
+        let record =
+            |out: &mut [State], k: usize, x: &Mechanical<Lanes<LANES>>, f: &[Lanes<LANES>; 3]| {
+                for l in 0..LANES {
+                    out[l * n_out + k] = State::from([
+                        x[0].0[l], x[1].0[l], x[2].0[l], x[3].0[l], x[4].0[l], x[5].0[l],
+                        f[0].0[l], f[1].0[l], f[2].0[l],
+                    ]);
+                }
+            };
+        while next_out < n_out && self.output_steps[next_out] == 0 {
+            record(out, next_out, &x, &f);
             next_out += 1;
         }
+        // One exact filter step over h/2: Φ f + L ξ.
+        let filter_step = |f: &[Lanes<LANES>; 3], xi: &[Lanes<LANES>; 3]| -> [Lanes<LANES>; 3] {
+            std::array::from_fn(|i| {
+                f[0] * phi[(i, 0)]
+                    + f[1] * phi[(i, 1)]
+                    + f[2] * phi[(i, 2)]
+                    + xi[0] * lq[(i, 0)]
+                    + xi[1] * lq[(i, 1)]
+                    + xi[2] * lq[(i, 2)]
+            })
+        };
+        let mut xi1 = [zero; 3];
+        let mut xi2 = [zero; 3];
         for n in 0..self.n_steps {
-            let xi1 = Vector3::new(rng.normal(), rng.normal(), rng.normal());
-            let xi2 = Vector3::new(rng.normal(), rng.normal(), rng.normal());
-            let f_half = phi * f + lq * xi1;
-            let f_next = phi * f_half + lq * xi2;
+            for (l, rng) in rngs.iter_mut().enumerate() {
+                for xi in xi1.iter_mut().chain(xi2.iter_mut()) {
+                    xi.0[l] = rng.normal();
+                }
+            }
+            let f_half = filter_step(&f, &xi1);
+            let f_next = filter_step(&f_half, &xi2);
             let (s0, s_half, s1) = (self.sway(&f), self.sway(&f_half), self.sway(&f_next));
             let (c0, c_half, c1) = (
                 &self.coefficients[2 * n],
@@ -204,21 +241,41 @@ impl Plan {
             let k3 = mechanical_rhs_nonlinear(c_half, &axpy(&x, 0.5 * h, &k2), s_half);
             let k4 = mechanical_rhs_nonlinear(c1, &axpy(&x, h, &k3), s1);
             for i in 0..6 {
-                x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+                x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
             }
             f = f_next;
-            if !x.iter().all(|v| v.is_finite()) {
+            if let Some(l) = (0..LANES).find(|&l| !x.iter().all(|v| v.0[l].is_finite())) {
                 return Err(CablersError::PathDiverged {
-                    path,
+                    path: first + l,
                     t_s: (n + 1) as f64 * h,
                 });
             }
-            while next_out < out.len() && self.output_steps[next_out] == n + 1 {
-                out[next_out] = record(&x, &f);
+            while next_out < n_out && self.output_steps[next_out] == n + 1 {
+                record(out, next_out, &x, &f);
                 next_out += 1;
             }
         }
         Ok(())
+    }
+
+    /// [`Plan::simulate_batch_generic`] compiled for AVX2 + FMA (4-wide f64, fused multiply-add).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn simulate_batch_avx2(&self, first: usize, out: &mut [State]) -> Result<()> {
+        self.simulate_batch_generic(first, out)
+    }
+
+    /// Simulates one batch, with the AVX2 + FMA build where the CPU has it (checked at run time;
+    /// the baseline x86-64 build otherwise).
+    fn simulate_batch(&self, first: usize, out: &mut [State]) -> Result<()> {
+        #[cfg(target_arch = "x86_64")]
+        if self.use_avx2 {
+            // SAFETY: `use_avx2` is set only when the CPU reports both AVX2 and FMA
+            // (`is_x86_feature_detected!` in `Plan::new`), the precondition of this call.
+            #[allow(unsafe_code)]
+            return unsafe { self.simulate_batch_avx2(first, out) };
+        }
+        self.simulate_batch_generic(first, out)
     }
 
     /// Statistics of chunk `chunk` (paths chunk·64 .. min(n_paths, (chunk+1)·64)).
@@ -226,9 +283,12 @@ impl Plan {
         let n_out = self.output_times.len();
         let first = chunk * CHUNK_PATHS;
         let last = (first + CHUNK_PATHS).min(self.n_paths);
-        let mut paths = vec![State::zeros(); (last - first) * n_out];
-        for (i, out) in paths.chunks_mut(n_out).enumerate() {
-            self.simulate_path(first + i, out)?;
+        // Whole batches of LANES paths (the spare lanes of the last chunk are simulated and
+        // dropped, so a path's result never depends on its neighbours).
+        let batches = (last - first).div_ceil(LANES);
+        let mut paths = vec![State::zeros(); batches * LANES * n_out];
+        for (b, out) in paths.chunks_mut(LANES * n_out).enumerate() {
+            self.simulate_batch(first + b * LANES, out)?;
         }
         let count = last - first;
         let mut m = Moments::empty(n_out);
@@ -277,9 +337,20 @@ impl Plan {
     }
 }
 
-#[inline]
-fn axpy(x: &Mechanical, a: f64, k: &Mechanical) -> Mechanical {
-    std::array::from_fn(|i| x[i] + a * k[i])
+fn cpu_has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[inline(always)]
+fn axpy<T: Real>(x: &Mechanical<T>, a: f64, k: &Mechanical<T>) -> Mechanical<T> {
+    std::array::from_fn(|i| x[i] + k[i] * a)
 }
 
 /// A whole run in one call (see [`Plan::new`]); `threads = None` uses rayon's global pool.
