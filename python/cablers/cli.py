@@ -1,0 +1,278 @@
+"""The ``cablers`` command (also ``python -m cablers``).
+
+Subcommands:
+
+- ``cablers paper [--out DIR] [--svg] [--quiet] [--mc-paths N]``: reproduce the paper's figures and
+  numbers with the default parameters (see :func:`cablers.paper.run_paper`);
+- ``cablers run CONFIG.toml [--out DIR] [--svg] [--quiet]``: the same for a run file
+  (see :mod:`cablers.config`);
+- ``cablers params``: print the defaults as a commented run file that ``cablers run`` accepts.
+
+Exit status: 0 on success, 2 for a usage or run-file error (one line on stderr, nothing written),
+1 if a solve failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import unicodedata
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+from cablers.config import ConfigError, load, params_toml
+from cablers.errors import IntegrationError
+
+__all__ = ["format_summary", "main"]
+
+_PROG = "cablers"
+
+
+def _positive_paths(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+    if n < 2:
+        raise argparse.ArgumentTypeError(f"must be ≥ 2, got {n}")
+    return n
+
+
+def _parser() -> argparse.ArgumentParser:
+    from cablers import __version__
+
+    parser = argparse.ArgumentParser(
+        prog=_PROG,
+        description="Stochastic dynamics of a moving hoist cable with a tuned mass damper "
+        "(Weber, Kaczmarczyk & Iwankiewicz, Meccanica 2020).",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser(
+        "paper",
+        help="reproduce the paper's Fig. 2-4 and numbers",
+        description="Reproduce Fig. 2-4 of the paper with the default parameters: figures (PNG), "
+        "CSV data, summary.json and report.md in the output directory.",
+    )
+    p.add_argument(
+        "--out",
+        default="cablers-paper",
+        metavar="DIR",
+        help="output directory (default: %(default)s)",
+    )
+    p.add_argument("--svg", action="store_true", help="also write the figures as SVG")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    p.add_argument(
+        "--mc-paths",
+        type=_positive_paths,
+        default=2000,
+        metavar="N",
+        help="Monte Carlo paths (default: %(default)s)",
+    )
+
+    r = sub.add_parser(
+        "run",
+        help="run a TOML run file (see `cablers params`)",
+        description="Run the parameters and computations of a TOML run file; writes the same "
+        "kind of files as `cablers paper`.",
+    )
+    r.add_argument("config", metavar="CONFIG.toml", help="the run file")
+    r.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output directory (default: the run file's name without .toml)",
+    )
+    r.add_argument("--svg", action="store_true", help="also write the figures as SVG")
+    r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+
+    sub.add_parser(
+        "params",
+        help="print the default run file (TOML)",
+        description="Print the default parameters and run options as a commented TOML run file.",
+    )
+    return parser
+
+
+def _error(message: str, stream: TextIO) -> None:
+    print(f"{_PROG}: error: {' '.join(message.split())}", file=stream)
+
+
+def _check_out_dir(out: Path) -> str | None:
+    if out.exists() and not out.is_dir():
+        return f"--out {out}: exists and is not a directory"
+    return None
+
+
+# --------------------------------------------------------------------------------------------
+# the terminal table
+# --------------------------------------------------------------------------------------------
+
+
+def _ljust(text: str, width: int) -> str:
+    """``str.ljust`` by displayed width (combining marks, as in ω̃, take no column)."""
+    shown = sum(not unicodedata.combining(c) for c in text)
+    return text + " " * max(0, width - shown)
+
+
+def _n(x: Any, digits: int = 4) -> str:
+    if x is None:
+        return "-"
+    if x != 0 and (abs(x) < 1e-3 or abs(x) >= 1e5):
+        return f"{x:.{digits - 1}e}"
+    return f"{x:.{digits}g}"
+
+
+def format_summary(s: dict[str, Any], out_dir: str | Path) -> str:
+    """A concise plain-text table of a run's summary (what ``cablers paper`` prints)."""
+    lines: list[str] = []
+    add = lines.append
+    total = s["timings_s"].get("total")
+    add(
+        f"cablers {s['kind']}: {len(s.get('files', []))} files in {out_dir}"
+        + (f" ({total:.1f} s)" if total is not None else "")
+    )
+    if "extremes" in s:
+        add("")
+        add(f"{'deterministic':<14}{'min':>12}{'at t [s]':>10}{'max':>12}{'at t [s]':>10}")
+        for key, e in s["extremes"].items():
+            name = key if e["unit"] == "–" else f"{key} [{e['unit']}]"
+            add(
+                f"  {name:<12}{_n(e['min'], 5):>12}{_n(e['t_min_s']):>10}"
+                f"{_n(e['max'], 5):>12}{_n(e['t_max_s']):>10}"
+            )
+    if "fig3_max_percent" in s:
+        f3 = s["fig3_max_percent"]
+        zs = list(f3["by_zeta"])
+        add("")
+        add(
+            f"{'Fig. 3 max [%]':<16}"
+            + "".join(f"{'ζ_f=' + z:>11}" for z in zs)
+            + f"   (t ≥ {f3['from_t_s']:g} s)"
+        )
+        for key in ("q", "z_d", "u_M"):
+            add(
+                f"  {key:<14}" + "".join(f"{_n(f3['by_zeta'][z][key]['value'], 3):>11}" for z in zs)
+            )
+    if "fig4_max" in s:
+        f4 = s["fig4_max"]
+        zs = list(f4)
+        add("")
+        add(f"{'Fig. 4 max':<16}" + "".join(f"{'ζ_f=' + z:>11}" for z in zs))
+        for key, name in (("q", "Var[q]"), ("z_d", "Var[z_d] m²"), ("v0", "Var[v0] m²")):
+            add(f"  {name:<14}" + "".join(f"{_n(f4[z][key]['value'], 3):>11}" for z in zs))
+    if "monte_carlo" in s:
+        m = s["monte_carlo"]
+        add("")
+        add(
+            f"Monte Carlo (ζ_f = {m['filter_damping_ratio']:g}, {m['n_paths']} paths, "
+            f"variance SE ±{100 * m['variance_relative_standard_error']:.1f} %)"
+        )
+        add(
+            "  max |ΔE|/SE   "
+            + "  ".join(f"{k} {_n(c['max_abs_diff_over_stderr'], 3)}" for k, c in m["mean"].items())
+        )
+        add(
+            "  ΔVar at peak  "
+            + "  ".join(
+                f"{k} {100 * c['relative_difference']:+.1f} %"
+                for k, c in m["variance_at_peak"].items()
+                if c["relative_difference"] is not None
+            )
+        )
+    tun = s.get("tmd_tuning", {})
+    if tun.get("length_m") is not None and "omega_tilde" in tun:
+        add("")
+        ref = "printed" if tun["compared_with"] == "printed" else "params"
+        cur = tun["params"]
+        add(f"TMD tuning at L = {tun['length_m']:g} m   m_d [kg]  k_d [N/m]  c_d [N s/m]")
+        add(
+            f"  {ref:<28}{cur['mass_kg']:>9.2f}{cur['stiffness_n_per_m']:>11.2f}"
+            f"{cur['damping_n_s_per_m']:>13.2f}"
+        )
+        for freq, name in (("omega_tilde", "tuned to ω̃"), ("omega", "tuned to ω")):
+            d = tun[freq]
+            add(
+                f"  {_ljust(name, 28)}{d['mass_kg']:>9.2f}{d['stiffness_n_per_m']:>11.2f}"
+                f"{d['damping_n_s_per_m']:>13.2f}"
+            )
+    rl, rt = s["resonance_lengths_m"], s["resonance_times_s"]
+    add("")
+    add(
+        f"Resonance: ω̃ = Ω₀ at L = {_n(rl['omega_tilde'], 5)} m (t = {_n(rt['omega_tilde'])} s), "
+        f"ω = Ω₀ at L = {_n(rl['omega'], 5)} m"
+    )
+    add(
+        "Run times [s]: "
+        + ", ".join(f"{k} {v:.2f}" for k, v in s["timings_s"].items() if k != "total")
+    )
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# main
+# --------------------------------------------------------------------------------------------
+
+
+def _print_summary(summary: dict[str, Any], out: Path, quiet: bool) -> None:
+    if quiet:
+        return
+    text = format_summary(summary, out)
+    try:
+        print(text)
+    except UnicodeEncodeError:  # a terminal that cannot show ζ, ω̃, ²
+        print(text.encode("ascii", "replace").decode("ascii"))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``cablers`` command with ``argv`` (default ``sys.argv[1:]``); returns the exit
+    status."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage errors (status 2) and --help/--version (status 0)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+
+    if args.command == "params":
+        sys.stdout.write(params_toml())
+        return 0
+
+    from cablers import paper
+
+    try:
+        if args.command == "paper":
+            out = Path(args.out)
+            problem = _check_out_dir(out)
+            if problem:
+                _error(problem, sys.stderr)
+                return 2
+            summary = paper.run_paper(out, svg=args.svg, quiet=args.quiet, mc_paths=args.mc_paths)
+        else:
+            try:
+                cfg = load(args.config)
+            except ConfigError as exc:
+                _error(str(exc), sys.stderr)
+                return 2
+            out = Path(args.out) if args.out is not None else Path(args.config).with_suffix("")
+            if args.out is None and out == Path(args.config):
+                out = Path(f"{args.config}.out")
+            problem = _check_out_dir(out)
+            if problem:
+                _error(problem, sys.stderr)
+                return 2
+            options = dataclasses.replace(cfg.run, svg=cfg.run.svg or args.svg)
+            summary = paper.run(cfg.params, options, out, quiet=args.quiet, source=cfg.path)
+    except IntegrationError as exc:
+        _error(f"the solve failed at t = {exc.time_s} s: {exc}", sys.stderr)
+        return 1
+    except (ValueError, TypeError) as exc:
+        _error(str(exc), sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        _error("interrupted", sys.stderr)
+        return 130
+    _print_summary(summary, out, args.quiet)
+    return 0

@@ -1,0 +1,551 @@
+"""Run files: a TOML file with the model parameters and the choice of computations.
+
+A run file has two optional tables::
+
+    [params]            # fields of cablers.Params; missing fields keep their defaults
+    car_mass_kg = 6768.0
+
+    [run]               # what to compute (see RunOptions)
+    moments = true
+    filter_damping_ratios = [0.05, 0.01, 0.005, 0.001]
+
+:func:`load` / :func:`loads` read and validate a file. Every problem (malformed TOML, an unknown
+table or key, a wrong type, an out-of-range value) raises :class:`ConfigError`, whose one-line
+message names the file, the line and the key. :func:`params_toml` writes a commented file that
+:func:`loads` accepts, so ``cablers params > p.toml && cablers run p.toml`` reproduces the defaults.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cablers.api import DEFAULT_MOMENT_ATOL, DEFAULT_MOMENT_RTOL, filter_alpha
+from cablers.params import Params
+
+__all__ = [
+    "PAPER_FILTER_DAMPING_RATIOS",
+    "PAPER_RUN",
+    "PARAM_DOCS",
+    "RUN_DOCS",
+    "ConfigError",
+    "RunConfig",
+    "RunOptions",
+    "load",
+    "loads",
+    "params_toml",
+]
+
+#: The filter damping ratios of the paper's Fig. 2–4.
+PAPER_FILTER_DAMPING_RATIOS: tuple[float, ...] = (0.05, 0.01, 0.005, 0.001)
+
+
+class ConfigError(ValueError):
+    """A run file could not be used. ``str(err)`` is one line: ``file:line: message``.
+
+    Attributes
+    ----------
+    path : the file name (``"<string>"`` for text).
+    line : 1-based line number, or ``None`` if the problem has no line (e.g. unreadable file).
+    key : the offending key as ``table.key`` (``None`` if none).
+    """
+
+    def __init__(self, message: str, *, path: str, line: int | None, key: str | None) -> None:
+        message = " ".join(message.split())  # always one line
+        where = f"{path}:{line}" if line is not None else path
+        super().__init__(f"{where}: {message}")
+        self.path = path
+        self.line = line
+        self.key = key
+        self.message = message
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunOptions:
+    """What ``cablers run`` computes (the ``[run]`` table). Every field is optional in the file.
+
+    Attributes
+    ----------
+    deterministic : solve the deterministic response to the harmonic sway (Fig. 2).
+    moments : solve the moment equations of the equivalent linearization (Fig. 3, Fig. 4).
+    monte_carlo : run a Monte Carlo simulation of the nonlinear SDE and compare it with the
+        moment solution for the same ζ_f.
+    filter_damping_ratios : the ζ_f of the moment solutions; ``None``: ``params.filter_damping_ratio``.
+    output_step_s : output time step [s] of the deterministic and moment solutions.
+    rtol, atol : tolerances of the deterministic solve.
+    moment_rtol, moment_atol : tolerances of the moment solve.
+    mc_paths, mc_seed : Monte Carlo sample size and seed.
+    mc_step_s : RK4 step of the Monte Carlo [s]; mc_output_step_s: its output step [s] (a multiple).
+    mc_filter_damping_ratio : ζ_f of the Monte Carlo; ``None``: ``params.filter_damping_ratio``.
+    mc_threads : worker threads; ``None``: all cores.
+    tmd_tuning_length_m : length [m] at which the classic TMD tuning is computed and compared with
+        the TMD of ``params``; ``None``: the length where ω̃ = Ω₀ (if there is one).
+    tmd_mass_ratio : μ of the tuning.
+    modal_lengths_m : lengths [m] of the modal table; ``None``: L₀ and the tuning length.
+    svg : also write the figures as SVG.
+    """
+
+    deterministic: bool = True
+    moments: bool = True
+    monte_carlo: bool = False
+    filter_damping_ratios: tuple[float, ...] | None = None
+    output_step_s: float = 0.05
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    moment_rtol: float = DEFAULT_MOMENT_RTOL
+    moment_atol: float = DEFAULT_MOMENT_ATOL
+    mc_paths: int = 2000
+    mc_seed: int = 20200101
+    mc_step_s: float = 5e-3
+    mc_output_step_s: float = 0.5
+    mc_filter_damping_ratio: float | None = None
+    mc_threads: int | None = None
+    tmd_tuning_length_m: float | None = None
+    tmd_mass_ratio: float = 0.05
+    modal_lengths_m: tuple[float, ...] | None = None
+    svg: bool = False
+
+    def zetas(self, params: Params) -> tuple[float, ...]:
+        """The ζ_f of the moment solutions."""
+        if self.filter_damping_ratios is None:
+            return (params.filter_damping_ratio,)
+        return self.filter_damping_ratios
+
+    def mc_zeta(self, params: Params) -> float:
+        """The ζ_f of the Monte Carlo run."""
+        if self.mc_filter_damping_ratio is None:
+            return params.filter_damping_ratio
+        return self.mc_filter_damping_ratio
+
+
+#: The run of ``cablers paper`` (with the default ``Params()``): the four ζ_f of the paper, a
+#: Monte Carlo check at ζ_f = 0.001 and the TMD tuning at the paper's L = 161 m.
+PAPER_RUN = RunOptions(
+    monte_carlo=True,
+    filter_damping_ratios=PAPER_FILTER_DAMPING_RATIOS,
+    mc_filter_damping_ratio=0.001,
+    tmd_tuning_length_m=161.0,
+    modal_lengths_m=(58.66, 161.0),
+)
+
+
+@dataclass(frozen=True, slots=True)
+class RunConfig:
+    """A loaded run file: the parameters, the options and where they came from."""
+
+    params: Params
+    run: RunOptions
+    path: str = "<string>"
+
+
+#: One comment line per field of :class:`cablers.Params`: symbol, unit and meaning.
+PARAM_DOCS: dict[str, str] = {
+    "rope_count": "n_r [-]: number of ropes acting together (m = n_r m1, EA = n_r EA1); int >= 1",
+    "rope_mass_per_length_kg_per_m": "m1 [kg/m]: mass per unit length of one rope; > 0",
+    "rope_axial_stiffness_n": "EA1 [N]: axial stiffness of one rope; >= 0 (0: linear limit)",
+    "car_mass_kg": "M [kg]: mass of the car (main mass) at the lower end; > 0",
+    "speed_m_per_s": "V [m/s]: transport speed, > 0 downwards (L grows), < 0 upwards",
+    "acceleration_m_per_s2": "a [m/s^2]: transport acceleration, L = L0 + V t + a t^2/2; < g",
+    "gravity_m_per_s2": "g [m/s^2]: gravitational acceleration",
+    "building_height_m": "Z0 [m]: height of the host structure; 0 < L(t) < Z0 for the run",
+    "initial_length_m": "L0 [m]: cable length at t = 0",
+    "guide_stiffness_n_per_m": "k [N/m]: lateral guide spring at the car; >= 0",
+    "sway_frequency_hz": "f0 [Hz]: frequency of the building sway, Omega0 = 2 pi f0; > 0",
+    "sway_amplitude_m": "A0 [m]: amplitude of the sway at the top of the building; >= 0",
+    "cable_damping_ratio": "zeta_r [-]: structural damping ratio of the cable mode; >= 0",
+    "tmd_mass_kg": "m_d [kg]: mass of the tuned mass damper; > 0",
+    "tmd_stiffness_n_per_m": "k_d [N/m]: stiffness of the TMD; >= 0 (k_d = c_d = 0: no TMD)",
+    "tmd_damping_n_s_per_m": "c_d [N s/m]: damping of the TMD; >= 0",
+    "mode": "r [-]: the (first) mode kept; int >= 1",
+    "mode_count": "N [-]: number of modes kept, r .. r+N-1; int >= 1 (1: the paper's model)",
+    "duration_s": "t_end [s]: end of the run",
+    "filter_damping_ratio": "zeta_f [-]: damping ratio of the sway filter (eq. 13); >= 0",
+    "noise_intensity_m2_per_s3": "S0 [m^2/s^3]: white-noise intensity of the filter (eq. 13)",
+    "formulation": '"paper" (printed equations, reproduce the figures) or "consistent" (§5)',
+}
+
+#: One comment line per field of :class:`RunOptions`.
+RUN_DOCS: dict[str, str] = {
+    "deterministic": "solve the deterministic response to the harmonic sway (Fig. 2)",
+    "moments": "solve the equivalent-linearization moment equations (Fig. 3 and Fig. 4)",
+    "monte_carlo": "Monte Carlo of the nonlinear SDE, compared with the moment solution",
+    "filter_damping_ratios": "zeta_f [-] of the moment solutions (default [params ζ_f])",
+    "output_step_s": "output time step [s] of the deterministic and moment solutions",
+    "rtol": "relative tolerance of the deterministic solve",
+    "atol": "absolute tolerance of the deterministic solve",
+    "moment_rtol": "relative tolerance of the moment solve",
+    "moment_atol": "absolute tolerance of the moment solve",
+    "mc_paths": "number of Monte Carlo paths (>= 2)",
+    "mc_seed": "seed of the Monte Carlo random streams (>= 0)",
+    "mc_step_s": "RK4 step of the Monte Carlo [s]",
+    "mc_output_step_s": "output step of the Monte Carlo [s], a multiple of mc_step_s",
+    "mc_filter_damping_ratio": "zeta_f [-] of the Monte Carlo (default: params ζ_f)",
+    "mc_threads": "Monte Carlo worker threads (default: all cores)",
+    "tmd_tuning_length_m": "length L [m] of the classic TMD tuning (default: where ω̃ = Ω0)",
+    "tmd_mass_ratio": "mass ratio mu = m_d U(L)^2 / m_r of the TMD tuning",
+    "modal_lengths_m": "lengths L [m] of the modal table (default: L0 and the tuning length)",
+    "svg": "also write the figures as SVG",
+}
+
+_BOOL_RUN = ("deterministic", "moments", "monte_carlo", "svg")
+
+
+# --------------------------------------------------------------------------------------------
+# line numbers
+# --------------------------------------------------------------------------------------------
+
+_HEADER = re.compile(r"^\s*\[\s*([^\[\]]+?)\s*\]\s*(#.*)?$")
+_KEY = re.compile(
+    r"^\s*((?:[A-Za-z0-9_\-]+|\"[^\"]*\"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_\-]+|\"[^\"]*\"|'[^']*'))*)\s*="
+)
+
+
+def _split_key(text: str) -> list[str]:
+    parts = re.findall(r"\"[^\"]*\"|'[^']*'|[A-Za-z0-9_\-]+", text)
+    return [p[1:-1] if p[:1] in "\"'" else p for p in parts]
+
+
+def _line_index(text: str) -> dict[tuple[str, ...], int]:
+    """Line number of each table header and key, keyed by its dotted path (first occurrence).
+
+    A light scan, good enough for error messages: it does not follow multi-line strings.
+    """
+    index: dict[tuple[str, ...], int] = {}
+    table: tuple[str, ...] = ()
+    for n, line in enumerate(text.splitlines(), start=1):
+        if line.lstrip().startswith("[["):
+            continue
+        m = _HEADER.match(line)
+        if m:
+            table = tuple(_split_key(m.group(1)))
+            index.setdefault(table, n)
+            continue
+        m = _KEY.match(line)
+        if m:
+            index.setdefault((*table, *_split_key(m.group(1))), n)
+    return index
+
+
+# --------------------------------------------------------------------------------------------
+# loading
+# --------------------------------------------------------------------------------------------
+
+
+class _Ctx:
+    def __init__(self, text: str, path: str) -> None:
+        self.path = path
+        self.lines = _line_index(text)
+
+    def line(self, *key: str) -> int | None:
+        """The line of ``key`` (a dotted path), else of its table, else ``None``."""
+        path = tuple(k for k in key if k)
+        for k in (path, path[:1]):
+            if k and k in self.lines:
+                return self.lines[k]
+        return None
+
+    def error(self, table: str, key: str | None, message: str) -> ConfigError:
+        line = self.line(table, key or "")
+        name = ".".join(k for k in (table, key) if k)
+        return ConfigError(message, path=self.path, line=line, key=name or None)
+
+
+def _describe(value: Any) -> str:
+    kind = {
+        bool: "boolean",
+        int: "integer",
+        float: "float",
+        str: "string",
+        list: "array",
+        dict: "table",
+    }.get(type(value), type(value).__name__)
+    shown = repr(value) if not isinstance(value, dict) else "{…}"
+    if len(shown) > 40:
+        shown = shown[:37] + "..."
+    return f"{kind} {shown}"
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_real(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _unknown(ctx: _Ctx, table: str, key: str, known: list[str]) -> ConfigError:
+    hint = difflib.get_close_matches(key, known, n=1)
+    where = f"in [{table}]" if table else "at the top level"
+    return ctx.error(
+        table,
+        key,
+        f"unknown key `{key}` {where}" + (f" (did you mean `{hint[0]}`?)" if hint else ""),
+    )
+
+
+def _load_params(ctx: _Ctx, table: dict[str, Any]) -> Params:
+    fields = {f.name: str(f.type) for f in dataclasses.fields(Params)}
+    kwargs: dict[str, Any] = {}
+    for key, value in table.items():
+        if key not in fields:
+            raise _unknown(ctx, "params", key, list(fields))
+        kind = fields[key]
+        if kind == "int" and not _is_int(value):
+            raise ctx.error("params", key, f"`{key}` must be an integer, got {_describe(value)}")
+        if kind == "float" and not _is_real(value):
+            raise ctx.error("params", key, f"`{key}` must be a number, got {_describe(value)}")
+        if kind not in ("int", "float") and not isinstance(value, str):
+            raise ctx.error("params", key, f"`{key}` must be a string, got {_describe(value)}")
+        kwargs[key] = float(value) if kind == "float" else value
+    try:
+        return Params(**kwargs)
+    except (ValueError, TypeError) as exc:
+        msg = str(exc)
+        m = re.search(r"`(\w+)`", msg) or re.search(r"Params\.(\w+)", msg)
+        bad: str | None = m.group(1) if m and m.group(1) in fields else None
+        if bad is not None and bad not in table:
+            # a rule between fields (e.g. L(t) < Z0): point at a related field of the file
+            related = [k for k in table if k in fields and re.search(rf"\b{k}\b", msg)]
+            msg += f" (`{bad}` has its default value" + (
+                f"; see `{related[0]}`)" if related else ")"
+            )
+            bad = related[0] if related else bad
+        raise ctx.error("params", bad, msg) from None
+
+
+def _real_option(
+    ctx: _Ctx,
+    key: str,
+    value: Any,
+    *,
+    lo: float | None = None,
+    lo_open: bool = True,
+    hi: float | None = None,
+    hi_open: bool = True,
+    entry: bool = False,
+) -> float:
+    if not _is_real(value):
+        raise ctx.error("run", key, f"`{key}` must be a number, got {_describe(value)}")
+    x = float(value)
+    bad = not math.isfinite(x)
+    if lo is not None:
+        bad |= x <= lo if lo_open else x < lo
+    if hi is not None:
+        bad |= x >= hi if hi_open else x > hi
+    if bad:
+        rule = []
+        if lo is not None:
+            rule.append(f"{'>' if lo_open else '≥'} {lo:g}")
+        if hi is not None:
+            rule.append(f"{'<' if hi_open else '≤'} {hi:g}")
+        raise ctx.error(
+            "run",
+            key,
+            (f"invalid entry {value!r} of `{key}`" if entry else f"invalid `{key}` = {value!r}")
+            + ": must be finite"
+            + (f" and {' and '.join(rule)}" if rule else ""),
+        )
+    return x
+
+
+def _int_option(ctx: _Ctx, key: str, value: Any, *, lo: int) -> int:
+    if not _is_int(value):
+        raise ctx.error("run", key, f"`{key}` must be an integer, got {_describe(value)}")
+    if value < lo:
+        raise ctx.error("run", key, f"invalid `{key}` = {value}: must be ≥ {lo}")
+    return int(value)
+
+
+def _list_option(ctx: _Ctx, key: str, value: Any, check: Any) -> tuple[float, ...]:
+    if not isinstance(value, list) or not value:
+        raise ctx.error(
+            "run", key, f"`{key}` must be a non-empty array of numbers, got {_describe(value)}"
+        )
+    out = []
+    for item in value:
+        if not _is_real(item):
+            raise ctx.error(
+                "run", key, f"`{key}` must be an array of numbers, has {_describe(item)}"
+            )
+        out.append(check(float(item)))
+    return tuple(out)
+
+
+def _load_run(ctx: _Ctx, table: dict[str, Any], params: Params) -> RunOptions:
+    known = [f.name for f in dataclasses.fields(RunOptions)]
+    opts: dict[str, Any] = {}
+    z0, t_end = params.building_height_m, params.duration_s
+    for key, value in table.items():
+        if key not in known:
+            raise _unknown(ctx, "run", key, known)
+        if key in _BOOL_RUN:
+            if not isinstance(value, bool):
+                raise ctx.error(
+                    "run", key, f"`{key}` must be true or false, got {_describe(value)}"
+                )
+            opts[key] = value
+        elif key in ("rtol", "moment_rtol"):
+            opts[key] = _real_option(ctx, key, value, lo=0.0, hi=1.0)
+        elif key in ("atol", "moment_atol"):
+            opts[key] = _real_option(ctx, key, value, lo=0.0)
+        elif key in ("output_step_s", "mc_step_s", "mc_output_step_s"):
+            opts[key] = _real_option(ctx, key, value, lo=0.0, hi=t_end, hi_open=False)
+        elif key == "mc_paths":
+            opts[key] = _int_option(ctx, key, value, lo=2)
+        elif key == "mc_seed":
+            opts[key] = _int_option(ctx, key, value, lo=0)
+        elif key == "mc_threads":
+            opts[key] = _int_option(ctx, key, value, lo=1)
+        elif key == "mc_filter_damping_ratio":
+            opts[key] = _real_option(ctx, key, value, lo=0.0, lo_open=False)
+        elif key == "tmd_tuning_length_m":
+            opts[key] = _real_option(ctx, key, value, lo=0.0, hi=z0)
+        elif key == "tmd_mass_ratio":
+            opts[key] = _real_option(ctx, key, value, lo=0.0)
+        elif key == "filter_damping_ratios":
+            vals = _list_option(
+                ctx,
+                key,
+                value,
+                lambda x: _real_option(
+                    ctx, "filter_damping_ratios", x, lo=0.0, lo_open=False, entry=True
+                ),
+            )
+            if len(set(vals)) != len(vals):
+                raise ctx.error("run", key, f"invalid `{key}` = {value!r}: values must differ")
+            opts[key] = vals
+        elif key == "modal_lengths_m":
+            opts[key] = _list_option(
+                ctx,
+                key,
+                value,
+                lambda x: _real_option(ctx, "modal_lengths_m", x, lo=0.0, hi=z0, entry=True),
+            )
+        else:  # pragma: no cover - every field is handled above
+            raise AssertionError(key)
+    run = RunOptions(**opts)
+    # cross-checks
+    ratio = run.mc_output_step_s / run.mc_step_s
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        raise ctx.error(
+            "run",
+            "mc_output_step_s" if "mc_output_step_s" in table else "mc_step_s",
+            f"invalid `mc_output_step_s` = {run.mc_output_step_s:g}: must be a multiple of "
+            f"`mc_step_s` = {run.mc_step_s:g}",
+        )
+    stochastic: list[tuple[str, float]] = []
+    if run.moments:
+        stochastic += [("filter_damping_ratios", z) for z in run.zetas(params)]
+    if run.monte_carlo:
+        stochastic.append(("mc_filter_damping_ratio", run.mc_zeta(params)))
+    for key, z in stochastic:
+        try:
+            filter_alpha(params.replace(filter_damping_ratio=z))
+        except ValueError as exc:
+            if key in table:
+                raise ctx.error("run", key, f"ζ_f = {z:g}: {exc}") from None
+            raise ctx.error("params", "noise_intensity_m2_per_s3", f"ζ_f = {z:g}: {exc}") from None
+    return run
+
+
+def loads(text: str, path: str = "<string>") -> RunConfig:
+    """Parse and validate the text of a run file (see the module docstring).
+
+    Raises
+    ------
+    ConfigError : with a one-line message ``path:line: ...`` naming the key.
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc)
+        m = re.search(r"\(at line (\d+), column \d+\)", msg)
+        line = int(m.group(1)) if m else None
+        if m:
+            msg = msg[: m.start()].rstrip()
+        elif "end of document" in msg:
+            line = text.count("\n") + 1
+            msg = msg.replace("(at end of document)", "").rstrip()
+        raise ConfigError(f"malformed TOML: {msg}", path=path, line=line, key=None) from None
+    ctx = _Ctx(text, path)
+    for key, value in data.items():
+        if key in ("params", "run"):
+            if not isinstance(value, dict):
+                raise ctx.error(
+                    key, None, f"`{key}` must be a table [{key}], got {_describe(value)}"
+                )
+        elif isinstance(value, dict):
+            raise ctx.error(key, None, f"unknown table [{key}] (expected [params] or [run])")
+        else:
+            raise _unknown(ctx, "", key, ["params", "run"])
+    params = _load_params(ctx, data.get("params", {}))
+    run = _load_run(ctx, data.get("run", {}), params)
+    return RunConfig(params=params, run=run, path=path)
+
+
+def load(path: str | Path) -> RunConfig:
+    """Read and validate a run file. Raises :class:`ConfigError` (also for unreadable files)."""
+    name = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ConfigError(
+            f"cannot read the run file: {reason}", path=name, line=None, key=None
+        ) from None
+    return loads(text, name)
+
+
+# --------------------------------------------------------------------------------------------
+# writing
+# --------------------------------------------------------------------------------------------
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, tuple | list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} as TOML")
+
+
+def params_toml(params: Params | None = None, run: RunOptions | None = None) -> str:
+    """A commented TOML run file with every field of ``params`` (default ``Params()``) and the
+    run options ``run`` (default: those of ``cablers paper``). :func:`loads` accepts it and gives
+    back the same ``params`` and ``run``. Options that are ``None`` are written as comments."""
+    params = Params() if params is None else params
+    run = PAPER_RUN if run is None else run
+    out = [
+        "# cablers run file (TOML), SI units. Run it with: cablers run THIS_FILE --out DIR",
+        "# [params]: the model parameters (cablers.Params); a missing key keeps its default.",
+        "# [run]: what to compute; a missing key keeps its default.",
+        "",
+        "[params]",
+    ]
+    for f in dataclasses.fields(Params):
+        out.append(f"# {PARAM_DOCS[f.name]}")
+        out.append(f"{f.name} = {_toml_value(getattr(params, f.name))}")
+    out += ["", "[run]"]
+    for f in dataclasses.fields(RunOptions):
+        out.append(f"# {RUN_DOCS[f.name]}")
+        value = getattr(run, f.name)
+        if value is None:
+            out.append(f"# {f.name} = ...")
+        else:
+            out.append(f"{f.name} = {_toml_value(value)}")
+    return "\n".join(out) + "\n"
