@@ -135,6 +135,23 @@ def format_summary(s: dict[str, Any], out_dir: str | Path) -> str:
         f"cablers {s['kind']}: {len(s.get('files', []))} files in {out_dir}"
         + (f" ({total:.1f} s)" if total is not None else "")
     )
+    if s.get("modal_table"):
+        add("")
+        rows = s["modal_table"]
+        add(
+            f"{'modal data':<16}"
+            + "".join(f"{'L = ' + _n(r['length_m']) + ' m':>15}" for r in rows)
+        )
+        for key, label in (
+            ("lambda_per_m", "λ [1/m]"),
+            ("omega_rad_per_s", "ω [rad/s]"),
+            ("omega_tilde_rad_per_s", "ω̃ [rad/s]"),
+            ("modal_mass_kg", "m_r [kg]"),
+            ("modal_stiffness_n_per_m", "k_r [N/m]"),
+            ("K_rr_n_per_m", "K_rr [N/m]"),
+            ("U_L", "U(L)"),
+        ):
+            add(f"  {label:<14}" + "".join(f"{_n(r[key], 7):>15}" for r in rows))
     if "extremes" in s:
         add("")
         add(f"{'deterministic':<14}{'min':>12}{'at t [s]':>10}{'max':>12}{'at t [s]':>10}")
