@@ -11,6 +11,8 @@ __all__ = [
     "DEFAULT_MOMENT_ATOL",
     "DEFAULT_MOMENT_RTOL",
     "MC_CHUNK_PATHS",
+    "MC_MAX_OUTPUTS",
+    "MC_MAX_STEPS",
     "PARAMS_FIELDS",
     "PSD_TOLERANCE",
     "STATE_LABELS",
@@ -41,6 +43,8 @@ DEFAULT_MOMENT_RTOL: float
 DEFAULT_MOMENT_ATOL: float
 PSD_TOLERANCE: float
 MC_CHUNK_PATHS: int
+MC_MAX_STEPS: int
+MC_MAX_OUTPUTS: int
 
 def validate_params(params_: Any, stochastic: bool) -> None: ...
 def eigenvalue(params_: Any, length_m: float, n: int) -> float: ...

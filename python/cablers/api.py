@@ -53,9 +53,12 @@ def _int(name: str, value: Any, minimum: int) -> int:
 
 def _float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
     try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nesting
         raise TypeError(f"{name} must be an array of real numbers: {exc}") from None
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
+    arr = raw.astype(np.float64, copy=False)
     if arr.ndim != ndim:
         raise ValueError(f"invalid `{name}` with shape {arr.shape}: must be {ndim}-dimensional")
     if not np.all(np.isfinite(arr)):
@@ -346,6 +349,12 @@ def monte_carlo(
     -------
     MonteCarloResult with ``mean``, ``cov`` (divisor n − 1), ``mean_stderr`` (n, 9), ``std``,
     ``n_paths``.
+
+    Raises
+    ------
+    ValueError : invalid parameters or arguments.
+    IntegrationError : a path became non-finite (the step is too large for the dynamics);
+        ``.partial`` holds the statistics of the paths completed before it (or ``None``).
     """
     _check_params(params)
     n = _int("n_paths", n_paths, 2)
@@ -355,9 +364,15 @@ def monte_carlo(
     h = _real("step_s", step_s)
     if not (math.isfinite(h) and 0.0 < h <= params.duration_s):
         raise ValueError(f"invalid `step_s` = {h}: must be finite and in (0, duration_s]")
+    n_steps = params.duration_s / h
+    if n_steps > _core.MC_MAX_STEPS:
+        raise ValueError(
+            f"invalid `step_s` = {h}: gives {n_steps:.3g} steps over duration_s; at most "
+            f"{_core.MC_MAX_STEPS} are allowed"
+        )
     if t_eval_s is None:
-        stride = max(1, round(0.1 / h))
-        count = math.floor(params.duration_s / (stride * h) + 1e-9)
+        stride = max(1, round(min(0.1 / h, n_steps)))
+        count = math.floor(n_steps / stride + 1e-9)
         times = np.arange(count + 1, dtype=np.float64) * (stride * h)
     else:
         checked = _times(params, t_eval_s)
@@ -366,13 +381,18 @@ def monte_carlo(
     raw = _core.monte_carlo(
         params, n, s, times, h, None if threads is None else _int("threads", threads, 1)
     )
-    cov = raw["cov"]
-    std = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
-    return MonteCarloResult(
-        t_s=raw["t_s"],
-        mean=raw["mean"],
-        cov=cov,
-        mean_stderr=raw["mean_stderr"],
-        std=std,
-        n_paths=int(raw["n_paths"]),
-    )
+    result = None
+    if raw["n_paths"] > 0:
+        cov = raw["cov"]
+        std = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
+        result = MonteCarloResult(
+            t_s=raw["t_s"],
+            mean=raw["mean"],
+            cov=cov,
+            mean_stderr=raw["mean_stderr"],
+            std=std,
+            n_paths=int(raw["n_paths"]),
+        )
+    _raise_on_failure(raw, result)
+    assert result is not None
+    return result

@@ -16,7 +16,10 @@ pub enum CablersError {
     },
     /// The frequency equation has no sign change in the expected bracket (should never happen
     /// for valid parameters; reported rather than hidden).
-    #[error("frequency equation: no root of mode {mode} in its bracket at L = {length_m} m")]
+    #[error(
+        "frequency equation: no root of mode {mode} in its bracket at L = {length_m} m \
+         (the parameters make the cable degenerate)"
+    )]
     RootNotBracketed {
         /// Mode number n ≥ 1.
         mode: usize,

@@ -19,6 +19,10 @@ use rayon::prelude::*;
 
 /// Paths per chunk (fixed, so that results do not depend on the thread count).
 pub const CHUNK_PATHS: usize = 64;
+/// Largest number of RK4 steps of one run (the shared coefficient table has 2·n + 1 entries).
+pub const MAX_STEPS: usize = 10_000_000;
+/// Largest number of output times of one run (each chunk keeps 90 numbers per output time).
+pub const MAX_OUTPUTS: usize = 200_000;
 /// Paths advanced in lockstep (structure of arrays) inside a chunk.
 pub const LANES: usize = 8;
 
@@ -59,6 +63,28 @@ impl Moments {
             mean: vec![State::zeros(); n_out],
             m2: vec![Matrix::zeros(); n_out],
         }
+    }
+
+    /// Merges a batch of paths `ys` at output `k` into the `count` paths already there (the
+    /// caller adds `ys.len()` to `count` once the batch has been merged at every output).
+    fn add_batch(&mut self, k: usize, ys: &[State]) {
+        let nb = ys.len() as f64;
+        let mean_b = ys.iter().sum::<State>() / nb;
+        let mut m2_b = Matrix::zeros();
+        for y in ys {
+            let d = y - mean_b;
+            m2_b += d * d.transpose();
+        }
+        if self.count == 0 {
+            self.mean[k] = mean_b;
+            self.m2[k] = m2_b;
+            return;
+        }
+        let na = self.count as f64;
+        let n = na + nb;
+        let delta = mean_b - self.mean[k];
+        self.mean[k] += delta * (nb / n);
+        self.m2[k] += m2_b + delta * delta.transpose() * (na * nb / n);
     }
 
     /// Merges `other` into `self` (order matters for round-off; callers merge in chunk order).
@@ -111,8 +137,12 @@ impl Plan {
                 format!("must be finite and in (0, duration_s = {}]", p.duration_s),
             ));
         }
-        if t_eval.is_empty() {
-            return Err(CablersError::invalid("t_eval_s", "[]", "must not be empty"));
+        if t_eval.is_empty() || t_eval.len() > MAX_OUTPUTS {
+            return Err(CablersError::invalid(
+                "t_eval_s",
+                format!("{} times", t_eval.len()),
+                format!("must hold between 1 and {MAX_OUTPUTS} times"),
+            ));
         }
         let mut output_steps = Vec::with_capacity(t_eval.len());
         for (i, &t) in t_eval.iter().enumerate() {
@@ -141,6 +171,13 @@ impl Plan {
             output_steps.push(k as usize);
         }
         let n_steps = *output_steps.last().unwrap_or(&0);
+        if n_steps > MAX_STEPS {
+            return Err(CablersError::invalid(
+                "step_s",
+                step_s,
+                format!("gives {n_steps} steps; at most {MAX_STEPS} are allowed (memory)"),
+            ));
+        }
         let coefficients = (0..=2 * n_steps)
             .into_par_iter()
             .map(|k| Coefficients::at(p, p.length_m(0.5 * step_s * k as f64)))
@@ -177,10 +214,15 @@ impl Plan {
         }
     }
 
-    /// Simulates paths `first .. first + LANES` in lockstep; writes Y at the output steps into
-    /// `out` (path-major: LANES × n_out states).
+    /// Simulates paths `first .. first + LANES` in lockstep and merges the first `valid` of them
+    /// into `stats` at every output time (the other lanes only pad the batch).
     #[inline(always)]
-    fn simulate_batch_generic(&self, first: usize, out: &mut [State]) -> Result<()> {
+    fn simulate_batch_generic(
+        &self,
+        first: usize,
+        valid: usize,
+        stats: &mut Moments,
+    ) -> Result<()> {
         let n_out = self.output_times.len();
         let mut rngs: [Xoshiro256pp; LANES] =
             std::array::from_fn(|l| Xoshiro256pp::seed_from(self.seed, (first + l) as u64));
@@ -197,16 +239,17 @@ impl Plan {
         ];
         let mut next_out = 0;
         let record =
-            |out: &mut [State], k: usize, x: &Mechanical<Lanes<LANES>>, f: &[Lanes<LANES>; 3]| {
-                for l in 0..LANES {
-                    out[l * n_out + k] = State::from([
+            |stats: &mut Moments, k: usize, x: &Mechanical<Lanes<LANES>>, f: &[Lanes<LANES>; 3]| {
+                let ys: [State; LANES] = std::array::from_fn(|l| {
+                    State::from([
                         x[0].0[l], x[1].0[l], x[2].0[l], x[3].0[l], x[4].0[l], x[5].0[l],
                         f[0].0[l], f[1].0[l], f[2].0[l],
-                    ]);
-                }
+                    ])
+                });
+                stats.add_batch(k, &ys[..valid]);
             };
         while next_out < n_out && self.output_steps[next_out] == 0 {
-            record(out, next_out, &x, &f);
+            record(stats, next_out, &x, &f);
             next_out += 1;
         }
         // One exact filter step over h/2: Φ f + L ξ.
@@ -251,7 +294,7 @@ impl Plan {
                 });
             }
             while next_out < n_out && self.output_steps[next_out] == n + 1 {
-                record(out, next_out, &x, &f);
+                record(stats, next_out, &x, &f);
                 next_out += 1;
             }
         }
@@ -261,49 +304,38 @@ impl Plan {
     /// [`Plan::simulate_batch_generic`] compiled for AVX2 + FMA (4-wide f64, fused multiply-add).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn simulate_batch_avx2(&self, first: usize, out: &mut [State]) -> Result<()> {
-        self.simulate_batch_generic(first, out)
+    fn simulate_batch_avx2(&self, first: usize, valid: usize, stats: &mut Moments) -> Result<()> {
+        self.simulate_batch_generic(first, valid, stats)
     }
 
     /// Simulates one batch, with the AVX2 + FMA build where the CPU has it (checked at run time;
     /// the baseline x86-64 build otherwise).
-    fn simulate_batch(&self, first: usize, out: &mut [State]) -> Result<()> {
+    fn simulate_batch(&self, first: usize, valid: usize, stats: &mut Moments) -> Result<()> {
         #[cfg(target_arch = "x86_64")]
         if self.use_avx2 {
             // SAFETY: `use_avx2` is set only when the CPU reports both AVX2 and FMA
             // (`is_x86_feature_detected!` in `Plan::new`), the precondition of this call.
             #[allow(unsafe_code)]
-            return unsafe { self.simulate_batch_avx2(first, out) };
+            return unsafe { self.simulate_batch_avx2(first, valid, stats) };
         }
-        self.simulate_batch_generic(first, out)
+        self.simulate_batch_generic(first, valid, stats)
     }
 
     /// Statistics of chunk `chunk` (paths chunk·64 .. min(n_paths, (chunk+1)·64)).
     pub fn run_chunk(&self, chunk: usize) -> Result<Moments> {
-        let n_out = self.output_times.len();
         let first = chunk * CHUNK_PATHS;
         let last = (first + CHUNK_PATHS).min(self.n_paths);
-        // Whole batches of LANES paths (the spare lanes of the last chunk are simulated and
-        // dropped, so a path's result never depends on its neighbours).
-        let batches = (last - first).div_ceil(LANES);
-        let mut paths = vec![State::zeros(); batches * LANES * n_out];
-        for (b, out) in paths.chunks_mut(LANES * n_out).enumerate() {
-            self.simulate_batch(first + b * LANES, out)?;
+        let mut stats = Moments::empty(self.output_times.len());
+        // Whole batches of LANES paths; the spare lanes of the last batch are simulated and
+        // dropped, so a path's result never depends on its neighbours.
+        let mut start = first;
+        while start < last {
+            let valid = (last - start).min(LANES);
+            self.simulate_batch(start, valid, &mut stats)?;
+            stats.count += valid;
+            start += valid;
         }
-        let count = last - first;
-        let mut m = Moments::empty(n_out);
-        m.count = count;
-        for k in 0..n_out {
-            let mean = (0..count).map(|i| paths[i * n_out + k]).sum::<State>() / count as f64;
-            let mut m2 = Matrix::zeros();
-            for i in 0..count {
-                let d = paths[i * n_out + k] - mean;
-                m2 += d * d.transpose();
-            }
-            m.mean[k] = mean;
-            m.m2[k] = m2;
-        }
-        Ok(m)
+        Ok(stats)
     }
 
     /// Runs chunks `range` in parallel and merges them in chunk order.

@@ -216,7 +216,97 @@ impl Params {
                 ),
             ));
         }
-        self.validate_length_history()
+        self.validate_length_history()?;
+        self.validate_derived()
+    }
+
+    /// The derived quantities the mode shapes need must be finite and non-degenerate: T_Md > 0,
+    /// m, EA finite, and the frequency equation's coefficients kL/T and M/(mL) finite over the run.
+    fn validate_derived(&self) -> Result<()> {
+        let tension = self.bottom_tension_n();
+        if !(tension.is_finite() && tension > 0.0 && tension >= f64::MIN_POSITIVE * 1e10) {
+            return Err(CablersError::invalid(
+                "gravity_m_per_s2",
+                self.gravity_m_per_s2,
+                format!(
+                    "gives a tension at the car (M + m_d)(g − a) = {tension:e} N, which must be \
+                     finite and positive (check car_mass_kg, tmd_mass_kg, acceleration_m_per_s2)"
+                ),
+            ));
+        }
+        let m = self.mass_per_length_kg_per_m();
+        let ea = self.axial_stiffness_n();
+        for (name, value, derived) in [
+            (
+                "rope_mass_per_length_kg_per_m",
+                self.rope_mass_per_length_kg_per_m,
+                m,
+            ),
+            ("rope_axial_stiffness_n", self.rope_axial_stiffness_n, ea),
+        ] {
+            if !derived.is_finite() {
+                return Err(CablersError::invalid(
+                    name,
+                    value,
+                    "times rope_count overflows",
+                ));
+            }
+        }
+        // The frequency equation's coefficients over the run (L lies in (0, Z₀)).
+        let a = self.guide_stiffness_n_per_m * self.building_height_m / tension;
+        let min_length = self.initial_length_m.min(self.length_m(self.duration_s));
+        let beta = self.car_mass_kg / (m * min_length);
+        let omega2 = tension / m;
+        if !(a.is_finite()
+            && beta.is_finite()
+            && beta < 1e200
+            && omega2.is_finite()
+            && omega2 > 0.0)
+        {
+            return Err(CablersError::invalid(
+                "rope_mass_per_length_kg_per_m",
+                self.rope_mass_per_length_kg_per_m,
+                format!(
+                    "with the other parameters makes the frequency equation degenerate \
+                     (kZ₀/T = {a:e}, M/(mL) = {beta:e}, T/m = {omega2:e} must be finite and > 0)"
+                ),
+            ));
+        }
+        // The mode must exist and be stable (k_r + K_rr > 0) along the run; L is monotone
+        // between its extremes, so the ends and the turning point of L(t) cover it.
+        let mut lengths = vec![self.initial_length_m, self.length_m(self.duration_s)];
+        if self.acceleration_m_per_s2 != 0.0 {
+            let t_turn = -self.speed_m_per_s / self.acceleration_m_per_s2;
+            if t_turn > 0.0 && t_turn < self.duration_s {
+                lengths.push(self.length_m(t_turn));
+            }
+        }
+        for l in lengths {
+            let m = crate::modes::modal_properties(self, l, self.mode).map_err(|e| {
+                CablersError::invalid("parameters", format!("L = {l} m"), e.to_string())
+            })?;
+            let stiffness = m.modal_stiffness_n_per_m + m.geometric_stiffness_n_per_m;
+            let values = [
+                m.modal_mass_kg,
+                stiffness,
+                m.omega_tilde_rad_per_s,
+                m.b0,
+                m.b1,
+                m.b2,
+            ];
+            if !(values.iter().all(|v| v.is_finite()) && stiffness > 0.0 && m.modal_mass_kg > 0.0) {
+                return Err(CablersError::invalid(
+                    "parameters",
+                    format!("L = {l} m"),
+                    format!(
+                        "mode {} must have a finite, positive modal mass and stiffness \
+                         (m_r = {:e} kg, k_r + K_rr = {stiffness:e} N/m)",
+                        self.mode, m.modal_mass_kg
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// 0 < L(t) < Z₀ for all t in [0, t_end]; the error names the first time it leaves.

@@ -103,7 +103,9 @@ impl PyParams {
 /// Core errors become `ValueError` (bad input) or `RuntimeError`.
 pub fn to_pyerr(err: CablersError) -> PyErr {
     match err {
-        CablersError::InvalidParameter { .. } => PyValueError::new_err(err.to_string()),
+        CablersError::InvalidParameter { .. } | CablersError::RootNotBracketed { .. } => {
+            PyValueError::new_err(err.to_string())
+        }
         _ => PyRuntimeError::new_err(err.to_string()),
     }
 }

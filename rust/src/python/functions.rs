@@ -25,6 +25,19 @@ type VectorAndMatrix<'py> = (
 const STEPS_PER_SIGNAL_CHECK: usize = 500;
 
 /// Runs `f` with the GIL released; a panic becomes a `RuntimeError`, never an abort.
+fn detached_raw<T: Send>(
+    py: Python<'_>,
+    f: impl Send + FnOnce() -> Result<T, CablersError>,
+) -> PyResult<Result<T, CablersError>> {
+    py.detach(|| catch_unwind(AssertUnwindSafe(f)))
+        .map_err(|_| {
+            PyRuntimeError::new_err(
+                "internal error in the cablers core (a Rust panic); please report it",
+            )
+        })
+}
+
+/// Runs `f` with the GIL released; a panic becomes a `RuntimeError`, never an abort.
 fn detached<T: Send>(
     py: Python<'_>,
     f: impl Send + FnOnce() -> Result<T, CablersError>,
@@ -501,20 +514,42 @@ fn monte_carlo<'py>(
         .max(threads.unwrap_or(1))
         .max(1);
     let mut total: Option<mc::Moments> = None;
+    let mut failure: Option<(String, f64)> = None;
     let mut start = 0;
     while start < plan.n_chunks() {
         let end = (start + batch).min(plan.n_chunks());
-        let part = detached(py, || in_pool(&|| plan.run_chunks(start..end)))?;
-        match &mut total {
-            Some(t) => t.merge(&part),
-            None => total = Some(part),
+        match detached_raw(py, || in_pool(&|| plan.run_chunks(start..end)))? {
+            Ok(part) => match &mut total {
+                Some(t) => t.merge(&part),
+                None => total = Some(part),
+            },
+            Err(err @ CablersError::PathDiverged { t_s, .. }) => {
+                failure = Some((err.to_string(), t_s));
+                break;
+            }
+            Err(err) => return Err(to_pyerr(err)),
         }
         start = end;
         py.check_signals()?;
     }
-    let result = plan.finish(total.expect("at least one chunk: n_paths ≥ 2"));
-    let n = result.t.len();
     let d = PyDict::new(py);
+    match &failure {
+        Some((message, t_s)) => {
+            d.set_item("failure", message)?;
+            d.set_item("failure_time_s", t_s)?;
+        }
+        None => {
+            d.set_item("failure", py_none(py))?;
+            d.set_item("failure_time_s", py_none(py))?;
+        }
+    }
+    // The paths finished before a divergence are the partial result (none if n < 2).
+    let Some(total) = total.filter(|t| t.count >= 2) else {
+        d.set_item("n_paths", 0)?;
+        return Ok(d);
+    };
+    let result = plan.finish(total);
+    let n = result.t.len();
     d.set_item("t_s", Array1::from(result.t.clone()).into_pyarray(py))?;
     d.set_item(
         "mean",

@@ -18,5 +18,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_MOMENT_ATOL", crate::moments::DEFAULT_ATOL)?;
     m.add("PSD_TOLERANCE", crate::moments::PSD_TOLERANCE)?;
     m.add("MC_CHUNK_PATHS", crate::monte_carlo::CHUNK_PATHS)?;
+    m.add("MC_MAX_STEPS", crate::monte_carlo::MAX_STEPS)?;
+    m.add("MC_MAX_OUTPUTS", crate::monte_carlo::MAX_OUTPUTS)?;
     Ok(())
 }
