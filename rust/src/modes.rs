@@ -471,3 +471,46 @@ mod tests {
         assert!((t.stiffness_n_per_m - 149.65).abs() < 0.01);
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(2000)
+        ))]
+
+        /// Over wide parameter ranges the root is always bracketed, found without panicking, and
+        /// satisfies the frequency equation to round-off.
+        #[test]
+        fn root_always_bracketed_and_exact(
+            length in 0.5f64..2000.0,
+            guide in 0.0f64..1e6,
+            car in 1.0f64..1e5,
+            rope_mass in 0.05f64..100.0,
+            ropes in 1usize..20,
+            tmd in 1e-3f64..1e4,
+            n in 1usize..12,
+            guess in proptest::option::of(0.0f64..40.0),
+        ) {
+            let p = Params {
+                guide_stiffness_n_per_m: guide,
+                car_mass_kg: car,
+                rope_mass_per_length_kg_per_m: rope_mass,
+                rope_count: ropes,
+                tmd_mass_kg: tmd,
+                ..Params::default()
+            };
+            let lam = eigenvalue_near(&p, length, n, guess).unwrap();
+            let z = lam * length;
+            prop_assert!(z > (n - 1) as f64 * PI && z < n as f64 * PI);
+            let t = p.bottom_tension_n();
+            let scale = guide + car / p.mass_per_length_kg_per_m() * t * lam * lam + t * lam;
+            prop_assert!(frequency_function(&p, length, lam).abs() <= 1e-11 * scale);
+            let cold = eigenvalue(&p, length, n).unwrap();
+            prop_assert!((cold - lam).abs() <= 8.0 * f64::EPSILON * lam);
+        }
+    }
+}

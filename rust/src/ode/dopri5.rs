@@ -612,3 +612,61 @@ mod tests {
         assert!(f.t < 1.0 + 1e-6 && f.t > 0.99, "{f:?}");
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use crate::ode::{integrate, Atol, Options, Output};
+    use nalgebra::{SMatrix, SVector};
+    use proptest::prelude::*;
+
+    /// y′ = A y for a 3 × 3 A.
+    struct Linear(SMatrix<f64, 3, 3>);
+    impl OdeSystem for Linear {
+        type State = SVector<f64, 3>;
+        fn rhs(&self, _t: f64, y: &Self::State, dy: &mut Self::State) {
+            *dy = self.0 * y;
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(500)
+        ))]
+
+        /// Step control always terminates (success or a reported failure, never a panic or a
+        /// hang) and, when it succeeds on a stable system, meets its tolerance loosely.
+        #[test]
+        fn step_control_terminates(
+            entries in proptest::array::uniform9(-50.0f64..50.0),
+            y0 in proptest::array::uniform3(-10.0f64..10.0),
+            log_rtol in -12.0f64..-2.0,
+            log_atol in -14.0f64..-2.0,
+            t_end in 0.0f64..20.0,
+        ) {
+            let a = SMatrix::<f64, 3, 3>::from_row_slice(&entries);
+            let opts = Options {
+                rtol: 10f64.powf(log_rtol),
+                atol: Atol::Scalar(10f64.powf(log_atol)),
+                max_steps: 20_000,
+                ..Options::default()
+            };
+            let y0 = SVector::<f64, 3>::from(y0);
+            let sol = integrate(&Linear(a), 0.0, y0, t_end, Output::Steps, &opts).unwrap();
+            prop_assert!(sol.stats.n_accepted + sol.stats.n_rejected <= 20_000);
+            prop_assert_eq!(sol.t.len(), sol.stats.n_accepted + 1);
+            prop_assert!(sol.t.windows(2).all(|w| w[1] > w[0]));
+            if sol.failure.is_none() {
+                prop_assert_eq!(*sol.t.last().unwrap(), t_end);
+                let exact = (a * t_end).exp() * y0;
+                let stable = a.complex_eigenvalues().iter().all(|l| l.re < 0.0);
+                let size = exact.norm() + y0.norm();
+                if stable && size.is_finite() {
+                    let err = (sol.y.last().unwrap() - exact).norm();
+                    prop_assert!(err <= 1e4 * (opts.rtol * size + 10f64.powf(log_atol)) + 1e-12 * size,
+                        "err {} size {}", err, size);
+                }
+            }
+        }
+    }
+}
