@@ -268,3 +268,29 @@ def test_partial_solution_of_moments_is_a_moment_solution() -> None:
     assert isinstance(partial, cablers.MomentSolution)
     assert partial.cov.shape == (len(partial.t_s), 9, 9)
     assert partial.t_s[-1] == pytest.approx(info.value.time_s)
+
+
+def test_batch_solvers_match_single_solves() -> None:
+    configs = [cablers.Params(filter_damping_ratio=z, duration_s=30.0) for z in (0.05, 0.01, 0.001)]
+    t = np.linspace(0, 30, 61)
+    for threads in (1, 2, None):
+        moments = cablers.solve_moments_batch(configs, t_eval_s=t, threads=threads)
+        dets = cablers.solve_deterministic_batch(configs, t_eval_s=t, threads=threads)
+        for p, m, d in zip(configs, moments, dets, strict=True):
+            np.testing.assert_array_equal(m.cov, cablers.solve_moments(p, t_eval_s=t).cov)
+            np.testing.assert_array_equal(d.state, cablers.solve_deterministic(p, t_eval_s=t).state)
+    assert cablers.solve_moments_batch([]) == []
+
+
+def test_batch_errors() -> None:
+    with pytest.raises(TypeError, match="params_list"):
+        cablers.solve_moments_batch(cablers.Params())  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match=r"params_list\[1\]"):
+        cablers.solve_moments_batch([cablers.Params(), 3])  # type: ignore[list-item]
+    with pytest.raises(ValueError, match="t_eval_s"):
+        cablers.solve_deterministic_batch([cablers.Params(duration_s=10.0)], t_eval_s=[20.0])
+    with pytest.raises(cablers.IntegrationError, match="configuration 1") as info:
+        cablers.solve_moments_batch(
+            [cablers.Params(duration_s=5.0), cablers.Params(duration_s=80.0)], max_steps=3000
+        )
+    assert len(info.value.partial) == 2

@@ -21,7 +21,9 @@ from cablers.api import (
     monte_carlo,
     resonance_length,
     solve_deterministic,
+    solve_deterministic_batch,
     solve_moments,
+    solve_moments_batch,
     stationary_v0_variance,
     tune_tmd,
 )
@@ -64,7 +66,9 @@ __all__ = [
     "monte_carlo",
     "resonance_length",
     "solve_deterministic",
+    "solve_deterministic_batch",
     "solve_moments",
+    "solve_moments_batch",
     "stationary_v0_variance",
     "tune_tmd",
 ]

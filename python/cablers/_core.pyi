@@ -30,7 +30,9 @@ __all__ = [
     "monte_carlo",
     "resonance_length",
     "solve_deterministic",
+    "solve_deterministic_batch",
     "solve_moments",
+    "solve_moments_batch",
     "stationary_v0_variance",
     "tune_tmd",
     "validate_params",
@@ -90,3 +92,23 @@ def monte_carlo(
     step_s: float,
     threads: int | None,
 ) -> dict[str, Any]: ...
+def solve_deterministic_batch(
+    params_list: list[Any],
+    t_eval_s: _F | None,
+    rtol: float,
+    atol: float | _F,
+    max_steps: int,
+    first_step: float | None,
+    max_step: float,
+    threads: int | None,
+) -> list[dict[str, Any]]: ...
+def solve_moments_batch(
+    params_list: list[Any],
+    t_eval_s: _F | None,
+    rtol: float,
+    atol: float | _F,
+    max_steps: int,
+    first_step: float | None,
+    max_step: float,
+    threads: int | None,
+) -> list[dict[str, Any]]: ...

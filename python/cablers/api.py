@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -193,15 +194,121 @@ def solve_deterministic(
         None if first_step is None else _real("first_step", first_step),
         _real("max_step", max_step),
     )
-    sol = DeterministicSolution(
+    sol = _deterministic(raw)
+    _raise_on_failure(raw, sol)
+    return sol
+
+
+def _deterministic(raw: dict[str, Any]) -> DeterministicSolution:
+    return DeterministicSolution(
         t_s=raw["t_s"],
         state=raw["state"],
         v0=raw["v0"],
         length_m=raw["length_m"],
         stats=_stats(raw["stats"]),
     )
-    _raise_on_failure(raw, sol)
-    return sol
+
+
+def _moments(raw: dict[str, Any]) -> MomentSolution:
+    cov = raw["cov"]
+    std = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
+    return MomentSolution(
+        t_s=raw["t_s"], mean=raw["mean"], cov=cov, std=std, stats=_stats(raw["stats"])
+    )
+
+
+def _params_list(params_list: Any) -> list[Params]:
+    if isinstance(params_list, Params) or not hasattr(params_list, "__iter__"):
+        raise TypeError("params_list must be a sequence of cablers.Params")
+    items = list(params_list)
+    for i, p in enumerate(items):
+        if not isinstance(p, Params):
+            raise TypeError(f"params_list[{i}] must be a cablers.Params, got {type(p).__name__}")
+    return items
+
+
+def _raise_on_batch_failure(raws: list[dict[str, Any]], results: list[Any]) -> None:
+    for i, raw in enumerate(raws):
+        if raw["failure"] is not None:
+            raise IntegrationError(
+                f"configuration {i}: {raw['failure']}",
+                partial=results,
+                time_s=raw["failure_time_s"],
+            )
+
+
+def solve_deterministic_batch(
+    params_list: Sequence[Params],
+    t_eval_s: ArrayLike | None = None,
+    rtol: float = 1e-8,
+    atol: float | ArrayLike = 1e-10,
+    *,
+    max_steps: int = 1_000_000,
+    first_step: float | None = None,
+    max_step: float = math.inf,
+    threads: int | None = None,
+) -> list[DeterministicSolution]:
+    """:func:`solve_deterministic` for many configurations, solved in parallel in Rust.
+
+    ``threads`` workers (default: all cores) share the configurations; the GIL is released and
+    Ctrl-C is checked between blocks. Returns the solutions in the order of ``params_list``.
+    Raises ``IntegrationError`` naming the first failed configuration; its ``partial`` is the
+    list of all solutions (the failed ones up to their failure).
+    """
+    items = _params_list(params_list)
+    t_eval = None
+    if t_eval_s is not None:
+        t_eval = _float_array("t_eval_s", t_eval_s, 1)
+        for p in items:
+            _times(p, t_eval)
+    raws = _core.solve_deterministic_batch(
+        items,
+        t_eval,
+        _real("rtol", rtol),
+        _atol(atol),
+        _int("max_steps", max_steps, 1),
+        None if first_step is None else _real("first_step", first_step),
+        _real("max_step", max_step),
+        None if threads is None else _int("threads", threads, 1),
+    )
+    results = [_deterministic(raw) for raw in raws]
+    _raise_on_batch_failure(raws, results)
+    return results
+
+
+def solve_moments_batch(
+    params_list: Sequence[Params],
+    t_eval_s: ArrayLike | None = None,
+    rtol: float = DEFAULT_MOMENT_RTOL,
+    atol: float | ArrayLike | None = None,
+    *,
+    max_steps: int = 1_000_000,
+    first_step: float | None = None,
+    max_step: float = math.inf,
+    threads: int | None = None,
+) -> list[MomentSolution]:
+    """:func:`solve_moments` for many configurations (each from MODEL.md §7's initial state),
+    solved in parallel in Rust; see :func:`solve_deterministic_batch` for threads and errors.
+    """
+    items = _params_list(params_list)
+    t_eval = None
+    if t_eval_s is not None:
+        t_eval = _float_array("t_eval_s", t_eval_s, 1)
+        for p in items:
+            _times(p, t_eval)
+    raws = _core.solve_moments_batch(
+        items,
+        t_eval,
+        _real("rtol", rtol),
+        DEFAULT_MOMENT_ATOL if atol is None else _atol(atol),
+        _int("max_steps", max_steps, 1),
+        None if first_step is None else _real("first_step", first_step),
+        _real("max_step", max_step),
+        None if threads is None else _int("threads", threads, 1),
+    )
+    results = [_moments(raw) for raw in raws]
+    _raise_on_batch_failure(raws, results)
+    return results
 
 
 def deterministic_rhs(params: Params, t_s: float, y: ArrayLike) -> FloatArray:
@@ -310,11 +417,7 @@ def solve_moments(
         None if first_step is None else _real("first_step", first_step),
         _real("max_step", max_step),
     )
-    cov = raw["cov"]
-    std = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
-    sol = MomentSolution(
-        t_s=raw["t_s"], mean=raw["mean"], cov=cov, std=std, stats=_stats(raw["stats"])
-    )
+    sol = _moments(raw)
     _raise_on_failure(raw, sol)
     return sol
 

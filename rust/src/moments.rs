@@ -284,6 +284,11 @@ pub struct MomentSystem {
 pub const PSD_TOLERANCE: f64 = 1e-6;
 
 impl MomentSystem {
+    /// The model.
+    pub fn model(&self) -> &Stochastic {
+        &self.model
+    }
+
     /// The moment ODE for the model; `variance_floor` is the absolute tolerance of the variances.
     pub fn new(model: Stochastic, variance_floor: f64) -> Self {
         let b = model.diffusion();

@@ -276,6 +276,14 @@ fn solve_deterministic<'py>(
         output(t_eval_s),
         opts,
     )?;
+    deterministic_dict(py, &p, &sol)
+}
+
+fn deterministic_dict<'py>(
+    py: Python<'py>,
+    p: &crate::Params,
+    sol: &Solution<deterministic::State>,
+) -> PyResult<Bound<'py, PyDict>> {
     let n = sol.t.len();
     let d = PyDict::new(py);
     let state = Array2::from_shape_fn((n, deterministic::DIM), |(k, i)| sol.y[k][i]);
@@ -284,7 +292,7 @@ fn solve_deterministic<'py>(
     let sway: Array1<f64> = sol
         .t
         .iter()
-        .map(|&t| deterministic::harmonic_sway(&p, t).v0)
+        .map(|&t| deterministic::harmonic_sway(p, t).v0)
         .collect();
     d.set_item("v0", sway.into_pyarray(py))?;
     let lengths: Array1<f64> = sol.t.iter().map(|&t| p.length_m(t)).collect();
@@ -428,22 +436,7 @@ fn solve_moments<'py>(
     };
     moments::check_initial(&mean0, &cov0).map_err(to_pyerr)?;
     let opts = options(rtol, atol, max_steps, first_step, max_step);
-    let floor = match &opts.atol {
-        crate::ode::Atol::Scalar(a) => *a,
-        crate::ode::Atol::PerComponent(v) => {
-            if v.len() != moments::MOMENT_DIM {
-                return Err(to_pyerr(CablersError::invalid(
-                    "atol",
-                    format!("array of length {}", v.len()),
-                    format!(
-                        "must be a scalar or have {} entries (9 means, 45 covariances)",
-                        moments::MOMENT_DIM
-                    ),
-                )));
-            }
-            v[DIM..].iter().copied().fold(0.0, f64::max)
-        }
-    };
+    let floor = variance_floor(&opts).map_err(to_pyerr)?;
     let t_end = model.params().duration_s;
     let system = moments::MomentSystem::new(model, floor);
     let sol = integrate_interruptible(
@@ -454,6 +447,33 @@ fn solve_moments<'py>(
         output(t_eval_s),
         opts,
     )?;
+    moment_dict(py, &sol)
+}
+
+/// The absolute tolerance of the covariances (the PSD check's floor), checking the atol shape.
+fn variance_floor(opts: &Options) -> Result<f64, CablersError> {
+    match &opts.atol {
+        crate::ode::Atol::Scalar(a) => Ok(*a),
+        crate::ode::Atol::PerComponent(v) => {
+            if v.len() != moments::MOMENT_DIM {
+                return Err(CablersError::invalid(
+                    "atol",
+                    format!("array of length {}", v.len()),
+                    format!(
+                        "must be a scalar or have {} entries (9 means, 45 covariances)",
+                        moments::MOMENT_DIM
+                    ),
+                ));
+            }
+            Ok(v[DIM..].iter().copied().fold(0.0, f64::max))
+        }
+    }
+}
+
+fn moment_dict<'py>(
+    py: Python<'py>,
+    sol: &Solution<moments::MomentState>,
+) -> PyResult<Bound<'py, PyDict>> {
     let n = sol.t.len();
     let mut means: Vec<f64> = Vec::with_capacity(n * DIM);
     let mut covs: Vec<f64> = Vec::with_capacity(n * DIM * DIM);
@@ -474,6 +494,132 @@ fn solve_moments<'py>(
     Ok(d)
 }
 
+/// A rayon pool of `threads` workers (`None`: the global pool).
+fn pool(threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
+    match threads {
+        Some(0) => Err(to_pyerr(CablersError::invalid(
+            "threads",
+            0,
+            "must be ≥ 1 or None",
+        ))),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map(Some)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string())),
+        None => Ok(None),
+    }
+}
+
+/// Runs `job(i)` for i in 0..n in parallel with the GIL released, in blocks (checking for
+/// Ctrl-C between blocks); results in index order.
+fn run_batch<T: Send>(
+    py: Python<'_>,
+    threads: Option<usize>,
+    n: usize,
+    job: impl Fn(usize) -> Result<T, CablersError> + Sync,
+) -> PyResult<Vec<T>> {
+    use rayon::prelude::*;
+    let pool = pool(threads)?;
+    let workers = pool
+        .as_ref()
+        .map_or_else(rayon::current_num_threads, |p| p.current_num_threads());
+    let block = 2 * workers.max(1);
+    let mut out = Vec::with_capacity(n);
+    let mut start = 0;
+    while start < n {
+        let end = (start + block).min(n);
+        let run = || {
+            (start..end)
+                .into_par_iter()
+                .map(&job)
+                .collect::<Result<Vec<T>, _>>()
+        };
+        let part = detached(py, || match &pool {
+            Some(pool) => pool.install(run),
+            None => run(),
+        })?;
+        out.extend(part);
+        start = end;
+        py.check_signals()?;
+    }
+    Ok(out)
+}
+
+/// Deterministic solves of many configurations in parallel; a list of dicts.
+#[pyfunction]
+#[pyo3(signature = (params_list, t_eval_s, rtol, atol, max_steps, first_step, max_step, threads))]
+#[allow(clippy::too_many_arguments)]
+fn solve_deterministic_batch<'py>(
+    py: Python<'py>,
+    params_list: Vec<PyParams>,
+    t_eval_s: Option<PyReadonlyArray1<'py, f64>>,
+    rtol: f64,
+    atol: PyAtol<'py>,
+    max_steps: usize,
+    first_step: Option<f64>,
+    max_step: f64,
+    threads: Option<usize>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let ps = params_list
+        .into_iter()
+        .map(params)
+        .collect::<PyResult<Vec<_>>>()?;
+    let systems = ps
+        .iter()
+        .map(deterministic::Deterministic::new)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(to_pyerr)?;
+    let opts = options(rtol, atol, max_steps, first_step, max_step);
+    let out = output(t_eval_s);
+    let sols = run_batch(py, threads, systems.len(), |i| {
+        crate::ode::integrate(
+            &systems[i],
+            0.0,
+            deterministic::State::zeros(),
+            ps[i].duration_s,
+            out.clone(),
+            &opts,
+        )
+    })?;
+    sols.iter()
+        .zip(&ps)
+        .map(|(sol, p)| deterministic_dict(py, p, sol))
+        .collect()
+}
+
+/// Moment solves of many configurations in parallel (§7 initial state); a list of dicts.
+#[pyfunction]
+#[pyo3(signature = (params_list, t_eval_s, rtol, atol, max_steps, first_step, max_step, threads))]
+#[allow(clippy::too_many_arguments)]
+fn solve_moments_batch<'py>(
+    py: Python<'py>,
+    params_list: Vec<PyParams>,
+    t_eval_s: Option<PyReadonlyArray1<'py, f64>>,
+    rtol: f64,
+    atol: PyAtol<'py>,
+    max_steps: usize,
+    first_step: Option<f64>,
+    max_step: f64,
+    threads: Option<usize>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let opts = options(rtol, atol, max_steps, first_step, max_step);
+    let floor = variance_floor(&opts).map_err(to_pyerr)?;
+    let systems = params_list
+        .into_iter()
+        .map(|p| Ok(moments::MomentSystem::new(stochastic(p)?, floor)))
+        .collect::<PyResult<Vec<_>>>()?;
+    let out = output(t_eval_s);
+    let sols = run_batch(py, threads, systems.len(), |i| {
+        let system = &systems[i];
+        let mean0 = system.model().initial_mean();
+        let y0 = moments::pack(&mean0, &moments::Matrix::zeros());
+        let t_end = system.model().params().duration_s;
+        crate::ode::integrate(system, 0.0, y0, t_end, out.clone(), &opts)
+    })?;
+    sols.iter().map(|sol| moment_dict(py, sol)).collect()
+}
+
 /// Monte Carlo of the nonlinear SDE; a dict with t_s, mean, cov, mean_stderr, n_paths.
 #[pyfunction]
 #[pyo3(signature = (params_, n_paths, seed, t_eval_s, step_s, threads))]
@@ -488,22 +634,7 @@ fn monte_carlo<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
     let t_eval = vec1(&t_eval_s);
-    let pool = match threads {
-        Some(0) => {
-            return Err(to_pyerr(CablersError::invalid(
-                "threads",
-                0,
-                "must be ≥ 1 or None",
-            )))
-        }
-        Some(n) => Some(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
-        ),
-        None => None,
-    };
+    let pool = pool(threads)?;
     let in_pool = |f: &(dyn Fn() -> Result<mc::Moments, CablersError> + Sync)| match &pool {
         Some(pool) => pool.install(f),
         None => f(),
@@ -585,5 +716,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(coefficients, m)?)?;
     m.add_function(wrap_pyfunction!(solve_moments, m)?)?;
     m.add_function(wrap_pyfunction!(monte_carlo, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_deterministic_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_moments_batch, m)?)?;
     Ok(())
 }
