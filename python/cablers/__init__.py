@@ -16,6 +16,7 @@ from cablers.api import (
     eigenvalue,
     filter_alpha,
     linearize,
+    modal_matrices,
     modal_properties,
     moment_rhs,
     monte_carlo,
@@ -27,16 +28,19 @@ from cablers.api import (
     stationary_v0_variance,
     tune_tmd,
 )
+from cablers.design import OptimizerRun, SweepResult, TmdOptimum, optimize_tmd, sweep
 from cablers.errors import IntegrationError
 from cablers.params import Params
 from cablers.results import (
     STATE_LABELS,
     DeterministicSolution,
+    ModalMatrices,
     ModalProperties,
     MomentSolution,
     MonteCarloResult,
     SolverStats,
     TmdTuning,
+    state_labels,
 )
 
 __version__: str = _core.__version__
@@ -48,11 +52,15 @@ __all__ = [
     "STATE_LABELS",
     "DeterministicSolution",
     "IntegrationError",
+    "ModalMatrices",
     "ModalProperties",
     "MomentSolution",
     "MonteCarloResult",
+    "OptimizerRun",
     "Params",
     "SolverStats",
+    "SweepResult",
+    "TmdOptimum",
     "TmdTuning",
     "__version__",
     "deterministic_rhs",
@@ -61,14 +69,18 @@ __all__ = [
     "eigenvalue",
     "filter_alpha",
     "linearize",
+    "modal_matrices",
     "modal_properties",
     "moment_rhs",
     "monte_carlo",
+    "optimize_tmd",
     "resonance_length",
     "solve_deterministic",
     "solve_deterministic_batch",
     "solve_moments",
     "solve_moments_batch",
+    "state_labels",
     "stationary_v0_variance",
+    "sweep",
     "tune_tmd",
 ]

@@ -25,7 +25,9 @@ __all__ = [
     "filter_alpha",
     "frequency_function",
     "linearize",
+    "modal_matrices",
     "modal_properties",
+    "mode_end_values",
     "moment_rhs",
     "monte_carlo",
     "resonance_length",
@@ -112,3 +114,5 @@ def solve_moments_batch(
     max_step: float,
     threads: int | None,
 ) -> list[dict[str, Any]]: ...
+def modal_matrices(params_: Any, length_m: float) -> dict[str, Any]: ...
+def mode_end_values(params_: Any, t_s: _F) -> _F: ...

@@ -15,11 +15,13 @@ from cablers.params import Params
 from cablers.results import (
     DeterministicSolution,
     FloatArray,
+    ModalMatrices,
     ModalProperties,
     MomentSolution,
     MonteCarloResult,
     SolverStats,
     TmdTuning,
+    state_labels,
 )
 
 Frequency = Literal["omega", "omega_tilde"]
@@ -107,12 +109,33 @@ def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
     _check_params(params)
     lengths = np.asarray(length_m, dtype=np.float64)
     flat = _float_array("length_m", lengths.reshape(-1), 1)
-    raw = _core.modal_properties(params, flat)
+    if params.mode_count == 1:
+        raw = _core.modal_properties(params, flat)
+        shape: tuple[int, ...] = lengths.shape
+    else:
+        # One column per mode r = mode .. mode + N − 1 (the diagonal quantities of §9.3).
+        per_mode = [
+            _core.modal_properties(params.replace(mode=params.mode + i, mode_count=1), flat)
+            for i in range(params.mode_count)
+        ]
+        raw = {key: np.stack([m[key] for m in per_mode], axis=-1) for key in per_mode[0]}
+        raw["length_m"] = per_mode[0]["length_m"]
+        shape = (*lengths.shape, params.mode_count)
     shaped: dict[str, Any] = {}
     for key, value in raw.items():
-        arr = np.asarray(value).reshape(lengths.shape)
-        shaped[key] = float(arr) if lengths.ndim == 0 else arr
+        target = lengths.shape if key == "length_m" else shape
+        arr = np.asarray(value).reshape(target)
+        shaped[key] = float(arr) if arr.ndim == 0 else arr
     return ModalProperties(**shaped)
+
+
+def modal_matrices(params: Params, length_m: float) -> ModalMatrices:
+    """The N-mode Galerkin matrices of MODEL.md §9.3 (S, κ, W, X, H, Γ, J, C, K) and the mass and
+    string-stiffness matrices at length L [m], for modes ``mode .. mode + mode_count − 1``."""
+    _check_params(params)
+    raw = _core.modal_matrices(params, _real("length_m", length_m))
+    raw["modes"] = tuple(raw["modes"])
+    return ModalMatrices(length_m=float(length_m), **raw)
 
 
 def eigenvalue(params: Params, length_m: float, n: int = 1) -> float:
@@ -194,26 +217,34 @@ def solve_deterministic(
         None if first_step is None else _real("first_step", first_step),
         _real("max_step", max_step),
     )
-    sol = _deterministic(raw)
+    sol = _deterministic(raw, params)
     _raise_on_failure(raw, sol)
     return sol
 
 
-def _deterministic(raw: dict[str, Any]) -> DeterministicSolution:
+def _deterministic(raw: dict[str, Any], params: Params) -> DeterministicSolution:
     return DeterministicSolution(
         t_s=raw["t_s"],
         state=raw["state"],
         v0=raw["v0"],
         length_m=raw["length_m"],
         stats=_stats(raw["stats"]),
+        labels=state_labels(params.mode_count, stochastic=False),
+        params=params,
     )
 
 
-def _moments(raw: dict[str, Any]) -> MomentSolution:
+def _moments(raw: dict[str, Any], params: Params) -> MomentSolution:
     cov = raw["cov"]
     std = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
     return MomentSolution(
-        t_s=raw["t_s"], mean=raw["mean"], cov=cov, std=std, stats=_stats(raw["stats"])
+        t_s=raw["t_s"],
+        mean=raw["mean"],
+        cov=cov,
+        std=std,
+        stats=_stats(raw["stats"]),
+        labels=state_labels(params.mode_count),
+        params=params,
     )
 
 
@@ -271,7 +302,7 @@ def solve_deterministic_batch(
         _real("max_step", max_step),
         None if threads is None else _int("threads", threads, 1),
     )
-    results = [_deterministic(raw) for raw in raws]
+    results = [_deterministic(raw, p) for raw, p in zip(raws, items, strict=True)]
     _raise_on_batch_failure(raws, results)
     return results
 
@@ -306,7 +337,7 @@ def solve_moments_batch(
         _real("max_step", max_step),
         None if threads is None else _int("threads", threads, 1),
     )
-    results = [_moments(raw) for raw in raws]
+    results = [_moments(raw, p) for raw, p in zip(raws, items, strict=True)]
     _raise_on_batch_failure(raws, results)
     return results
 
@@ -417,7 +448,7 @@ def solve_moments(
         None if first_step is None else _real("first_step", first_step),
         _real("max_step", max_step),
     )
-    sol = _moments(raw)
+    sol = _moments(raw, params)
     _raise_on_failure(raw, sol)
     return sol
 
@@ -495,6 +526,8 @@ def monte_carlo(
             mean_stderr=raw["mean_stderr"],
             std=std,
             n_paths=int(raw["n_paths"]),
+            labels=state_labels(params.mode_count),
+            params=params,
         )
     _raise_on_failure(raw, result)
     assert result is not None

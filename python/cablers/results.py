@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,6 +21,35 @@ DETERMINISTIC_LABELS: tuple[str, ...] = STATE_LABELS[:6]
 
 #: Units of the state components, same order as :data:`STATE_LABELS`.
 STATE_UNITS: tuple[str, ...] = ("-", "1/s", "m", "m/s", "m", "m/s", "m", "m/s", "m/s^2")
+
+
+def state_labels(mode_count: int = 1, stochastic: bool = True) -> tuple[str, ...]:
+    """Names of the state components for N = ``mode_count`` modes (MODEL.md §9.6 order).
+
+    N = 1 gives :data:`STATE_LABELS` (deterministic: its first six); N > 1 numbers the modal
+    coordinates: q1..qN, q1_dot..qN_dot, then z_d, z_d_dot, u_M, u_M_dot[, v0, v0_dot, X].
+    """
+    if mode_count == 1:
+        return STATE_LABELS if stochastic else DETERMINISTIC_LABELS
+    modal = tuple(f"q{i}" for i in range(1, mode_count + 1)) + tuple(
+        f"q{i}_dot" for i in range(1, mode_count + 1)
+    )
+    rest = STATE_LABELS[2:] if stochastic else DETERMINISTIC_LABELS[2:]
+    return modal + rest
+
+
+def state_units(labels: tuple[str, ...]) -> tuple[str, ...]:
+    """Units of the named state components."""
+    base = dict(zip(STATE_LABELS, STATE_UNITS, strict=True))
+    return tuple(base.get(name, "1/s" if name.endswith("_dot") else "-") for name in labels)
+
+
+def _end_values(params: Any, t_s: FloatArray) -> FloatArray:
+    if params is None:
+        raise ValueError("this result was built without its params; U_n(L) is unknown")
+    out = np.asarray(_core.mode_end_values(params, np.ascontiguousarray(t_s, dtype=np.float64)))
+    out.setflags(write=False)
+    return out
 
 
 def _freeze(obj: Any) -> None:
@@ -165,29 +195,54 @@ class DeterministicSolution(_Tabular):
     length_m: FloatArray
     stats: SolverStats
     labels: tuple[str, ...] = DETERMINISTIC_LABELS
+    params: Any = dataclasses.field(default=None, repr=False, compare=False)
+    """The parameters solved for (used for the mode shapes at the car)."""
+
+    @functools.cached_property
+    def end_values(self) -> FloatArray:
+        """U_n(L(t)) of the kept modes at the output times, (n, N) [-]."""
+        return _end_values(self.params, self.t_s)
 
     def __post_init__(self) -> None:
         _freeze(self)
 
     @property
+    def mode_count(self) -> int:
+        """Number of modes N."""
+        return int(self.state.shape[1] - 4) // 2
+
+    @property
     def q(self) -> FloatArray:
-        """Modal coordinate q(t) [-]."""
+        """First modal coordinate q₁(t) [-]."""
         return self.state[:, 0]
+
+    @property
+    def q_modes(self) -> FloatArray:
+        """All modal coordinates (n, N) [-]."""
+        return self.state[:, : self.mode_count]
 
     @property
     def z_d(self) -> FloatArray:
         """TMD displacement z_d(t) [m]."""
-        return self.state[:, 2]
+        return self.state[:, 2 * self.mode_count]
 
     @property
     def u_M(self) -> FloatArray:
         """Car's vertical displacement u_M(t) [m]."""
-        return self.state[:, 4]
+        return self.state[:, 2 * self.mode_count + 2]
+
+    @property
+    def v_bar_M(self) -> FloatArray:
+        """Car's lateral displacement relative to the building, v̄_M = Σ U_n(L) q_n [m]."""
+        return np.asarray(np.einsum("kn,kn->k", self.end_values, self.q_modes))
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
-        cols = {name: (self.state[:, i], STATE_UNITS[i]) for i, name in enumerate(self.labels)}
+        units = state_units(self.labels)
+        cols = {name: (self.state[:, i], units[i]) for i, name in enumerate(self.labels)}
         cols["v0"] = (self.v0, "m")
         cols["length_m"] = (self.length_m, "m")
+        if self.params is not None:
+            cols["v_bar_M"] = (self.v_bar_M, "m")
         return cols
 
 
@@ -211,6 +266,13 @@ class MomentSolution(_Tabular):
     std: FloatArray
     stats: SolverStats
     labels: tuple[str, ...] = STATE_LABELS
+    params: Any = dataclasses.field(default=None, repr=False, compare=False)
+    """The parameters solved for (used for the mode shapes at the car)."""
+
+    @functools.cached_property
+    def end_values(self) -> FloatArray:
+        """U_n(L(t)) of the kept modes at the output times, (n, N) [-]."""
+        return _end_values(self.params, self.t_s)
 
     def __post_init__(self) -> None:
         _freeze(self)
@@ -220,12 +282,30 @@ class MomentSolution(_Tabular):
         i = self.labels.index(label)
         return self.cov[:, i, i]
 
+    @property
+    def mode_count(self) -> int:
+        """Number of modes N."""
+        return int(self.mean.shape[1] - 7) // 2
+
+    @property
+    def v_bar_M_mean(self) -> FloatArray:
+        """E[v̄_M] = Σ U_n(L) E[q_n] [m]."""
+        return np.asarray(np.einsum("kn,kn->k", self.end_values, self.mean[:, : self.mode_count]))
+
+    @property
+    def v_bar_M_variance(self) -> FloatArray:
+        """Var[v̄_M] = Uᵀ Σ_qq U [m²]."""
+        n = self.mode_count
+        u = self.end_values
+        return np.asarray(np.einsum("ki,kij,kj->k", u, self.cov[:, :n, :n], u))
+
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
+        units = state_units(self.labels)
         cols: dict[str, tuple[FloatArray, str]] = {}
         for i, name in enumerate(self.labels):
-            cols[f"mean_{name}"] = (self.mean[:, i], STATE_UNITS[i])
+            cols[f"mean_{name}"] = (self.mean[:, i], units[i])
         for i, name in enumerate(self.labels):
-            cols[f"std_{name}"] = (self.std[:, i], STATE_UNITS[i])
+            cols[f"std_{name}"] = (self.std[:, i], units[i])
         return cols
 
 
@@ -250,6 +330,13 @@ class MonteCarloResult(_Tabular):
     std: FloatArray
     n_paths: int
     labels: tuple[str, ...] = STATE_LABELS
+    params: Any = dataclasses.field(default=None, repr=False, compare=False)
+    """The parameters solved for (used for the mode shapes at the car)."""
+
+    @functools.cached_property
+    def end_values(self) -> FloatArray:
+        """U_n(L(t)) of the kept modes at the output times, (n, N) [-]."""
+        return _end_values(self.params, self.t_s)
 
     def __post_init__(self) -> None:
         _freeze(self)
@@ -260,9 +347,50 @@ class MonteCarloResult(_Tabular):
         return self.cov[:, i, i]
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
+        units = state_units(self.labels)
         cols: dict[str, tuple[FloatArray, str]] = {}
         for i, name in enumerate(self.labels):
-            cols[f"mean_{name}"] = (self.mean[:, i], STATE_UNITS[i])
-            cols[f"std_{name}"] = (self.std[:, i], STATE_UNITS[i])
-            cols[f"mean_stderr_{name}"] = (self.mean_stderr[:, i], STATE_UNITS[i])
+            cols[f"mean_{name}"] = (self.mean[:, i], units[i])
+            cols[f"std_{name}"] = (self.std[:, i], units[i])
+            cols[f"mean_stderr_{name}"] = (self.mean_stderr[:, i], units[i])
         return cols
+
+
+@dataclass(frozen=True)
+class ModalMatrices:
+    """The N-mode Galerkin matrices at one length (MODEL.md §9.3); row r = test function,
+    column n = trial function. Units: S [m], κ, Γ, C [1/m], W, H, J [-], X [m²], K and the
+    string-stiffness matrix [N/m], the mass matrix m S + M U Uᵀ [kg] (diagonal, §9.2)."""
+
+    length_m: float
+    modes: tuple[int, ...]
+    S: FloatArray
+    kappa: FloatArray
+    W: FloatArray
+    X: FloatArray
+    H: FloatArray
+    Gamma: FloatArray
+    J: FloatArray
+    C: FloatArray
+    K: FloatArray
+    mass_matrix: FloatArray
+    string_stiffness_matrix: FloatArray
+    eigenvalue_per_m: FloatArray
+    end_value: FloatArray
+    end_slope_per_m: FloatArray
+    i1_m: FloatArray
+    i2_m2: FloatArray
+    modal_mass_kg: FloatArray
+    modal_stiffness_n_per_m: FloatArray
+    omega_rad_per_s: FloatArray
+    omega_tilde_rad_per_s: FloatArray
+    modal_damping_n_s_per_m: FloatArray
+    e0: FloatArray
+    e1: FloatArray
+    e2: FloatArray
+    strain_qv: FloatArray
+    bending_at_car: float
+    w_per_m: float
+
+    def __post_init__(self) -> None:
+        _freeze(self)

@@ -26,6 +26,7 @@ pub mod model;
 pub mod modes;
 pub mod moments;
 pub mod monte_carlo;
+pub mod multimode;
 pub mod ode;
 pub mod params;
 pub mod real;

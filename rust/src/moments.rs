@@ -337,19 +337,35 @@ impl OdeSystem for MomentSystem {
 /// a genuine loss of definiteness is far larger. The error reports the smallest eigenvalue of
 /// D^(−1/2) Σ D^(−1/2), D = diag(Σᵢᵢ + 10·floor).
 pub fn psd_check(cov: &Matrix, floor: f64, tolerance: f64) -> Result<(), FailureKind> {
+    psd_check_dyn(
+        &nalgebra::DMatrix::from_fn(DIM, DIM, |i, j| cov[(i, j)]),
+        floor,
+        tolerance,
+    )
+}
+
+/// [`psd_check`] for a covariance of any dimension.
+pub fn psd_check_dyn(
+    cov: &nalgebra::DMatrix<f64>,
+    floor: f64,
+    tolerance: f64,
+) -> Result<(), FailureKind> {
     if cov.iter().any(|x| !x.is_finite()) {
         return Err(FailureKind::NonFinite);
     }
+    let d = cov.nrows();
     let slack = |i: usize| 10.0 * floor + tolerance * cov[(i, i)].abs() + f64::MIN_POSITIVE;
-    let mut shifted = *cov;
-    for i in 0..DIM {
+    let mut shifted = cov.clone();
+    for i in 0..d {
         shifted[(i, i)] += slack(i);
     }
     if nalgebra::Cholesky::new(shifted).is_some() {
         return Ok(());
     }
-    let scale = State::from_fn(|i, _| 1.0 / (cov[(i, i)].max(0.0) + 10.0 * floor).sqrt());
-    let normalised = Matrix::from_fn(|i, j| cov[(i, j)] * scale[i] * scale[j]);
+    let scale: Vec<f64> = (0..d)
+        .map(|i| 1.0 / (cov[(i, i)].max(0.0) + 10.0 * floor).sqrt())
+        .collect();
+    let normalised = nalgebra::DMatrix::from_fn(d, d, |i, j| cov[(i, j)] * scale[i] * scale[j]);
     let min_eigenvalue = nalgebra::SymmetricEigen::new(normalised).eigenvalues.min();
     Err(FailureKind::NotPositiveSemidefinite {
         min_eigenvalue,
@@ -392,6 +408,17 @@ pub fn solve(
 
 /// Checks an initial mean and covariance: finite, Σ symmetric and positive semi-definite.
 pub fn check_initial(mean0: &State, cov0: &Matrix) -> Result<()> {
+    check_initial_dyn(
+        &nalgebra::DVector::from_fn(DIM, |i, _| mean0[i]),
+        &nalgebra::DMatrix::from_fn(DIM, DIM, |i, j| cov0[(i, j)]),
+    )
+}
+
+/// [`check_initial`] for any dimension.
+pub fn check_initial_dyn(
+    mean0: &nalgebra::DVector<f64>,
+    cov0: &nalgebra::DMatrix<f64>,
+) -> Result<()> {
     if mean0.iter().any(|x| !x.is_finite()) {
         return Err(CablersError::invalid(
             "mean0",
@@ -415,7 +442,9 @@ pub fn check_initial(mean0: &State, cov0: &Matrix) -> Result<()> {
         ));
     }
     if cov0.abs().max() > 0.0 {
-        let min = nalgebra::SymmetricEigen::new(*cov0).eigenvalues.min();
+        let min = nalgebra::SymmetricEigen::new(cov0.clone())
+            .eigenvalues
+            .min();
         if min < -1e-12 * cov0.abs().max() {
             return Err(CablersError::invalid(
                 "cov0",

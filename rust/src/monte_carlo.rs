@@ -199,6 +199,11 @@ impl Plan {
         })
     }
 
+    /// The step index of each output time.
+    pub fn output_steps(&self) -> &[usize] {
+        &self.output_steps
+    }
+
     /// Number of chunks of [`CHUNK_PATHS`] paths.
     pub fn n_chunks(&self) -> usize {
         self.n_paths.div_ceil(CHUNK_PATHS)

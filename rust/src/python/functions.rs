@@ -6,7 +6,8 @@ use crate::model::Coefficients;
 use crate::modes::{self, TuningFrequency};
 use crate::moments::{self, Stochastic, DIM};
 use crate::monte_carlo as mc;
-use crate::ode::{Dopri5, OdeSystem, Options, Output, Progress, Solution};
+use crate::multimode;
+use crate::ode::{Dopri5, OdeState, OdeSystem, Options, Output, Progress, Solution};
 use crate::{deterministic, filter};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
@@ -114,6 +115,22 @@ fn failure_items(d: &Bound<'_, PyDict>, failure: &Option<crate::ode::Failure>) -
 
 fn py_none(py: Python<'_>) -> Bound<'_, PyAny> {
     py.None().into_bound(py)
+}
+
+/// U_n(L(t)) [–] of the kept modes at each time, (n, mode_count).
+#[pyfunction]
+fn mode_end_values<'py>(
+    py: Python<'py>,
+    params_: PyParams,
+    t_s: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let p = params(params_)?;
+    multimode::check_mode_count(&p).map_err(to_pyerr)?;
+    let t = vec1(&t_s);
+    for &time in &t {
+        modes::check_length(&p, p.length_m(time)).map_err(to_pyerr)?;
+    }
+    Ok(end_values(&p, &t)?.into_pyarray(py))
 }
 
 /// Validates parameters (MODEL.md §1); with `stochastic`, also eq. 14.
@@ -266,8 +283,14 @@ fn solve_deterministic<'py>(
     max_step: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
-    let system = deterministic::Deterministic::new(&p).map_err(to_pyerr)?;
     let opts = options(rtol, atol, max_steps, first_step, max_step);
+    if p.mode_count > 1 {
+        let system = multimode::MultiDeterministic::new(&p).map_err(to_pyerr)?;
+        let y0 = nalgebra::DVector::zeros(2 * p.mode_count + 4);
+        let sol = integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
+        return deterministic_dict(py, &p, &sol);
+    }
+    let system = deterministic::Deterministic::new(&p).map_err(to_pyerr)?;
     let sol = integrate_interruptible(
         py,
         &system,
@@ -279,14 +302,31 @@ fn solve_deterministic<'py>(
     deterministic_dict(py, &p, &sol)
 }
 
-fn deterministic_dict<'py>(
+/// U_n(L(t)) at each output time, (n, N): the mode shapes at the car, for v̄_M = Σ U_n q_n.
+fn end_values(p: &crate::Params, t: &[f64]) -> PyResult<Array2<f64>> {
+    let n_modes = p.mode_count;
+    let mut out = Array2::zeros((t.len(), n_modes));
+    let mut roots: Vec<Option<f64>> = vec![None; n_modes];
+    for (k, &time) in t.iter().enumerate() {
+        let l = p.length_m(time);
+        for (r, root) in roots.iter_mut().enumerate() {
+            let lam = modes::eigenvalue_near(p, l, p.mode + r, *root).map_err(to_pyerr)?;
+            *root = Some(lam * l);
+            out[[k, r]] = (lam * l).sin();
+        }
+    }
+    Ok(out)
+}
+
+fn deterministic_dict<'py, S: OdeState>(
     py: Python<'py>,
     p: &crate::Params,
-    sol: &Solution<deterministic::State>,
+    sol: &Solution<S>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = sol.t.len();
     let d = PyDict::new(py);
-    let state = Array2::from_shape_fn((n, deterministic::DIM), |(k, i)| sol.y[k][i]);
+    let dim = 2 * p.mode_count + 4;
+    let state = Array2::from_shape_fn((n, dim), |(k, i)| sol.y[k].as_slice()[i]);
     d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
     d.set_item("state", state.into_pyarray(py))?;
     let sway: Array1<f64> = sol
@@ -425,7 +465,50 @@ fn solve_moments<'py>(
     first_step: Option<f64>,
     max_step: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let model = stochastic(params_)?;
+    let p = params(params_)?;
+    if p.mode_count > 1 {
+        let opts = options(rtol, atol, max_steps, first_step, max_step);
+        let floor = variance_floor_dim(&opts, 2 * p.mode_count + 7).map_err(to_pyerr)?;
+        let model = multimode::MultiStochastic::new(&p).map_err(to_pyerr)?;
+        let dim = model.dim();
+        let mean0 = match mean0 {
+            Some(m) => {
+                let v = vec1(&m);
+                if v.len() != dim {
+                    return Err(to_pyerr(CablersError::invalid(
+                        "mean0",
+                        format!("shape ({},)", v.len()),
+                        format!("must have shape ({dim},) for mode_count = {}", p.mode_count),
+                    )));
+                }
+                nalgebra::DVector::from_vec(v)
+            }
+            None => model.initial_mean(),
+        };
+        let cov0 = match cov0 {
+            Some(c) => {
+                let a = c.as_array();
+                if a.shape() != [dim, dim] {
+                    return Err(to_pyerr(CablersError::invalid(
+                        "cov0",
+                        format!("shape {:?}", a.shape()),
+                        format!(
+                            "must have shape ({dim}, {dim}) for mode_count = {}",
+                            p.mode_count
+                        ),
+                    )));
+                }
+                nalgebra::DMatrix::from_fn(dim, dim, |i, j| a[[i, j]])
+            }
+            None => nalgebra::DMatrix::zeros(dim, dim),
+        };
+        moments::check_initial_dyn(&mean0, &cov0).map_err(to_pyerr)?;
+        let system = multimode::MultiMomentSystem::new(model, floor);
+        let y0 = multimode::pack(&mean0, &cov0);
+        let sol = integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
+        return multi_moment_dict(py, &sol, dim);
+    }
+    let model = Stochastic::new(&p).map_err(to_pyerr)?;
     let mean0 = match mean0 {
         Some(m) => svector(&m, "mean0").map_err(to_pyerr)?,
         None => model.initial_mean(),
@@ -452,22 +535,104 @@ fn solve_moments<'py>(
 
 /// The absolute tolerance of the covariances (the PSD check's floor), checking the atol shape.
 fn variance_floor(opts: &Options) -> Result<f64, CablersError> {
+    variance_floor_dim(opts, DIM)
+}
+
+/// [`variance_floor`] for a stochastic state of dimension `dim`.
+fn variance_floor_dim(opts: &Options, dim: usize) -> Result<f64, CablersError> {
+    let packed = dim + dim * (dim + 1) / 2;
     match &opts.atol {
         crate::ode::Atol::Scalar(a) => Ok(*a),
         crate::ode::Atol::PerComponent(v) => {
-            if v.len() != moments::MOMENT_DIM {
+            if v.len() != packed {
                 return Err(CablersError::invalid(
                     "atol",
                     format!("array of length {}", v.len()),
                     format!(
-                        "must be a scalar or have {} entries (9 means, 45 covariances)",
-                        moments::MOMENT_DIM
+                        "must be a scalar or have {packed} entries ({dim} means, then the upper \
+                         triangle of the covariance)"
                     ),
                 ));
             }
-            Ok(v[DIM..].iter().copied().fold(0.0, f64::max))
+            Ok(v[dim..].iter().copied().fold(0.0, f64::max))
         }
     }
+}
+
+fn multi_moment_dict<'py>(
+    py: Python<'py>,
+    sol: &Solution<nalgebra::DVector<f64>>,
+    dim: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = sol.t.len();
+    let mut means: Vec<f64> = Vec::with_capacity(n * dim);
+    let mut covs: Vec<f64> = Vec::with_capacity(n * dim * dim);
+    for y in &sol.y {
+        let (mean, cov) = multimode::unpack(y, dim);
+        means.extend(mean.iter());
+        covs.extend(cov.iter());
+    }
+    let means = Array2::from_shape_vec((n, dim), means).expect("n·dim values");
+    let covs = Array3::from_shape_vec((n, dim, dim), covs).expect("n·dim² values");
+    let d = PyDict::new(py);
+    d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
+    d.set_item("mean", means.into_pyarray(py))?;
+    d.set_item("cov", covs.into_pyarray(py))?;
+    d.set_item("stats", stats_dict(py, &sol.stats)?)?;
+    failure_items(&d, &sol.failure)?;
+    Ok(d)
+}
+
+/// The matrices of MODEL.md §9.3 for the modes `mode .. mode + mode_count − 1` at one length.
+#[pyfunction]
+fn modal_matrices<'py>(
+    py: Python<'py>,
+    params_: PyParams,
+    length_m: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p = params(params_)?;
+    modes::check_length(&p, length_m).map_err(to_pyerr)?;
+    multimode::check_mode_count(&p).map_err(to_pyerr)?;
+    let ms = multimode::ModeSet::new(&p, length_m, None).map_err(to_pyerr)?;
+    let n = ms.modes.len();
+    let d = PyDict::new(py);
+    let mat = |m: &nalgebra::DMatrix<f64>| {
+        Array2::from_shape_fn((n, n), |(i, j)| m[(i, j)]).into_pyarray(py)
+    };
+    let vec =
+        |v: &nalgebra::DVector<f64>| v.iter().copied().collect::<Array1<f64>>().into_pyarray(py);
+    d.set_item("modes", ms.modes.clone())?;
+    d.set_item("S", mat(&ms.s))?;
+    d.set_item("kappa", mat(&ms.kappa))?;
+    d.set_item("W", mat(&ms.w))?;
+    d.set_item("X", mat(&ms.x))?;
+    d.set_item("H", mat(&ms.h))?;
+    d.set_item("Gamma", mat(&ms.gamma))?;
+    d.set_item("J", mat(&ms.j))?;
+    d.set_item("C", mat(&ms.c))?;
+    d.set_item("K", mat(&ms.geometric_stiffness))?;
+    d.set_item("mass_matrix", mat(&ms.mass_matrix(&p)))?;
+    d.set_item(
+        "string_stiffness_matrix",
+        mat(&ms.string_stiffness_matrix(&p)),
+    )?;
+    d.set_item("eigenvalue_per_m", vec(&ms.eigenvalues_per_m))?;
+    d.set_item("end_value", vec(&ms.end_values))?;
+    d.set_item("end_slope_per_m", vec(&ms.end_slopes_per_m))?;
+    d.set_item("i1_m", vec(&ms.i1_m))?;
+    d.set_item("i2_m2", vec(&ms.i2_m2))?;
+    d.set_item("modal_mass_kg", vec(&ms.modal_mass_kg))?;
+    d.set_item("modal_stiffness_n_per_m", vec(&ms.modal_stiffness_n_per_m))?;
+    d.set_item("omega_rad_per_s", vec(&ms.omega_rad_per_s))?;
+    d.set_item("omega_tilde_rad_per_s", vec(&ms.omega_tilde_rad_per_s))?;
+    d.set_item("modal_damping_n_s_per_m", vec(&ms.modal_damping_n_s_per_m))?;
+    d.set_item("e0", vec(&ms.excitation[0]))?;
+    d.set_item("e1", vec(&ms.excitation[1]))?;
+    d.set_item("e2", vec(&ms.excitation[2]))?;
+    d.set_item("strain_qv", vec(&ms.strain_qv))?;
+    d.set_item("bending_at_car", ms.bending_at_car)?;
+    d.set_item("w_per_m", ms.w_per_m)?;
+    Ok(d)
 }
 
 fn moment_dict<'py>(
@@ -565,27 +730,38 @@ fn solve_deterministic_batch<'py>(
         .into_iter()
         .map(params)
         .collect::<PyResult<Vec<_>>>()?;
-    let systems = ps
-        .iter()
-        .map(deterministic::Deterministic::new)
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(to_pyerr)?;
+    for p in &ps {
+        multimode::check_mode_count(p).map_err(to_pyerr)?;
+    }
     let opts = options(rtol, atol, max_steps, first_step, max_step);
     let out = output(t_eval_s);
-    let sols = run_batch(py, threads, systems.len(), |i| {
-        crate::ode::integrate(
-            &systems[i],
-            0.0,
-            deterministic::State::zeros(),
-            ps[i].duration_s,
-            out.clone(),
-            &opts,
-        )
+    let sols = run_batch(py, threads, ps.len(), |i| {
+        let p = &ps[i];
+        if p.mode_count > 1 {
+            let system = multimode::MultiDeterministic::new(p)?;
+            let y0 = nalgebra::DVector::zeros(2 * p.mode_count + 4);
+            let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
+            Ok(Either::Multi(sol))
+        } else {
+            let system = deterministic::Deterministic::new(p)?;
+            let y0 = deterministic::State::zeros();
+            let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
+            Ok(Either::Single(sol))
+        }
     })?;
     sols.iter()
         .zip(&ps)
-        .map(|(sol, p)| deterministic_dict(py, p, sol))
+        .map(|(sol, p)| match sol {
+            Either::Single(s) => deterministic_dict(py, p, s),
+            Either::Multi(s) => deterministic_dict(py, p, s),
+        })
         .collect()
+}
+
+/// A single-mode (fixed-size) or N-mode (dynamic) solution.
+enum Either<A, B> {
+    Single(A),
+    Multi(B),
 }
 
 /// Moment solves of many configurations in parallel (§7 initial state); a list of dicts.
@@ -604,20 +780,42 @@ fn solve_moments_batch<'py>(
     threads: Option<usize>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let opts = options(rtol, atol, max_steps, first_step, max_step);
-    let floor = variance_floor(&opts).map_err(to_pyerr)?;
-    let systems = params_list
+    let ps = params_list
         .into_iter()
-        .map(|p| Ok(moments::MomentSystem::new(stochastic(p)?, floor)))
+        .map(params)
         .collect::<PyResult<Vec<_>>>()?;
+    let mut floors = Vec::with_capacity(ps.len());
+    for p in &ps {
+        multimode::check_mode_count(p).map_err(to_pyerr)?;
+        p.validate_stochastic().map_err(to_pyerr)?;
+        floors.push(variance_floor_dim(&opts, 2 * p.mode_count + 7).map_err(to_pyerr)?);
+    }
     let out = output(t_eval_s);
-    let sols = run_batch(py, threads, systems.len(), |i| {
-        let system = &systems[i];
-        let mean0 = system.model().initial_mean();
-        let y0 = moments::pack(&mean0, &moments::Matrix::zeros());
-        let t_end = system.model().params().duration_s;
-        crate::ode::integrate(system, 0.0, y0, t_end, out.clone(), &opts)
+    let sols = run_batch(py, threads, ps.len(), |i| {
+        let p = &ps[i];
+        if p.mode_count > 1 {
+            let model = multimode::MultiStochastic::new(p)?;
+            let system = multimode::MultiMomentSystem::new(model, floors[i]);
+            let d = system.model().dim();
+            let zero = nalgebra::DMatrix::zeros(d, d);
+            let y0 = multimode::pack(&system.model().initial_mean(), &zero);
+            let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
+            Ok(Either::Multi(sol))
+        } else {
+            let system = moments::MomentSystem::new(Stochastic::new(p)?, floors[i]);
+            let mean0 = system.model().initial_mean();
+            let y0 = moments::pack(&mean0, &moments::Matrix::zeros());
+            let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
+            Ok(Either::Single(sol))
+        }
     })?;
-    sols.iter().map(|sol| moment_dict(py, sol)).collect()
+    sols.iter()
+        .zip(&ps)
+        .map(|(sol, p)| match sol {
+            Either::Single(s) => moment_dict(py, s),
+            Either::Multi(s) => multi_moment_dict(py, s, 2 * p.mode_count + 7),
+        })
+        .collect()
 }
 
 /// Monte Carlo of the nonlinear SDE; a dict with t_s, mean, cov, mean_stderr, n_paths.
@@ -635,6 +833,32 @@ fn monte_carlo<'py>(
     let p = params(params_)?;
     let t_eval = vec1(&t_eval_s);
     let pool = pool(threads)?;
+    if p.mode_count > 1 {
+        // The general N-mode path: one detached run (no Ctrl-C checks inside).
+        let run = || multimode::monte_carlo(&p, n_paths, seed, &t_eval, step_s);
+        let (t, mean, cov) = detached(py, || match &pool {
+            Some(pool) => pool.install(run),
+            None => run(),
+        })?;
+        let dim = 2 * p.mode_count + 7;
+        let n = t.len();
+        let se = Array2::from_shape_fn((n, dim), |(k, i)| {
+            (cov[k][(i, i)].max(0.0) / n_paths as f64).sqrt()
+        });
+        let d = PyDict::new(py);
+        d.set_item("t_s", Array1::from(t).into_pyarray(py))?;
+        d.set_item(
+            "mean",
+            Array2::from_shape_fn((n, dim), |(k, i)| mean[k][i]).into_pyarray(py),
+        )?;
+        let cov_array = Array3::from_shape_fn((n, dim, dim), |(k, i, j)| cov[k][(i, j)]);
+        d.set_item("cov", cov_array.into_pyarray(py))?;
+        d.set_item("mean_stderr", se.into_pyarray(py))?;
+        d.set_item("n_paths", n_paths)?;
+        d.set_item("failure", py_none(py))?;
+        d.set_item("failure_time_s", py_none(py))?;
+        return Ok(d);
+    }
     let in_pool = |f: &(dyn Fn() -> Result<mc::Moments, CablersError> + Sync)| match &pool {
         Some(pool) => pool.install(f),
         None => f(),
@@ -718,5 +942,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(monte_carlo, m)?)?;
     m.add_function(wrap_pyfunction!(solve_deterministic_batch, m)?)?;
     m.add_function(wrap_pyfunction!(solve_moments_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(modal_matrices, m)?)?;
+    m.add_function(wrap_pyfunction!(mode_end_values, m)?)?;
     Ok(())
 }
