@@ -28,6 +28,7 @@ from cablers.api import (
     stationary_v0_variance,
     tune_tmd,
 )
+from cablers.convergence import ConvergenceResult, convergence
 from cablers.design import OptimizerRun, SweepResult, TmdOptimum, optimize_tmd, sweep
 from cablers.errors import IntegrationError
 from cablers.params import Params
@@ -50,6 +51,7 @@ __all__ = [
     "DEFAULT_MOMENT_RTOL",
     "PSD_TOLERANCE",
     "STATE_LABELS",
+    "ConvergenceResult",
     "DeterministicSolution",
     "IntegrationError",
     "ModalMatrices",
@@ -63,6 +65,7 @@ __all__ = [
     "TmdOptimum",
     "TmdTuning",
     "__version__",
+    "convergence",
     "deterministic_rhs",
     "diffusion",
     "drift",
