@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from cablers.api import solve_deterministic_batch, solve_moments_batch
 from cablers.params import Params
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 FloatArray = NDArray[np.float64]
 
@@ -95,6 +97,8 @@ class ConvergenceResult:
 
     def figure(self) -> Figure:
         """Extremes (top) and peak variances (bottom) against N, one panel per quantity."""
+        from matplotlib.figure import Figure
+
         fig = Figure(figsize=(11, 5.5), layout="constrained")
         axes = fig.subplots(2, len(QUANTITIES), sharex=True)
         change = self.relative_change()

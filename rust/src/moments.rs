@@ -227,14 +227,17 @@ pub fn jacobian_times(b: &Matrix, cov: &Matrix) -> Matrix {
     for i in [0, 2, 4, 6] {
         out.set_row(i, &cov.row(i + 1));
     }
+    // Acceleration rows: a sum of the rows of Σ weighted by the nonzero entries of B's row
+    // (20 of their 36 entries are nonzero), each a 9-wide axpy.
     for i in [1, 3, 5, 7] {
-        for j in 0..DIM {
-            let mut acc = 0.0;
-            for k in 0..DIM {
-                acc += b[(i, k)] * cov[(k, j)];
+        let mut acc = nalgebra::RowSVector::<f64, DIM>::zeros();
+        for k in 0..DIM {
+            let bik = b[(i, k)];
+            if bik != 0.0 {
+                acc += cov.row(k) * bik;
             }
-            out[(i, j)] = acc;
         }
+        out.set_row(i, &acc);
     }
     out.set_row(8, &(cov.row(8) * b[(8, 8)]));
     out
@@ -337,11 +340,8 @@ impl OdeSystem for MomentSystem {
 /// a genuine loss of definiteness is far larger. The error reports the smallest eigenvalue of
 /// D^(−1/2) Σ D^(−1/2), D = diag(Σᵢᵢ + 10·floor).
 pub fn psd_check(cov: &Matrix, floor: f64, tolerance: f64) -> Result<(), FailureKind> {
-    psd_check_dyn(
-        &nalgebra::DMatrix::from_fn(DIM, DIM, |i, j| cov[(i, j)]),
-        floor,
-        tolerance,
-    )
+    let mut work = [0.0; DIM * DIM];
+    psd_check_slice(cov.as_slice(), DIM, floor, tolerance, &mut work)
 }
 
 /// [`psd_check`] for a covariance of any dimension.
@@ -350,22 +350,55 @@ pub fn psd_check_dyn(
     floor: f64,
     tolerance: f64,
 ) -> Result<(), FailureKind> {
+    let d = cov.nrows();
+    let mut work = vec![0.0; d * d];
+    psd_check_slice(cov.as_slice(), d, floor, tolerance, &mut work)
+}
+
+/// The check on a symmetric d × d matrix stored in `cov` (either order); `work` holds d² values.
+fn psd_check_slice(
+    cov: &[f64],
+    d: usize,
+    floor: f64,
+    tolerance: f64,
+    work: &mut [f64],
+) -> Result<(), FailureKind> {
     if cov.iter().any(|x| !x.is_finite()) {
         return Err(FailureKind::NonFinite);
     }
-    let d = cov.nrows();
-    let slack = |i: usize| 10.0 * floor + tolerance * cov[(i, i)].abs() + f64::MIN_POSITIVE;
-    let mut shifted = cov.clone();
+    let slack = |i: usize| 10.0 * floor + tolerance * cov[i * d + i].abs() + f64::MIN_POSITIVE;
+    // In-place Cholesky of Σ + diag(τ) (lower triangle, row-major); fails on a non-positive pivot.
+    work.copy_from_slice(cov);
     for i in 0..d {
-        shifted[(i, i)] += slack(i);
+        work[i * d + i] += slack(i);
     }
-    if nalgebra::Cholesky::new(shifted).is_some() {
+    let mut definite = true;
+    'outer: for j in 0..d {
+        let mut diag = work[j * d + j];
+        for k in 0..j {
+            diag -= work[j * d + k] * work[j * d + k];
+        }
+        if diag <= 0.0 || !diag.is_finite() {
+            definite = false;
+            break 'outer;
+        }
+        let root = diag.sqrt();
+        work[j * d + j] = root;
+        for i in j + 1..d {
+            let mut v = work[i * d + j];
+            for k in 0..j {
+                v -= work[i * d + k] * work[j * d + k];
+            }
+            work[i * d + j] = v / root;
+        }
+    }
+    if definite {
         return Ok(());
     }
     let scale: Vec<f64> = (0..d)
-        .map(|i| 1.0 / (cov[(i, i)].max(0.0) + 10.0 * floor).sqrt())
+        .map(|i| 1.0 / (cov[i * d + i].max(0.0) + 10.0 * floor).sqrt())
         .collect();
-    let normalised = nalgebra::DMatrix::from_fn(d, d, |i, j| cov[(i, j)] * scale[i] * scale[j]);
+    let normalised = nalgebra::DMatrix::from_fn(d, d, |i, j| cov[i * d + j] * scale[i] * scale[j]);
     let min_eigenvalue = nalgebra::SymmetricEigen::new(normalised).eigenvalues.min();
     Err(FailureKind::NotPositiveSemidefinite {
         min_eigenvalue,
