@@ -15,6 +15,7 @@ use crate::filter;
 use crate::model::{mechanical_rhs, CoefficientSource, Coefficients, StretchForces, Sway};
 use crate::ode::{self, FailureKind, OdeSystem, Options, Output, Solution};
 use crate::params::Params;
+use crate::real::{Dual, Real};
 use nalgebra::{SMatrix, SVector};
 
 /// Dimension of the stochastic state.
@@ -109,9 +110,21 @@ impl Stochastic {
     /// plus `stretch`.
     #[inline]
     pub fn drift_with(&self, c: &Coefficients, y: &State, stretch: StretchForces) -> State {
+        State::from(self.drift_generic(c, &std::array::from_fn(|i| y[i]), stretch))
+    }
+
+    /// The drift of eq. 17 in any [`Real`] arithmetic (f64 for values; [`Dual`] for the value and
+    /// the Jacobian in one pass).
+    #[inline(always)]
+    fn drift_generic<T: Real>(
+        &self,
+        c: &Coefficients,
+        y: &[T; DIM],
+        stretch: StretchForces<T>,
+    ) -> [T; DIM] {
         let zeta = self.params.filter_damping_ratio;
         let w = self.omega0;
-        let v0_ddot = y[idx::X] - 2.0 * zeta * w * y[idx::V0_DOT] - w * w * y[idx::V0];
+        let v0_ddot = y[idx::X] - y[idx::V0_DOT] * (2.0 * zeta * w) - y[idx::V0] * (w * w);
         let sway = Sway {
             v0: y[idx::V0],
             v0_dot: y[idx::V0_DOT],
@@ -119,7 +132,7 @@ impl Stochastic {
         };
         let x = [y[0], y[1], y[2], y[3], y[4], y[5]];
         let m = mechanical_rhs(c, &x, sway, stretch);
-        State::from([
+        [
             m[0],
             m[1],
             m[2],
@@ -128,8 +141,8 @@ impl Stochastic {
             m[5],
             sway.v0_dot,
             v0_ddot,
-            -self.alpha * y[idx::X],
-        ])
+            y[idx::X] * (-self.alpha),
+        ]
     }
 
     /// The nonlinear drift c(Y, t) of eq. 17.
@@ -171,31 +184,33 @@ impl Stochastic {
         ];
         let g_szu = g[0] * cov[(Q, U_M)] + g[1] * cov[(V0, U_M)];
         let e_modal = e_strain * g_mz + g_szu / l + g_szz_s[0] * mz[0] + g_szz_s[1] * mz[1];
-        let stretch = StretchForces {
-            modal_n: ea * e_modal,
-            axial_n: ea * e_strain,
-        };
-        let expected_drift = self.drift_with(c, mean, stretch);
-
-        // B = A + the gradients of the expected stretching forces.
-        let mut jacobian = Matrix::zeros();
-        for j in 0..DIM {
-            let column = self.drift_with(c, &State::ith(j, 1.0), StretchForces::default());
-            jacobian.set_column(j, &column);
-        }
-        let modal_row = 1; // q̈
-        let axial_row = 5; // ü_M
-        let [inv_m, _, inv_mtot] = c.inverse_masses;
+        // The expected stretching forces as duals: value and gradient in (q, v₀, u_M).
         let d_modal_dz = [
             g_mz * s_mz[0] + e_strain * g[0] + g_szz_s[0],
             g_mz * s_mz[1] + e_strain * g[1] + g_szz_s[1],
         ];
-        jacobian[(modal_row, Q)] += ea * d_modal_dz[0] * inv_m;
-        jacobian[(modal_row, V0)] += ea * d_modal_dz[1] * inv_m;
-        jacobian[(modal_row, U_M)] += ea * g_mz / l * inv_m;
-        jacobian[(axial_row, Q)] -= ea * s_mz[0] * inv_mtot;
-        jacobian[(axial_row, V0)] -= ea * s_mz[1] * inv_mtot;
-        jacobian[(axial_row, U_M)] -= ea / l * inv_mtot;
+        let mut modal = Dual::<DIM>::splat(ea * e_modal);
+        modal.d[Q] = ea * d_modal_dz[0];
+        modal.d[V0] = ea * d_modal_dz[1];
+        modal.d[U_M] = ea * g_mz / l;
+        let mut axial = Dual::<DIM>::splat(ea * e_strain);
+        axial.d[Q] = ea * s_mz[0];
+        axial.d[V0] = ea * s_mz[1];
+        axial.d[U_M] = ea / l;
+        // One pass of the drift in dual numbers gives E[c] (values) and B (gradients): the
+        // Jacobian of the linear part from the equations themselves plus the gradients of the
+        // expected stretching forces.
+        let y: [Dual<DIM>; DIM] = std::array::from_fn(|j| Dual::variable(mean[j], j));
+        let rows = self.drift_generic(
+            c,
+            &y,
+            StretchForces {
+                modal_n: modal,
+                axial_n: axial,
+            },
+        );
+        let expected_drift = State::from_fn(|i, _| rows[i].v);
+        let jacobian = Matrix::from_fn(|i, j| rows[i].d[j]);
         Linearization {
             expected_drift,
             jacobian,

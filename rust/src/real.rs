@@ -81,3 +81,95 @@ impl<const N: usize> Real for Lanes<N> {
         Lanes([x; N])
     }
 }
+
+/// A value with its gradient with respect to N inputs (forward-mode differentiation). Evaluating
+/// the equations of motion in `Dual` gives their value and Jacobian in one pass, from the same
+/// code that evaluates them in `f64`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dual<const N: usize> {
+    /// The value.
+    pub v: f64,
+    /// The gradient.
+    pub d: [f64; N],
+}
+
+impl<const N: usize> Dual<N> {
+    /// The i-th input variable with value `v` (gradient eᵢ).
+    #[inline(always)]
+    pub fn variable(v: f64, i: usize) -> Self {
+        let mut d = [0.0; N];
+        d[i] = 1.0;
+        Dual { v, d }
+    }
+}
+
+impl<const N: usize> Add for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Dual {
+            v: self.v + o.v,
+            d: std::array::from_fn(|i| self.d[i] + o.d[i]),
+        }
+    }
+}
+
+impl<const N: usize> Sub for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Dual {
+            v: self.v - o.v,
+            d: std::array::from_fn(|i| self.d[i] - o.d[i]),
+        }
+    }
+}
+
+impl<const N: usize> Mul for Dual<N> {
+    type Output = Self;
+    /// The product rule: (uv)′ = u′v + uv′.
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        Dual {
+            v: self.v * o.v,
+            d: std::array::from_fn(|i| self.d[i] * o.v + o.d[i] * self.v),
+        }
+    }
+}
+
+impl<const N: usize> Mul<f64> for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: f64) -> Self {
+        Dual {
+            v: self.v * o,
+            d: std::array::from_fn(|i| self.d[i] * o),
+        }
+    }
+}
+
+impl<const N: usize> Neg for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Dual {
+            v: -self.v,
+            d: std::array::from_fn(|i| -self.d[i]),
+        }
+    }
+}
+
+impl<const N: usize> AddAssign for Dual<N> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+impl<const N: usize> Real for Dual<N> {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Dual { v: x, d: [0.0; N] }
+    }
+}
