@@ -296,7 +296,12 @@ pub struct MomentSystem {
     variance_floor: f64,
     /// Allowed negative eigenvalue of the correlation matrix.
     psd_tolerance: f64,
+    /// Accepted steps so far (for the check interval).
+    accepted: std::sync::atomic::AtomicUsize,
 }
+
+/// The covariance is checked for positive semi-definiteness every this many accepted steps.
+pub const PSD_CHECK_INTERVAL: usize = 8;
 
 /// Relative slack of the positive-semi-definiteness check (see [`psd_check`]).
 pub const PSD_TOLERANCE: f64 = 1e-6;
@@ -315,6 +320,7 @@ impl MomentSystem {
             model,
             variance_floor,
             psd_tolerance: PSD_TOLERANCE,
+            accepted: std::sync::atomic::AtomicUsize::new(0),
         }
     }
 }
@@ -342,6 +348,15 @@ impl OdeSystem for MomentSystem {
     }
 
     fn check(&self, _t: f64, y: &MomentState) -> Result<(), FailureKind> {
+        // Every PSD_CHECK_INTERVAL-th accepted step (a loss of definiteness grows, it does not
+        // come and go within a few steps); the Cholesky factorisation would otherwise cost a
+        // tenth of the solve.
+        let n = self
+            .accepted
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if !n.is_multiple_of(PSD_CHECK_INTERVAL) {
+            return Ok(());
+        }
         let (_, cov) = unpack(y);
         psd_check(&cov, self.variance_floor, self.psd_tolerance)
     }
