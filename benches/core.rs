@@ -1,1 +1,153 @@
-fn main() {}
+//! Criterion benchmarks of the pure-Rust core (no Python involved).
+//!
+//! Sized for CI: 10 samples and about 2 s of measurement per benchmark. Run with
+//! `cargo bench --bench core`; `cargo bench --no-run` only builds them.
+
+use cablers::deterministic::{self, Deterministic};
+use cablers::moments::{self, MomentState, MomentSystem, Stochastic};
+use cablers::monte_carlo;
+use cablers::ode::{Atol, OdeSystem, Options, Output};
+use cablers::{modes, Params};
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+use std::time::Duration;
+
+/// Time at which the right-hand-side states are taken [s] (mid-run, past the resonance).
+const T_RHS_S: f64 = 40.0;
+/// A typical accepted step near `T_RHS_S` at rtol = 1e-8 [s] (80 s / ~2700 steps).
+const H_RHS_S: f64 = 0.03;
+/// Dormand–Prince stage nodes c₁…c₇: the right-hand sides are evaluated at t + c h in turn, as
+/// in a step, so that the root search (warm-started from the last root) sees nearby lengths.
+const STAGE_NODES: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+
+/// The stage times of one step of size `H_RHS_S` from `T_RHS_S`.
+fn stage_times() -> [f64; 7] {
+    STAGE_NODES.map(|c| T_RHS_S + c * H_RHS_S)
+}
+
+/// Options of the deterministic solve (the Python API's defaults).
+fn deterministic_options() -> Options {
+    Options {
+        rtol: 1e-8,
+        atol: Atol::Scalar(1e-10),
+        ..Options::default()
+    }
+}
+
+/// Options of the moment solve (the Python API's defaults).
+fn moment_options() -> Options {
+    Options {
+        rtol: 1e-8,
+        atol: Atol::Scalar(moments::DEFAULT_ATOL),
+        ..Options::default()
+    }
+}
+
+/// (a) Modal properties of mode 1 at L = 161 m (root of the frequency equation + closed forms).
+fn bench_modal_properties(c: &mut Criterion) {
+    let p = Params::default();
+    c.bench_function("modal_properties", |b| {
+        b.iter(|| modes::modal_properties(black_box(&p), black_box(161.0), black_box(1)).unwrap())
+    });
+}
+
+/// (b) One evaluation of the deterministic right-hand side at a state taken from a solve
+/// (the time cycles through the stage times of one step).
+fn bench_deterministic_rhs(c: &mut Criterion) {
+    let p = Params::default();
+    let system = Deterministic::new(&p).unwrap();
+    let sol =
+        deterministic::solve(&p, Output::Times(vec![T_RHS_S]), &deterministic_options()).unwrap();
+    let y = sol.y[0];
+    let mut dy = y;
+    let times = stage_times();
+    let mut k = 0;
+    c.bench_function("deterministic_rhs", |b| {
+        b.iter(|| {
+            k = (k + 1) % times.len();
+            system.rhs(black_box(times[k]), black_box(&y), &mut dy);
+            black_box(&dy);
+        })
+    });
+}
+
+/// (c) One evaluation of the moment right-hand side (E[c], B, BΣ + ΣBᵀ + bbᵀ) at a packed
+/// state taken from a moment solve (the time cycles through the stage times of one step).
+fn bench_moment_rhs(c: &mut Criterion) {
+    let p = Params::default();
+    let sol = moments::solve(
+        &p,
+        None,
+        None,
+        Output::Times(vec![T_RHS_S]),
+        &moment_options(),
+    )
+    .unwrap();
+    let (mean, cov) = moments::unpack(&sol.y[0]);
+    let y: MomentState = moments::pack(&mean, &cov);
+    let system = MomentSystem::new(Stochastic::new(&p).unwrap(), moments::DEFAULT_ATOL);
+    let mut dy = y;
+    let times = stage_times();
+    let mut k = 0;
+    c.bench_function("moment_rhs", |b| {
+        b.iter(|| {
+            k = (k + 1) % times.len();
+            system.rhs(black_box(times[k]), black_box(&y), &mut dy);
+            black_box(&dy);
+        })
+    });
+}
+
+/// (d) A full deterministic solve over the default 80 s, every accepted step reported.
+fn bench_deterministic_solve(c: &mut Criterion) {
+    let p = Params::default();
+    let opts = deterministic_options();
+    c.bench_function("deterministic_solve", |b| {
+        b.iter(|| deterministic::solve(black_box(&p), Output::Steps, black_box(&opts)).unwrap())
+    });
+}
+
+/// (e) A full moment solve over the default 80 s, every accepted step reported.
+fn bench_moment_solve(c: &mut Criterion) {
+    let p = Params::default();
+    let opts = moment_options();
+    c.bench_function("moment_solve", |b| {
+        b.iter(|| {
+            moments::solve(black_box(&p), None, None, Output::Steps, black_box(&opts)).unwrap()
+        })
+    });
+}
+
+/// (f) A small single-threaded Monte Carlo: 256 paths, 10 s, h = 5 ms, output every 0.5 s.
+fn bench_monte_carlo(c: &mut Criterion) {
+    let p = Params {
+        duration_s: 10.0,
+        ..Params::default()
+    };
+    let t_eval: Vec<f64> = (0..=20).map(|i| f64::from(i) * 0.5).collect();
+    c.bench_function("monte_carlo_256_paths_10s", |b| {
+        b.iter(|| {
+            monte_carlo::run(black_box(&p), 256, 1, black_box(&t_eval), 5e-3, Some(1)).unwrap()
+        })
+    });
+}
+
+/// The CI-sized configuration shared by every benchmark.
+fn config() -> Criterion {
+    Criterion::default()
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(2))
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets =
+        bench_modal_properties,
+        bench_deterministic_rhs,
+        bench_moment_rhs,
+        bench_deterministic_solve,
+        bench_moment_solve,
+        bench_monte_carlo
+}
+criterion_main!(benches);
