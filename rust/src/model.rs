@@ -60,18 +60,33 @@ pub struct Coefficients {
 /// depend on the start beyond the last bit of the root.
 #[derive(Debug, Default)]
 pub struct CoefficientSource {
-    last_root: AtomicU64,
+    /// The last two (L, λL) pairs, as f64 bits (0 = none yet).
+    last: [AtomicU64; 2],
+    previous: [AtomicU64; 2],
 }
 
 impl CoefficientSource {
-    /// The coefficients at length L [m].
+    /// The coefficients at length L [m]; Newton starts from the root extrapolated linearly in L
+    /// from the last two evaluations (or the last one).
     #[inline]
     pub fn at(&self, p: &Params, length_m: f64) -> Result<Coefficients> {
-        let bits = self.last_root.load(Ordering::Relaxed);
-        let guess = (bits != 0).then(|| f64::from_bits(bits));
+        let load = |a: &AtomicU64| f64::from_bits(a.load(Ordering::Relaxed));
+        let (l1, z1) = (load(&self.last[0]), load(&self.last[1]));
+        let (l0, z0) = (load(&self.previous[0]), load(&self.previous[1]));
+        let guess = if z1 == 0.0 {
+            None
+        } else if z0 != 0.0 && l1 != l0 {
+            Some(z1 + (z1 - z0) / (l1 - l0) * (length_m - l1))
+        } else {
+            Some(z1)
+        };
         let c = Coefficients::near(p, length_m, guess)?;
-        self.last_root
-            .store(c.eigenvalue_times_length.to_bits(), Ordering::Relaxed);
+        if length_m != l1 {
+            self.previous[0].store(l1.to_bits(), Ordering::Relaxed);
+            self.previous[1].store(z1.to_bits(), Ordering::Relaxed);
+        }
+        self.last[0].store(length_m.to_bits(), Ordering::Relaxed);
+        self.last[1].store(c.eigenvalue_times_length.to_bits(), Ordering::Relaxed);
         Ok(c)
     }
 }

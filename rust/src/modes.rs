@@ -84,8 +84,6 @@ pub fn eigenvalue_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) 
         Some(g) if g > lo && g < hi => g,
         _ => 0.5 * (lo + hi),
     };
-    // Once a Newton step is below 1e-8 z, quadratic convergence makes the next one final.
-    let mut final_step = false;
     for _ in 0..200 {
         let (g, dg) = scaled_frequency_function(a, beta, z);
         if g == 0.0 {
@@ -98,19 +96,18 @@ pub fn eigenvalue_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) 
         }
         let newton = z - g / dg;
         // A Newton step may land on a bracket end (it is the last iterate there, not a bisection).
-        let next = if newton >= lo && newton <= hi && dg.is_finite() {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
+        let is_newton = newton >= lo && newton <= hi && dg.is_finite();
+        let next = if is_newton { newton } else { 0.5 * (lo + hi) };
         let step = (next - z).abs();
-        let was_newton = next == newton;
         z = next;
-        if final_step || step <= 2.0 * f64::EPSILON * z.abs() || hi - lo <= 2.0 * f64::EPSILON * hi
+        // Newton converges quadratically: after a step below 1e-9 z the error is ~ (1e-9)² z,
+        // below round-off, so the iterate just taken is final.
+        if (is_newton && step < 1e-9 * z.abs())
+            || step <= 2.0 * f64::EPSILON * z.abs()
+            || hi - lo <= 2.0 * f64::EPSILON * hi
         {
             break;
         }
-        final_step = was_newton && step < 1e-8 * z.abs();
     }
     Ok(z / length_m)
 }
