@@ -258,6 +258,16 @@ def _params_list(params_list: Any) -> list[Params]:
     return items
 
 
+def _batch_times(items: list[Params], t_eval_s: ArrayLike | None) -> FloatArray | None:
+    """The output times, checked against every configuration's run."""
+    if t_eval_s is None:
+        return None
+    t_eval = _float_array("t_eval_s", t_eval_s, 1)
+    for p in items:
+        _times(p, t_eval)
+    return t_eval
+
+
 def _raise_on_batch_failure(raws: list[dict[str, Any]], results: list[Any]) -> None:
     for i, raw in enumerate(raws):
         if raw["failure"] is not None:
@@ -287,11 +297,7 @@ def solve_deterministic_batch(
     list of all solutions (the failed ones up to their failure).
     """
     items = _params_list(params_list)
-    t_eval = None
-    if t_eval_s is not None:
-        t_eval = _float_array("t_eval_s", t_eval_s, 1)
-        for p in items:
-            _times(p, t_eval)
+    t_eval = _batch_times(items, t_eval_s)
     raws = _core.solve_deterministic_batch(
         items,
         t_eval,
@@ -322,11 +328,7 @@ def solve_moments_batch(
     solved in parallel in Rust; see :func:`solve_deterministic_batch` for threads and errors.
     """
     items = _params_list(params_list)
-    t_eval = None
-    if t_eval_s is not None:
-        t_eval = _float_array("t_eval_s", t_eval_s, 1)
-        for p in items:
-            _times(p, t_eval)
+    t_eval = _batch_times(items, t_eval_s)
     raws = _core.solve_moments_batch(
         items,
         t_eval,

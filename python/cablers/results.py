@@ -176,8 +176,53 @@ class _Tabular:
         )
 
 
+class _Modal(_Tabular):
+    """The mode shapes at the car along a time series (for v̄_M = Σ U_n(L) q_n)."""
+
+    params: Any
+
+    @functools.cached_property
+    def end_values(self) -> FloatArray:
+        """U_n(L(t)) of the kept modes at the output times, (n, N) [-]."""
+        return _end_values(self.params, self.t_s)
+
+
+class _Gaussian(_Modal):
+    """Shared by the moment solution and the Monte Carlo statistics: means and covariances."""
+
+    mean: FloatArray
+    cov: FloatArray
+    labels: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        _freeze(self)
+
+    def variance(self, label: str) -> FloatArray:
+        """Variance of one component over time."""
+        i = self.labels.index(label)
+        return self.cov[:, i, i]
+
+    @property
+    def mode_count(self) -> int:
+        """Number of modes N."""
+        return int(self.mean.shape[1] - 7) // 2
+
+    @property
+    def v_bar_M_mean(self) -> FloatArray:
+        """E[v̄_M] = Σ U_n(L) E[q_n] [m]."""
+        n = self.mode_count
+        return np.asarray(np.einsum("kn,kn->k", self.end_values, self.mean[:, :n]))
+
+    @property
+    def v_bar_M_variance(self) -> FloatArray:
+        """Var[v̄_M] = Uᵀ Σ_qq U [m²]."""
+        n = self.mode_count
+        u = self.end_values
+        return np.asarray(np.einsum("ki,kij,kj->k", u, self.cov[:, :n, :n], u))
+
+
 @dataclass(frozen=True)
-class DeterministicSolution(_Tabular):
+class DeterministicSolution(_Modal):
     """Deterministic response to harmonic sway (MODEL.md §4).
 
     Attributes
@@ -197,11 +242,6 @@ class DeterministicSolution(_Tabular):
     labels: tuple[str, ...] = DETERMINISTIC_LABELS
     params: Any = dataclasses.field(default=None, repr=False, compare=False)
     """The parameters solved for (used for the mode shapes at the car)."""
-
-    @functools.cached_property
-    def end_values(self) -> FloatArray:
-        """U_n(L(t)) of the kept modes at the output times, (n, N) [-]."""
-        return _end_values(self.params, self.t_s)
 
     def __post_init__(self) -> None:
         _freeze(self)
@@ -247,7 +287,7 @@ class DeterministicSolution(_Tabular):
 
 
 @dataclass(frozen=True)
-class MomentSolution(_Tabular):
+class MomentSolution(_Gaussian):
     """Mean and covariance of the 9-state response by equivalent linearization (MODEL.md §7).
 
     Attributes
@@ -269,36 +309,6 @@ class MomentSolution(_Tabular):
     params: Any = dataclasses.field(default=None, repr=False, compare=False)
     """The parameters solved for (used for the mode shapes at the car)."""
 
-    @functools.cached_property
-    def end_values(self) -> FloatArray:
-        """U_n(L(t)) of the kept modes at the output times, (n, N) [-]."""
-        return _end_values(self.params, self.t_s)
-
-    def __post_init__(self) -> None:
-        _freeze(self)
-
-    def variance(self, label: str) -> FloatArray:
-        """Var of one component over time."""
-        i = self.labels.index(label)
-        return self.cov[:, i, i]
-
-    @property
-    def mode_count(self) -> int:
-        """Number of modes N."""
-        return int(self.mean.shape[1] - 7) // 2
-
-    @property
-    def v_bar_M_mean(self) -> FloatArray:
-        """E[v̄_M] = Σ U_n(L) E[q_n] [m]."""
-        return np.asarray(np.einsum("kn,kn->k", self.end_values, self.mean[:, : self.mode_count]))
-
-    @property
-    def v_bar_M_variance(self) -> FloatArray:
-        """Var[v̄_M] = Uᵀ Σ_qq U [m²]."""
-        n = self.mode_count
-        u = self.end_values
-        return np.asarray(np.einsum("ki,kij,kj->k", u, self.cov[:, :n, :n], u))
-
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
         units = state_units(self.labels)
         cols: dict[str, tuple[FloatArray, str]] = {}
@@ -310,7 +320,7 @@ class MomentSolution(_Tabular):
 
 
 @dataclass(frozen=True)
-class MonteCarloResult(_Tabular):
+class MonteCarloResult(_Gaussian):
     """Sample statistics of the nonlinear SDE (MODEL.md §8).
 
     Attributes
@@ -332,19 +342,6 @@ class MonteCarloResult(_Tabular):
     labels: tuple[str, ...] = STATE_LABELS
     params: Any = dataclasses.field(default=None, repr=False, compare=False)
     """The parameters solved for (used for the mode shapes at the car)."""
-
-    @functools.cached_property
-    def end_values(self) -> FloatArray:
-        """U_n(L(t)) of the kept modes at the output times, (n, N) [-]."""
-        return _end_values(self.params, self.t_s)
-
-    def __post_init__(self) -> None:
-        _freeze(self)
-
-    def variance(self, label: str) -> FloatArray:
-        """Sample variance of one component over time."""
-        i = self.labels.index(label)
-        return self.cov[:, i, i]
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
         units = state_units(self.labels)

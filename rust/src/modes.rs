@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 
 /// sin(x)/x, with its limit 1 at x = 0.
 #[inline]
-fn sinc(x: f64) -> f64 {
+pub(crate) fn sinc(x: f64) -> f64 {
     if x.abs() < 1e-4 {
         1.0 - x * x / 6.0
     } else {

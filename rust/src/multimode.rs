@@ -13,7 +13,7 @@
 
 use crate::error::{CablersError, Result};
 use crate::filter;
-use crate::modes::{bending_at_car, eigenvalue_near};
+use crate::modes::{bending_at_car, eigenvalue_near, sinc};
 use crate::ode::{self, FailureKind, OdeSystem, Options, Output, Solution};
 use crate::params::{Formulation, Params};
 use crate::rng::Xoshiro256pp;
@@ -21,16 +21,6 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 use std::sync::Mutex;
-
-/// sin(x)/x with its limit 1 at 0.
-#[inline]
-fn sinc(x: f64) -> f64 {
-    if x.abs() < 1e-4 {
-        1.0 - x * x / 6.0
-    } else {
-        x.sin() / x
-    }
-}
 
 /// ∫₀ᴸ cos(cx) dx = L sinc(cL).
 fn f_c(c: f64, l: f64) -> f64 {

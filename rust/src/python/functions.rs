@@ -836,10 +836,21 @@ fn monte_carlo<'py>(
     if p.mode_count > 1 {
         // The general N-mode path: one detached run (no Ctrl-C checks inside).
         let run = || multimode::monte_carlo(&p, n_paths, seed, &t_eval, step_s);
-        let (t, mean, cov) = detached(py, || match &pool {
+        let result = detached_raw(py, || match &pool {
             Some(pool) => pool.install(run),
             None => run(),
         })?;
+        let (t, mean, cov) = match result {
+            Ok(r) => r,
+            Err(err @ CablersError::PathDiverged { t_s, .. }) => {
+                let d = PyDict::new(py);
+                d.set_item("failure", err.to_string())?;
+                d.set_item("failure_time_s", t_s)?;
+                d.set_item("n_paths", 0)?;
+                return Ok(d);
+            }
+            Err(err) => return Err(to_pyerr(err)),
+        };
         let dim = 2 * p.mode_count + 7;
         let n = t.len();
         let se = Array2::from_shape_fn((n, dim), |(k, i)| {
