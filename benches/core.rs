@@ -132,6 +132,59 @@ fn bench_monte_carlo(c: &mut Criterion) {
     });
 }
 
+/// (g) Monte Carlo on 1 and 2 threads (1024 paths, 10 s): the parallel speed-up.
+fn bench_monte_carlo_threads(c: &mut Criterion) {
+    let p = Params {
+        duration_s: 10.0,
+        ..Params::default()
+    };
+    let t_eval: Vec<f64> = (0..=20).map(|i| f64::from(i) * 0.5).collect();
+    let mut group = c.benchmark_group("monte_carlo_1024_paths_10s");
+    for threads in [1, 2] {
+        group.bench_function(format!("{threads}_threads"), |b| {
+            b.iter(|| {
+                monte_carlo::run(
+                    black_box(&p),
+                    1024,
+                    1,
+                    black_box(&t_eval),
+                    5e-3,
+                    Some(threads),
+                )
+                .unwrap()
+            })
+        });
+    }
+    group.finish();
+}
+
+/// (h) Moment solves over 20 s against the number of modes N = 1 (single-mode fast path and
+/// the general path), 2, 4 and 8.
+fn bench_moment_solve_modes(c: &mut Criterion) {
+    let opts = moment_options();
+    let mut group = c.benchmark_group("moment_solve_20s_modes");
+    let base = Params {
+        duration_s: 20.0,
+        ..Params::default()
+    };
+    group.bench_function("N1_single_mode_path", |b| {
+        b.iter(|| moments::solve(black_box(&base), None, None, Output::Steps, &opts).unwrap())
+    });
+    for n in [1, 2, 4, 8] {
+        let p = Params {
+            mode_count: n,
+            ..base.clone()
+        };
+        group.bench_function(format!("N{n}_general_path"), |b| {
+            b.iter(|| {
+                cablers::multimode::solve_moments(black_box(&p), None, None, Output::Steps, &opts)
+                    .unwrap()
+            })
+        });
+    }
+    group.finish();
+}
+
 /// The CI-sized configuration shared by every benchmark.
 fn config() -> Criterion {
     Criterion::default()
@@ -148,6 +201,8 @@ criterion_group! {
         bench_moment_rhs,
         bench_deterministic_solve,
         bench_moment_solve,
-        bench_monte_carlo
+        bench_monte_carlo,
+        bench_monte_carlo_threads,
+        bench_moment_solve_modes
 }
 criterion_main!(benches);

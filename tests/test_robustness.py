@@ -294,3 +294,24 @@ def test_batch_errors() -> None:
             [cablers.Params(duration_s=5.0), cablers.Params(duration_s=80.0)], max_steps=3000
         )
     assert len(info.value.partial) == 2
+
+
+def _child_work(_: int) -> float:
+    p = cablers.Params(duration_s=2.0)
+    batch = cablers.solve_moments_batch([p, p])
+    mc = cablers.monte_carlo(p, 64, 1)
+    return float(batch[0].cov[-1, 0, 0] + mc.cov[-1, 0, 0])
+
+
+def test_parallel_solvers_work_in_forked_workers() -> None:
+    """After the parent used the parallel solvers, a fork()ed worker must not deadlock."""
+    import concurrent.futures
+    import multiprocessing
+
+    p = cablers.Params(duration_s=2.0)
+    cablers.monte_carlo(p, 64, 1)
+    cablers.solve_moments_batch([p, p])
+    ctx = multiprocessing.get_context("fork")
+    with concurrent.futures.ProcessPoolExecutor(2, mp_context=ctx) as pool:
+        results = list(pool.map(_child_work, range(2), timeout=120))
+    assert all(math.isfinite(r) for r in results)

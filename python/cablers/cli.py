@@ -6,7 +6,11 @@ Subcommands:
   numbers with the default parameters (see :func:`cablers.paper.run_paper`);
 - ``cablers run CONFIG.toml [--out DIR] [--svg] [--quiet]``: the same for a run file
   (see :mod:`cablers.config`);
-- ``cablers params``: print the defaults as a commented run file that ``cablers run`` accepts.
+- ``cablers params``: print the defaults as a commented run file that ``cablers run`` accepts;
+- ``cablers sweep CONFIG.toml [--out DIR] [--quiet]``: a parameter sweep of a study file (heat map
+  or line plot, CSV, summary.json; see :func:`cablers.design.load_study`);
+- ``cablers optimize CONFIG.toml [--out DIR] [--quiet]``: the TMD optimisation of a study file
+  (convergence plot, history CSV, optimize.json).
 
 Exit status: 0 on success, 2 for a usage or run-file error (one line on stderr, nothing written),
 1 if a solve failed.
@@ -94,6 +98,36 @@ def _parser() -> argparse.ArgumentParser:
         help="print the default run file (TOML)",
         description="Print the default parameters and run options as a commented TOML run file.",
     )
+
+    for name, help_text, description in (
+        (
+            "sweep",
+            "sweep a response measure over a grid of parameters (study file)",
+            (
+                "Evaluate a peak response measure on the grid of the [sweep] table of a TOML "
+                "study file ([params] as in `cablers run`); writes sweep.csv, sweep.png (1-D and "
+                "2-D grids) and summary.json."
+            ),
+        ),
+        (
+            "optimize",
+            "optimise the TMD under the stochastic sway (study file)",
+            (
+                "Choose k_d, c_d (optionally m_d) minimising a peak response, as set by the "
+                "[optimize] table of a TOML study file ([params] as in `cablers run`), against "
+                "the classic tuning; writes optimize.json, history.csv and convergence.png."
+            ),
+        ),
+    ):
+        s = sub.add_parser(name, help=help_text, description=description)
+        s.add_argument("config", metavar="CONFIG.toml", help="the study file")
+        s.add_argument(
+            "--out",
+            default=None,
+            metavar="DIR",
+            help="output directory (default: the study file's name without .toml)",
+        )
+        s.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
     return parser
 
 
@@ -256,6 +290,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "params":
         sys.stdout.write(params_toml())
         return 0
+    if args.command in ("sweep", "optimize"):
+        return _study(args)
 
     from cablers import paper
 
@@ -292,4 +328,92 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error("interrupted", sys.stderr)
         return 130
     _print_summary(summary, out, args.quiet)
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# design studies
+# --------------------------------------------------------------------------------------------
+
+
+def _study_lines(summary: dict[str, Any], out: Path) -> list[str]:
+    lines = [f"cablers {summary['kind']}: {len(summary['files'])} files in {out}"]
+    if summary["kind"] == "sweep":
+        units = f" {summary['units']}" if summary["units"] not in ("", "-") else ""
+        shape = " x ".join(str(n) for n in summary["shape"])
+        lines.append(
+            f"  {summary['quantity']}({summary['component']}) over {shape} = "
+            f"{summary['n_configurations']} configurations in {summary['elapsed_s']:.1f} s"
+        )
+        for key in ("minimum", "maximum"):
+            m = summary[key]
+            if m is not None:
+                at = ", ".join(f"{k} = {v:g}" for k, v in m["at"].items())
+                lines.append(f"  {key} {_n(m['value'], 5)}{units} at {at}")
+        if summary["n_failed"]:
+            lines.append(f"  {summary['n_failed']} configurations failed (NaN)")
+    else:
+        o, c = summary["optimum"], summary["classic_tuning"]
+        obj = summary["objective"]
+        lines.append(
+            f"  objective {obj['quantity']}({obj['component']}), {summary['method']}, "
+            f"{summary['n_evaluations']} evaluations in {summary['elapsed_s']:.1f} s"
+        )
+        lines.append(
+            f"  {'':<22}{'m_d [kg]':>10}{'k_d [N/m]':>11}{'c_d [N s/m]':>13}{'objective':>12}"
+        )
+        lines.append(
+            f"  {'optimum':<22}{o['tmd_mass_kg']:>10.2f}{o['tmd_stiffness_n_per_m']:>11.2f}"
+            f"{o['tmd_damping_n_s_per_m']:>13.2f}{_n(o['objective'], 5):>12}"
+        )
+        lines.append(
+            f"  {'classic tuning':<22}{c['tmd_mass_kg']:>10.2f}{c['tmd_stiffness_n_per_m']:>11.2f}"
+            f"{c['tmd_damping_n_s_per_m']:>13.2f}{_n(c['objective'], 5):>12}"
+        )
+        lines.append(f"  {'printed TMD':<22}{'':>34}{_n(summary['printed_objective'], 5):>12}")
+        lines.append(
+            f"  improvement {summary['improvement_percent']:+.2f} % vs the classic tuning, "
+            f"{summary['improvement_vs_printed_percent']:+.2f} % vs the printed TMD"
+        )
+        if o["at_bounds"]:
+            lines.append(f"  on the bounds: {', '.join(o['at_bounds'])}")
+    return lines
+
+
+def _study(args: argparse.Namespace) -> int:
+    from cablers import design
+
+    try:
+        study = design.load_study(args.config, args.command)
+    except ConfigError as exc:
+        _error(str(exc), sys.stderr)
+        return 2
+    out = Path(args.out) if args.out is not None else Path(args.config).with_suffix("")
+    if args.out is None and out == Path(args.config):
+        out = Path(f"{args.config}.out")
+    problem = _check_out_dir(out)
+    if problem:
+        _error(problem, sys.stderr)
+        return 2
+    try:
+        if isinstance(study, design.SweepStudy):
+            study = dataclasses.replace(study, progress=False if args.quiet else None)
+            summary = design.run_sweep_study(study, out)
+        else:
+            summary = design.run_optimize_study(study, out)
+    except IntegrationError as exc:
+        _error(f"the solve failed at t = {exc.time_s} s: {exc}", sys.stderr)
+        return 1
+    except (ValueError, TypeError, ImportError) as exc:
+        _error(str(exc), sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        _error("interrupted", sys.stderr)
+        return 130
+    if not args.quiet:
+        text = "\n".join(_study_lines(summary, out))
+        try:
+            print(text)
+        except UnicodeEncodeError:
+            print(text.encode("ascii", "replace").decode("ascii"))
     return 0

@@ -343,17 +343,22 @@ impl Plan {
         Ok(stats)
     }
 
-    /// Runs chunks `range` in parallel and merges them in chunk order.
-    pub fn run_chunks(&self, range: std::ops::Range<usize>) -> Result<Moments> {
+    /// Runs chunks `range` in parallel and merges them into `total` in chunk order.
+    pub fn run_chunks(&self, range: std::ops::Range<usize>, total: &mut Moments) -> Result<()> {
         let parts = range
             .into_par_iter()
             .map(|c| self.run_chunk(c))
             .collect::<Result<Vec<_>>>()?;
-        let mut total = Moments::empty(self.output_times.len());
+        // Chunk by chunk, in chunk order, whatever the batching: the same round-off always.
         for part in &parts {
             total.merge(part);
         }
-        Ok(total)
+        Ok(())
+    }
+
+    /// Empty statistics for this plan's output times.
+    pub fn empty_moments(&self) -> Moments {
+        Moments::empty(self.output_times.len())
     }
 
     /// Turns merged statistics into the result.
@@ -401,7 +406,8 @@ pub fn run(
 ) -> Result<McResult> {
     let go = || {
         let plan = Plan::new(p, n_paths, seed, t_eval, step_s)?;
-        let total = plan.run_chunks(0..plan.n_chunks())?;
+        let mut total = plan.empty_moments();
+        plan.run_chunks(0..plan.n_chunks(), &mut total)?;
         Ok(plan.finish(total))
     };
     match threads {

@@ -290,6 +290,7 @@ impl Params {
                 m.modal_mass_kg,
                 stiffness,
                 m.omega_tilde_rad_per_s,
+                m.modal_damping_n_s_per_m,
                 m.b0,
                 m.b1,
                 m.b2,

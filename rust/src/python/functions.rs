@@ -659,21 +659,26 @@ fn moment_dict<'py>(
     Ok(d)
 }
 
-/// A rayon pool of `threads` workers (`None`: the global pool).
-fn pool(threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
-    match threads {
-        Some(0) => Err(to_pyerr(CablersError::invalid(
-            "threads",
-            0,
-            "must be ≥ 1 or None",
-        ))),
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map(Some)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string())),
-        None => Ok(None),
-    }
+/// A rayon pool of `threads` workers (`None`: one per core), built for this call. A pool per call
+/// (rather than rayon's global pool) keeps the solvers usable in a process forked after an
+/// earlier call (e.g. a `ProcessPoolExecutor` worker): a global pool's threads do not survive
+/// `fork`, and using it there deadlocks. Building one costs ~0.1 ms.
+fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+    let n = match threads {
+        Some(0) => {
+            return Err(to_pyerr(CablersError::invalid(
+                "threads",
+                0,
+                "must be ≥ 1 or None",
+            )))
+        }
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 /// Runs `job(i)` for i in 0..n in parallel with the GIL released, in blocks (checking for
@@ -686,10 +691,7 @@ fn run_batch<T: Send>(
 ) -> PyResult<Vec<T>> {
     use rayon::prelude::*;
     let pool = pool(threads)?;
-    let workers = pool
-        .as_ref()
-        .map_or_else(rayon::current_num_threads, |p| p.current_num_threads());
-    let block = 2 * workers.max(1);
+    let block = 2 * pool.current_num_threads().max(1);
     let mut out = Vec::with_capacity(n);
     let mut start = 0;
     while start < n {
@@ -700,10 +702,7 @@ fn run_batch<T: Send>(
                 .map(&job)
                 .collect::<Result<Vec<T>, _>>()
         };
-        let part = detached(py, || match &pool {
-            Some(pool) => pool.install(run),
-            None => run(),
-        })?;
+        let part = detached(py, || pool.install(run))?;
         out.extend(part);
         start = end;
         py.check_signals()?;
@@ -836,10 +835,7 @@ fn monte_carlo<'py>(
     if p.mode_count > 1 {
         // The general N-mode path: one detached run (no Ctrl-C checks inside).
         let run = || multimode::monte_carlo(&p, n_paths, seed, &t_eval, step_s);
-        let result = detached_raw(py, || match &pool {
-            Some(pool) => pool.install(run),
-            None => run(),
-        })?;
+        let result = detached_raw(py, || pool.install(run))?;
         let (t, mean, cov) = match result {
             Ok(r) => r,
             Err(err @ CablersError::PathDiverged { t_s, .. }) => {
@@ -870,25 +866,20 @@ fn monte_carlo<'py>(
         d.set_item("failure_time_s", py_none(py))?;
         return Ok(d);
     }
-    let in_pool = |f: &(dyn Fn() -> Result<mc::Moments, CablersError> + Sync)| match &pool {
-        Some(pool) => pool.install(f),
-        None => f(),
-    };
-    let plan = detached(py, || mc::Plan::new(&p, n_paths, seed, &t_eval, step_s))?;
+    let plan = detached(py, || {
+        pool.install(|| mc::Plan::new(&p, n_paths, seed, &t_eval, step_s))
+    })?;
     // Chunks in batches, so that Ctrl-C is noticed between batches.
-    let batch = 2 * rayon::current_num_threads()
-        .max(threads.unwrap_or(1))
-        .max(1);
-    let mut total: Option<mc::Moments> = None;
+    let batch = 2 * pool.current_num_threads().max(1);
+    let mut total = plan.empty_moments();
     let mut failure: Option<(String, f64)> = None;
     let mut start = 0;
     while start < plan.n_chunks() {
         let end = (start + batch).min(plan.n_chunks());
-        match detached_raw(py, || in_pool(&|| plan.run_chunks(start..end)))? {
-            Ok(part) => match &mut total {
-                Some(t) => t.merge(&part),
-                None => total = Some(part),
-            },
+        match detached_raw(py, || {
+            pool.install(|| plan.run_chunks(start..end, &mut total))
+        })? {
+            Ok(()) => {}
             Err(err @ CablersError::PathDiverged { t_s, .. }) => {
                 failure = Some((err.to_string(), t_s));
                 break;
@@ -910,10 +901,10 @@ fn monte_carlo<'py>(
         }
     }
     // The paths finished before a divergence are the partial result (none if n < 2).
-    let Some(total) = total.filter(|t| t.count >= 2) else {
+    if total.count < 2 {
         d.set_item("n_paths", 0)?;
         return Ok(d);
-    };
+    }
     let result = plan.finish(total);
     let n = result.t.len();
     d.set_item("t_s", Array1::from(result.t.clone()).into_pyarray(py))?;
