@@ -153,3 +153,14 @@ def test_convergence_api_table_and_figure() -> None:
     assert fig.axes[4].get_xlabel() == "number of modes N"
     with pytest.raises(ValueError, match="max_modes"):
         cablers.convergence(cablers.Params(), max_modes=0)
+
+
+def test_convergence_cli(tmp_path: Any) -> None:
+    from cablers.cli import main
+
+    out = tmp_path / "conv"
+    assert main(["convergence", "--max-modes", "2", "--out", str(out), "--quiet"]) == 0
+    header = (out / "convergence.csv").read_text().splitlines()[0]
+    assert header.startswith("mode_count,min_q1_-,max_q1_-")
+    assert (out / "convergence.png").stat().st_size > 1000
+    assert main(["convergence", "--max-modes", "0", "--out", str(tmp_path / "x")]) == 2

@@ -7,6 +7,8 @@ Subcommands:
 - ``cablers run CONFIG.toml [--out DIR] [--svg] [--quiet]``: the same for a run file
   (see :mod:`cablers.config`);
 - ``cablers params``: print the defaults as a commented run file that ``cablers run`` accepts;
+- ``cablers convergence [CONFIG.toml] [--max-modes N] [--out DIR]``: extremes and peak variances
+  against the number of Galerkin modes (convergence.csv, convergence.png).
 - ``cablers sweep CONFIG.toml [--out DIR] [--quiet]``: a parameter sweep of a study file (heat map
   or line plot, CSV, summary.json; see :func:`cablers.design.load_study`);
 - ``cablers optimize CONFIG.toml [--out DIR] [--quiet]``: the TMD optimisation of a study file
@@ -32,6 +34,16 @@ from cablers.errors import IntegrationError
 __all__ = ["format_summary", "main"]
 
 _PROG = "cablers"
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be ≥ 1, got {n}")
+    return n
 
 
 def _positive_paths(text: str) -> int:
@@ -98,6 +110,23 @@ def _parser() -> argparse.ArgumentParser:
         help="print the default run file (TOML)",
         description="Print the default parameters and run options as a commented TOML run file.",
     )
+
+    c = sub.add_parser(
+        "convergence",
+        help="extremes and peak variances against the number of modes N",
+        description="Solve the deterministic and moment equations for N = 1 … max-modes Galerkin "
+        "modes (default parameters, or those of a run file) and tabulate the extremes of q1, z_d, "
+        "u_M and the car's lateral displacement, and their peak variances; writes "
+        "convergence.csv and convergence.png.",
+    )
+    c.add_argument("config", nargs="?", default=None, metavar="CONFIG.toml", help="a run file")
+    c.add_argument(
+        "--max-modes", type=_positive_int, default=6, metavar="N", help="default: %(default)s"
+    )
+    c.add_argument(
+        "--out", default="cablers-convergence", metavar="DIR", help="default: %(default)s"
+    )
+    c.add_argument("--quiet", action="store_true", help="no table")
 
     for name, help_text, description in (
         (
@@ -278,6 +307,39 @@ def _print_summary(summary: dict[str, Any], out: Path, quiet: bool) -> None:
         print(text.encode("ascii", "replace").decode("ascii"))
 
 
+def _convergence(args: argparse.Namespace) -> int:
+    from cablers.convergence import convergence
+    from cablers.params import Params
+
+    params = Params()
+    if args.config is not None:
+        try:
+            params = load(args.config).params
+        except ConfigError as exc:
+            _error(str(exc), sys.stderr)
+            return 2
+    out = Path(args.out)
+    problem = _check_out_dir(out)
+    if problem:
+        _error(problem, sys.stderr)
+        return 2
+    try:
+        result = convergence(params, args.max_modes)
+    except IntegrationError as exc:
+        _error(f"the solve failed at t = {exc.time_s} s: {exc}", sys.stderr)
+        return 1
+    except (ValueError, TypeError) as exc:
+        _error(str(exc), sys.stderr)
+        return 2
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "convergence.csv").write_text(result.to_csv())
+    result.figure().savefig(out / "convergence.png", dpi=110)
+    if not args.quiet:
+        print(f"cablers convergence: N = 1 … {args.max_modes}, files in {out}\n")
+        print(result.table())
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``cablers`` command with ``argv`` (default ``sys.argv[1:]``); returns the exit
     status."""
@@ -292,6 +354,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.command in ("sweep", "optimize"):
         return _study(args)
+    if args.command == "convergence":
+        return _convergence(args)
 
     from cablers import paper
 

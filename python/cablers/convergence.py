@@ -60,12 +60,12 @@ class ConvergenceResult:
     def table(self) -> str:
         """A plain-text table of the extremes, their relative change and the peak variances."""
         lines = [
-            "  N" + "".join(f"{'max |' + k + '| (Δ rel. to N_max)':>30}" for k, _ in QUANTITIES)
+            "  N" + "".join(f"{'max |' + k + '| (Δ rel. to N_max)':>32}" for k, _ in QUANTITIES)
         ]
         change = self.relative_change()
         for i, n in enumerate(self.mode_counts):
             cells = "".join(
-                f"{max(abs(self.minimum[k][i]), abs(self.maximum[k][i])):>20.6g}"
+                f"{max(abs(self.minimum[k][i]), abs(self.maximum[k][i])):>22.6g}"
                 f" ({change[k][i]:7.1e})"
                 for k, _ in QUANTITIES
             )
