@@ -7,9 +7,7 @@
 //! the stretching forces ([`StretchForces`]).
 
 use crate::error::Result;
-use crate::modes::{
-    eigenvalue_near, modal_properties, modal_properties_from_eigenvalue, ModalProperties,
-};
+use crate::modes::{modal_properties, modal_properties_from_root, root_near, ModalProperties};
 use crate::params::Params;
 use crate::real::Real;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -99,10 +97,10 @@ impl Coefficients {
 
     /// As [`Coefficients::at`], with the root search started from `guess` = λL.
     pub fn near(p: &Params, length_m: f64, guess: Option<f64>) -> Result<Self> {
-        let lam = eigenvalue_near(p, length_m, p.mode, guess)?;
+        let root = root_near(p, length_m, p.mode, guess)?;
         Ok(Self::from_modal(
             p,
-            &modal_properties_from_eigenvalue(p, length_m, p.mode, lam),
+            &modal_properties_from_root(p, length_m, p.mode, root),
         ))
     }
 

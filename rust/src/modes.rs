@@ -25,9 +25,9 @@ pub(crate) fn sinc(x: f64) -> f64 {
 /// The frequency function divided by T_Md·λ, as a function of z = λL:
 /// g(z) = (kL/T − (M/(mL)) z²) sinc(z) + cos z. It has the roots of eq. 9 but not the
 /// spurious one at λ = 0, and g((n−1)π) and g(nπ) have opposite signs (MODEL.md §3).
-/// Returns (g, dg/dz).
+/// Returns (g, dg/dz, sin z, cos z).
 #[inline]
-fn scaled_frequency_function(a: f64, beta: f64, z: f64) -> (f64, f64) {
+fn scaled_frequency_function(a: f64, beta: f64, z: f64) -> (f64, f64, f64, f64) {
     let (s, c) = z.sin_cos();
     let amp = a - beta * z * z;
     let sc = sinc(z);
@@ -36,7 +36,7 @@ fn scaled_frequency_function(a: f64, beta: f64, z: f64) -> (f64, f64) {
     } else {
         (z * c - s) / (z * z)
     };
-    (amp * sc + c, -2.0 * beta * z * sc + amp * dsc - s)
+    (amp * sc + c, -2.0 * beta * z * sc + amp * dsc - s, s, c)
 }
 
 /// The frequency function F(λ) of eq. 9 [N/m], exactly as printed (for tests and scans).
@@ -59,6 +59,23 @@ pub fn eigenvalue(p: &Params, length_m: f64, n: usize) -> Result<f64> {
 /// [`eigenvalue`] with Newton started from `guess` = λL (e.g. the root at a nearby length), which
 /// saves most iterations on the hot path; the bracket safeguard and stopping rule are unchanged.
 pub fn eigenvalue_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) -> Result<f64> {
+    Ok(root_near(p, length_m, n, guess)?.eigenvalue_per_m)
+}
+
+/// A root of the frequency equation with sin and cos of z = λL (which the closed forms need;
+/// the root search has them at hand).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Root {
+    /// λ [1/m].
+    pub eigenvalue_per_m: f64,
+    /// sin(λL).
+    pub sin_z: f64,
+    /// cos(λL).
+    pub cos_z: f64,
+}
+
+/// [`eigenvalue_near`] returning the [`Root`] with its sine and cosine.
+pub fn root_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) -> Result<Root> {
     if n == 0 {
         return Err(CablersError::invalid("mode", 0, "must be ≥ 1"));
     }
@@ -76,7 +93,7 @@ pub fn eigenvalue_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) 
     let mut hi = n as f64 * PI;
     // Sign of g at the low end: (−1)^(n−1) (g(0) = a + 1 > 0 for n = 1).
     let sign_lo = if n.is_multiple_of(2) { -1.0 } else { 1.0 };
-    let (g_hi, _) = scaled_frequency_function(a, beta, hi);
+    let (g_hi, ..) = scaled_frequency_function(a, beta, hi);
     if g_hi * sign_lo >= 0.0 {
         return Err(CablersError::RootNotBracketed { mode: n, length_m });
     }
@@ -84,8 +101,10 @@ pub fn eigenvalue_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) 
         Some(g) if g > lo && g < hi => g,
         _ => 0.5 * (lo + hi),
     };
+    let (mut sin_z, mut cos_z) = (f64::NAN, f64::NAN);
     for _ in 0..200 {
-        let (g, dg) = scaled_frequency_function(a, beta, z);
+        let (g, dg, s, c) = scaled_frequency_function(a, beta, z);
+        (sin_z, cos_z) = (s, c);
         if g == 0.0 {
             break;
         }
@@ -99,6 +118,7 @@ pub fn eigenvalue_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) 
         let is_newton = newton >= lo && newton <= hi && dg.is_finite();
         let next = if is_newton { newton } else { 0.5 * (lo + hi) };
         let step = (next - z).abs();
+        let delta = next - z;
         z = next;
         // Newton converges quadratically: after a step below 1e-9 z the error is ~ (1e-9)² z,
         // below round-off, so the iterate just taken is final.
@@ -106,10 +126,27 @@ pub fn eigenvalue_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) 
             || step <= 2.0 * f64::EPSILON * z.abs()
             || hi - lo <= 2.0 * f64::EPSILON * hi
         {
+            // sin, cos at the final z from those at the previous one (|δ| < 1e-9 z here or
+            // round-off small; the δ³ terms are below 1e-26).
+            let half = 0.5 * delta * delta;
+            (sin_z, cos_z) = (
+                sin_z * (1.0 - half) + cos_z * delta,
+                cos_z * (1.0 - half) - sin_z * delta,
+            );
+            if step >= 1e-9 * z.abs() {
+                (sin_z, cos_z) = z.sin_cos();
+            }
             break;
         }
     }
-    Ok(z / length_m)
+    if !sin_z.is_finite() {
+        (sin_z, cos_z) = z.sin_cos();
+    }
+    Ok(Root {
+        eigenvalue_per_m: z / length_m,
+        sin_z,
+        cos_z,
+    })
 }
 
 /// Everything the single-mode model needs about mode r at one length (MODEL.md §3, §5).
@@ -189,13 +226,33 @@ pub fn modal_properties_from_eigenvalue(
     r: usize,
     lam: f64,
 ) -> ModalProperties {
+    let (sin_z, cos_z) = (lam * length_m).sin_cos();
+    modal_properties_from_root(
+        p,
+        length_m,
+        r,
+        Root {
+            eigenvalue_per_m: lam,
+            sin_z,
+            cos_z,
+        },
+    )
+}
+
+/// The closed forms of MODEL.md §3 given the root with its sine and cosine.
+pub fn modal_properties_from_root(
+    p: &Params,
+    length_m: f64,
+    r: usize,
+    root: Root,
+) -> ModalProperties {
+    let lam = root.eigenvalue_per_m;
     let l = length_m;
     let m = p.mass_per_length_kg_per_m();
     let tension = p.bottom_tension_n();
     let g = p.gravity_m_per_s2;
     let acc = p.acceleration_m_per_s2;
-    let z = lam * l;
-    let (sz, cz) = z.sin_cos();
+    let (sz, cz) = (root.sin_z, root.cos_z);
     let (s2z, c2z) = (2.0 * sz * cz, (cz - sz) * (cz + sz));
     let shape = 0.5 * l - s2z / (4.0 * lam);
     let kappa = lam * lam * (0.5 * l + s2z / (4.0 * lam));
@@ -508,6 +565,11 @@ mod properties {
             prop_assert!(frequency_function(&p, length, lam).abs() <= 1e-11 * scale);
             let cold = eigenvalue(&p, length, n).unwrap();
             prop_assert!((cold - lam).abs() <= 8.0 * f64::EPSILON * lam);
+            // The sine and cosine carried out of the Newton iteration are those of λL.
+            let root = root_near(&p, length, n, guess).unwrap();
+            let zr = root.eigenvalue_per_m * length;
+            prop_assert!((root.sin_z - zr.sin()).abs() <= 1e-14, "{} {}", root.sin_z, zr.sin());
+            prop_assert!((root.cos_z - zr.cos()).abs() <= 1e-14, "{} {}", root.cos_z, zr.cos());
         }
     }
 }
