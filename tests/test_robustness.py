@@ -182,7 +182,9 @@ def test_non_finite_state_raises_integration_error_with_partial() -> None:
 
 LONG_MONTE_CARLO = textwrap.dedent(
     """
-    import sys, time, cablers
+    import signal, sys, time, cablers
+    # A process started in the background may inherit SIGINT as ignored: restore Python's handler.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     print("ready", flush=True)
     start = time.perf_counter()
     try:
@@ -196,7 +198,8 @@ LONG_MONTE_CARLO = textwrap.dedent(
 
 LONG_SOLVE = textwrap.dedent(
     """
-    import sys, time, cablers
+    import signal, sys, time, cablers
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     print("ready", flush=True)
     try:
         p = cablers.Params(speed_m_per_s=0.0, rope_axial_stiffness_n=0.0, duration_s=1e7)
