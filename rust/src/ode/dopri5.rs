@@ -1,6 +1,6 @@
 //! The Dormand–Prince 5(4) stepper: FSAL, embedded error estimate, free 4th-order dense output.
 
-use super::{Failure, FailureKind, OdeState, OdeSystem, Options, Output, Solution, Stats};
+use super::{Atol, Failure, FailureKind, OdeState, OdeSystem, Options, Output, Solution, Stats};
 use crate::error::{CablersError, Result};
 
 // Butcher tableau of Dormand & Prince (1980), exact rationals (Hairer I, Table II.5.2).
@@ -334,28 +334,39 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     }
 
     /// RMS norm of the embedded error estimate scaled by atol + rtol max(|y|, |y_new|).
-    fn error_norm(&self, h: f64) -> f64 {
-        let y = self.y.as_slice();
-        let y_new = self.y_new.as_slice();
-        let n = y.len();
-        let mut sum = 0.0;
-        for i in 0..n {
-            let mut err = 0.0;
-            for (j, e) in E.iter().enumerate() {
-                if *e != 0.0 {
-                    err += e * self.k[j].as_slice()[i];
+    fn error_norm(&mut self, h: f64) -> f64 {
+        let n = self.y.as_slice().len();
+        if n == 0 {
+            return 0.0;
+        }
+        // err = h Σ_j E_j k_j, accumulated into the stage buffer (free until the next step).
+        let err = self.stage.as_mut_slice();
+        err.fill(0.0);
+        for (j, e) in E.iter().enumerate() {
+            if *e != 0.0 {
+                for (x, d) in err.iter_mut().zip(self.k[j].as_slice()) {
+                    *x += e * d;
                 }
             }
-            let scale =
-                self.options.atol.get(i) + self.options.rtol * y[i].abs().max(y_new[i].abs());
-            let r = h * err / scale;
-            sum += r * r;
         }
-        if n == 0 {
-            0.0
-        } else {
-            (sum / n as f64).sqrt()
-        }
+        let y = self.y.as_slice();
+        let y_new = self.y_new.as_slice();
+        let rtol = self.options.rtol;
+        let sum: f64 = match &self.options.atol {
+            Atol::Scalar(a) => (0..n)
+                .map(|i| {
+                    let r = h * err[i] / (a + rtol * y[i].abs().max(y_new[i].abs()));
+                    r * r
+                })
+                .sum(),
+            Atol::PerComponent(a) => (0..n)
+                .map(|i| {
+                    let r = h * err[i] / (a[i] + rtol * y[i].abs().max(y_new[i].abs()));
+                    r * r
+                })
+                .sum(),
+        };
+        (sum / n as f64).sqrt()
     }
 
     /// Reports the accepted step (t, y) → (t_new, y_new) and moves to t_new.
