@@ -217,13 +217,17 @@ def test_ctrl_c_interrupts_a_long_run_promptly(script: str) -> None:
     proc = subprocess.Popen(
         [sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd="/"
     )
-    assert proc.stdout is not None
-    assert proc.stdout.readline().strip() == "ready"
-    time.sleep(1.5)  # well inside the run
-    sent = time.perf_counter()
-    os.kill(proc.pid, signal.SIGINT)
-    out, _ = proc.communicate(timeout=30)
-    waited = time.perf_counter() - sent
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(1.5)  # well inside the run
+        sent = time.perf_counter()
+        os.kill(proc.pid, signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+        waited = time.perf_counter() - sent
+    finally:
+        proc.kill()  # never leave a long run behind, whatever happened
+        proc.wait()
     assert out.startswith("interrupted"), out
     assert proc.returncode == 0
     assert waited < 2.0, waited  # ≈ 0.5 s of work between checks, plus interpreter exit
