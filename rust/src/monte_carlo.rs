@@ -258,15 +258,29 @@ impl Plan {
             next_out += 1;
         }
         // One exact filter step over h/2: Φ f + L ξ.
+        // Plain arrays of the 3 × 3 factors (no matrix indexing in the loop).
+        let phi: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| phi[(i, j)]));
+        let lq: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| lq[(i, j)]));
+        #[inline(always)]
+        fn row(
+            f: &[Lanes<LANES>; 3],
+            xi: &[Lanes<LANES>; 3],
+            phi: &[f64; 3],
+            lq: &[f64; 3],
+        ) -> Lanes<LANES> {
+            f[0] * phi[0]
+                + f[1] * phi[1]
+                + f[2] * phi[2]
+                + xi[0] * lq[0]
+                + xi[1] * lq[1]
+                + xi[2] * lq[2]
+        }
         let filter_step = |f: &[Lanes<LANES>; 3], xi: &[Lanes<LANES>; 3]| -> [Lanes<LANES>; 3] {
-            std::array::from_fn(|i| {
-                f[0] * phi[(i, 0)]
-                    + f[1] * phi[(i, 1)]
-                    + f[2] * phi[(i, 2)]
-                    + xi[0] * lq[(i, 0)]
-                    + xi[1] * lq[(i, 1)]
-                    + xi[2] * lq[(i, 2)]
-            })
+            [
+                row(f, xi, &phi[0], &lq[0]),
+                row(f, xi, &phi[1], &lq[1]),
+                row(f, xi, &phi[2], &lq[2]),
+            ]
         };
         let mut xi1 = [zero; 3];
         let mut xi2 = [zero; 3];
