@@ -26,8 +26,8 @@ lint: $(PY)  ## cargo fmt/clippy, ruff, mypy and stubtest
 	cargo fmt --all -- --check
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --lib --features python -- -D warnings
-	$(VENV)/bin/ruff check python tests benches
-	$(VENV)/bin/ruff format --check python tests benches
+	$(VENV)/bin/ruff check python tests benches examples
+	$(VENV)/bin/ruff format --check python tests benches examples
 	$(VENV)/bin/mypy python/cablers
 	cd /tmp && $(CURDIR)/$(PY) -m mypy.stubtest cablers._core
 

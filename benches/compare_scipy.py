@@ -170,6 +170,34 @@ def case_moments(duration_s: float, repeats: int) -> dict[str, Any]:
     }
 
 
+def case_moments_n4(duration_s: float, repeats: int) -> dict[str, Any]:
+    """Four Galerkin modes (MODEL.md §9) against the NumPy N-mode transcription."""
+    import reference_multimode
+
+    params = cablers.Params(duration_s=duration_s, mode_count=4)
+    t_c, sol = best_of(lambda: cablers.solve_moments(params), repeats)
+    t_b, res = once(
+        lambda: reference_multimode.solve_moments_scipy(
+            params, method="RK45", rtol=MOM_RTOL, atol=MOM_ATOL
+        )
+    )
+    if not res.success:
+        raise RuntimeError(f"SciPy N-mode moment solve failed: {res.message}")
+    acc_b, rej_b = scipy_steps(res)
+    var_b = res.y[15, -1]  # first packed covariance entry: Var[q1]
+    return {
+        "case": "moments_N4",
+        "detail": f"4 modes, RK45 rtol={MOM_RTOL:g} atol={MOM_ATOL:g}",
+        "cablers_s": t_c,
+        "baseline_s": t_b,
+        "cablers_steps": [sol.stats.n_accepted, sol.stats.n_rejected],
+        "baseline_steps": [acc_b, rej_b],
+        "cablers_rhs_evals": sol.stats.n_rhs_evals,
+        "baseline_rhs_evals": int(res.nfev),
+        "check": f"final var q1 rel diff {rel(float(sol.cov[-1, 0, 0]), float(var_b)):.1e}",
+    }
+
+
 def mc_times(duration_s: float) -> np.ndarray:
     """Output times every 0.1 s on the step grid (as ``cablers.monte_carlo``'s default)."""
     stride = max(1, round(MC_OUTPUT_S / MC_STEP_S))
@@ -292,6 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     cases: list[tuple[str, Callable[[], list[dict[str, Any]]]]] = [
         ("deterministic", lambda: [case_deterministic(duration_s, args.repeats)]),
         ("moments", lambda: [case_moments(duration_s, args.repeats)]),
+        ("moments_N4", lambda: [case_moments_n4(min(duration_s, 20.0), args.repeats)]),
         ("monte_carlo", lambda: case_monte_carlo(duration_s, args.repeats, info["nproc"])),
     ]
     for name, fn in cases:

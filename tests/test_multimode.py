@@ -164,3 +164,22 @@ def test_convergence_cli(tmp_path: Any) -> None:
     assert header.startswith("mode_count,min_q1_-,max_q1_-")
     assert (out / "convergence.png").stat().st_size > 1000
     assert main(["convergence", "--max-modes", "0", "--out", str(tmp_path / "x")]) == 2
+
+
+@pytest.mark.parametrize("formulation", ["paper", "consistent"])
+@pytest.mark.parametrize("n_modes", [1, 2, 4])
+def test_moment_rhs_against_numpy_n_mode_transcription(formulation: str, n_modes: int) -> None:
+    """E[c], B and Σ̇ of §9.6 against an independent NumPy transcription (reference_multimode)."""
+    import reference_multimode
+
+    p = cablers.Params(mode_count=n_modes, sway_amplitude_m=0.5, formulation=formulation)  # type: ignore[arg-type]
+    rng = np.random.default_rng(n_modes)
+    d = 2 * n_modes + 7
+    for t in (5.0, 33.0, 70.0):
+        mean = rng.normal(size=d) * 0.02
+        a = rng.normal(size=(d, d)) * 0.02
+        cov = a @ a.T
+        dm_ref, dc_ref = reference_multimode.moment_rhs(p, t, mean, cov)
+        dm, dc = cablers.moment_rhs(p, t, mean, cov)
+        np.testing.assert_allclose(dm, dm_ref, rtol=1e-11, atol=1e-12 * abs(dm_ref).max())
+        np.testing.assert_allclose(dc, dc_ref, rtol=1e-11, atol=1e-12 * abs(dc_ref).max())

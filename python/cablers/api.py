@@ -392,7 +392,8 @@ def linearize(
 def moment_rhs(
     params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
-    """(μ̇, Σ̇) = (E[c], BΣ + ΣBᵀ + bbᵀ) at time t (eq. 30)."""
+    """(μ̇, Σ̇) = (E[c], BΣ + ΣBᵀ + bbᵀ) at time t (eq. 30; §9.6 for mode_count N > 1, with
+    mean (2N + 7,) and cov (2N + 7, 2N + 7))."""
     _check_params(params)
     dm, dc = _core.moment_rhs(
         params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)

@@ -421,7 +421,34 @@ fn moment_rhs<'py>(
     mean: PyReadonlyArray1<'py, f64>,
     cov: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<VectorAndMatrix<'py>> {
-    let model = stochastic(params_)?;
+    let p = params(params_)?;
+    if p.mode_count > 1 {
+        let model = multimode::MultiStochastic::new(&p).map_err(to_pyerr)?;
+        let d = model.dim();
+        let (m, c) = (mean.as_array(), cov.as_array());
+        if m.len() != d || c.shape() != [d, d] {
+            return Err(to_pyerr(CablersError::invalid(
+                "mean",
+                format!("shapes {:?} and {:?}", m.shape(), c.shape()),
+                format!(
+                    "must be ({d},) and ({d}, {d}) for mode_count = {}",
+                    p.mode_count
+                ),
+            )));
+        }
+        let mean = nalgebra::DVector::from_fn(d, |i, _| m[i]);
+        let cov = nalgebra::DMatrix::from_fn(d, d, |i, j| c[[i, j]]);
+        let (e, b) = model.linearize(t_s, &mean, &cov).map_err(to_pyerr)?;
+        let bs = &b * &cov;
+        let noise = model.diffusion();
+        let dc = &bs + bs.transpose() + &noise * noise.transpose();
+        let e = e.iter().copied().collect::<Array1<f64>>().into_pyarray(py);
+        return Ok((
+            e,
+            Array2::from_shape_fn((d, d), |(i, j)| dc[(i, j)]).into_pyarray(py),
+        ));
+    }
+    let model = Stochastic::new(&p).map_err(to_pyerr)?;
     let mean: moments::State = svector(&mean, "mean").map_err(to_pyerr)?;
     let cov: moments::Matrix = smatrix(&cov, "cov").map_err(to_pyerr)?;
     let (dm, dc) = model.moment_rhs(t_s, &mean, &cov).map_err(to_pyerr)?;
