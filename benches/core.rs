@@ -185,6 +185,37 @@ fn bench_moment_solve_modes(c: &mut Criterion) {
     group.finish();
 }
 
+/// (i) What `solve_moments_batch` does: 16 moment solves (0–20 s) in parallel on 1 and 2 threads.
+fn bench_moment_batch(c: &mut Criterion) {
+    use rayon::prelude::*;
+    let configs: Vec<Params> = (0..16)
+        .map(|i| Params {
+            duration_s: 20.0,
+            filter_damping_ratio: 0.001 + 0.001 * f64::from(i),
+            ..Params::default()
+        })
+        .collect();
+    let opts = moment_options();
+    let mut group = c.benchmark_group("moment_batch_16_configs_20s");
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        group.bench_function(format!("{threads}_threads"), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    configs
+                        .par_iter()
+                        .map(|p| moments::solve(black_box(p), None, None, Output::Steps, &opts))
+                        .collect::<Vec<_>>()
+                })
+            })
+        });
+    }
+    group.finish();
+}
+
 /// The CI-sized configuration shared by every benchmark.
 fn config() -> Criterion {
     Criterion::default()
@@ -203,6 +234,7 @@ criterion_group! {
         bench_moment_solve,
         bench_monte_carlo,
         bench_monte_carlo_threads,
-        bench_moment_solve_modes
+        bench_moment_solve_modes,
+        bench_moment_batch
 }
 criterion_main!(benches);
