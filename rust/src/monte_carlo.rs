@@ -275,13 +275,19 @@ impl Plan {
                 + xi[1] * lq[1]
                 + xi[2] * lq[2]
         }
-        let filter_step = |f: &[Lanes<LANES>; 3], xi: &[Lanes<LANES>; 3]| -> [Lanes<LANES>; 3] {
+        #[inline(always)]
+        fn filter_step(
+            f: &[Lanes<LANES>; 3],
+            xi: &[Lanes<LANES>; 3],
+            phi: &[[f64; 3]; 3],
+            lq: &[[f64; 3]; 3],
+        ) -> [Lanes<LANES>; 3] {
             [
                 row(f, xi, &phi[0], &lq[0]),
                 row(f, xi, &phi[1], &lq[1]),
                 row(f, xi, &phi[2], &lq[2]),
             ]
-        };
+        }
         let mut xi1 = [zero; 3];
         let mut xi2 = [zero; 3];
         for n in 0..self.n_steps {
@@ -290,8 +296,8 @@ impl Plan {
                     xi.0[l] = rng.normal();
                 }
             }
-            let f_half = filter_step(&f, &xi1);
-            let f_next = filter_step(&f_half, &xi2);
+            let f_half = filter_step(&f, &xi1, &phi, &lq);
+            let f_next = filter_step(&f_half, &xi2, &phi, &lq);
             let (s0, s_half, s1) = (self.sway(&f), self.sway(&f_half), self.sway(&f_next));
             let (c0, c_half, c1) = (
                 &self.coefficients[2 * n],
@@ -406,7 +412,14 @@ fn cpu_has_avx2_fma() -> bool {
 
 #[inline(always)]
 fn axpy<T: Real>(x: &Mechanical<T>, a: f64, k: &Mechanical<T>) -> Mechanical<T> {
-    std::array::from_fn(|i| x[i] + k[i] * a)
+    [
+        x[0] + k[0] * a,
+        x[1] + k[1] * a,
+        x[2] + k[2] * a,
+        x[3] + k[3] * a,
+        x[4] + k[4] * a,
+        x[5] + k[5] * a,
+    ]
 }
 
 /// A whole run in one call (see [`Plan::new`]); `threads = None` uses rayon's global pool.

@@ -37,11 +37,15 @@ impl<const N: usize> Default for Lanes<N> {
 
 macro_rules! lane_op {
     ($tr:ident, $f:ident, $op:tt) => {
+        #[allow(clippy::assign_op_pattern)]
         impl<const N: usize> $tr for Lanes<N> {
             type Output = Self;
             #[inline(always)]
-            fn $f(self, o: Self) -> Self {
-                Lanes(std::array::from_fn(|i| self.0[i] $op o.0[i]))
+            fn $f(mut self, o: Self) -> Self {
+                for i in 0..N {
+                    self.0[i] = self.0[i] $op o.0[i];
+                }
+                self
             }
         }
     };
@@ -53,16 +57,22 @@ lane_op!(Mul, mul, *);
 impl<const N: usize> Mul<f64> for Lanes<N> {
     type Output = Self;
     #[inline(always)]
-    fn mul(self, o: f64) -> Self {
-        Lanes(std::array::from_fn(|i| self.0[i] * o))
+    fn mul(mut self, o: f64) -> Self {
+        for x in &mut self.0 {
+            *x *= o;
+        }
+        self
     }
 }
 
 impl<const N: usize> Neg for Lanes<N> {
     type Output = Self;
     #[inline(always)]
-    fn neg(self) -> Self {
-        Lanes(std::array::from_fn(|i| -self.0[i]))
+    fn neg(mut self) -> Self {
+        for x in &mut self.0 {
+            *x = -*x;
+        }
+        self
     }
 }
 
