@@ -14,7 +14,6 @@ use crate::moments::{Matrix, State};
 use crate::params::Params;
 use crate::real::{Lanes, Real};
 use crate::rng::Xoshiro256pp;
-use nalgebra::Matrix3;
 use rayon::prelude::*;
 
 /// Paths per chunk (fixed, so that results do not depend on the thread count).
@@ -65,9 +64,9 @@ impl Moments {
         }
     }
 
-    /// Merges a batch of paths `ys` at output `k` into the `count` paths already there (the
-    /// caller adds `ys.len()` to `count` once the batch has been merged at every output).
-    fn add_batch(&mut self, k: usize, ys: &[State]) {
+    /// Merges a batch of paths `ys` at output `k` into the `before` paths already there (the
+    /// caller sets `count` once every batch has been merged at every output).
+    fn add_batch(&mut self, k: usize, ys: &[State], before: usize) {
         let nb = ys.len() as f64;
         let mean_b = ys.iter().sum::<State>() / nb;
         let mut m2_b = Matrix::zeros();
@@ -75,12 +74,12 @@ impl Moments {
             let d = y - mean_b;
             m2_b += d * d.transpose();
         }
-        if self.count == 0 {
+        if before == 0 {
             self.mean[k] = mean_b;
             self.m2[k] = m2_b;
             return;
         }
-        let na = self.count as f64;
+        let na = before as f64;
         let n = na + nb;
         let delta = mean_b - self.mean[k];
         self.mean[k] += delta * (nb / n);
@@ -219,46 +218,56 @@ impl Plan {
         }
     }
 
-    /// Simulates paths `first .. first + LANES` in lockstep and merges the first `valid` of them
-    /// into `stats` at every output time (the other lanes only pad the batch).
+    /// Simulates the paths `first .. last` of one chunk in lockstep: batches of LANES paths as
+    /// structure of arrays, all batches advanced step by step, so each step's coefficients are
+    /// read once for the whole chunk. Merges the paths into `stats` at every output time (batch
+    /// by batch, in order; the spare lanes of the last batch are simulated and dropped, so a
+    /// path's result never depends on its neighbours).
     #[inline(always)]
-    fn simulate_batch_generic(
-        &self,
-        first: usize,
-        valid: usize,
-        stats: &mut Moments,
-    ) -> Result<()> {
+    fn simulate_chunk_generic(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
         let n_out = self.output_times.len();
-        let mut rngs: [Xoshiro256pp; LANES] =
-            std::array::from_fn(|l| Xoshiro256pp::seed_from(self.seed, (first + l) as u64));
+        let count = last - first;
+        let n_batches = count.div_ceil(LANES);
+        let valid = |b: usize| (count - b * LANES).min(LANES);
+        let mut rngs: Vec<[Xoshiro256pp; LANES]> = (0..n_batches)
+            .map(|b| {
+                std::array::from_fn(|l| {
+                    Xoshiro256pp::seed_from(self.seed, (first + b * LANES + l) as u64)
+                })
+            })
+            .collect();
         let h = self.step_s;
-        let phi: &Matrix3<f64> = &self.filter_step.transition;
-        let lq: &Matrix3<f64> = &self.filter_step.noise_factor;
         let zero = Lanes::<LANES>::default();
-        let mut x: Mechanical<Lanes<LANES>> = [zero; 6];
+        let mut xs: Vec<Mechanical<Lanes<LANES>>> = vec![[zero; 6]; n_batches];
         // §7: the harmonic sway's initial state v₀ = 0, v̇₀ = A₀Ω₀, X = 0.
-        let mut f = [
+        let f0 = [
             zero,
             Lanes::splat(self.params.sway_amplitude_m * self.omega0),
             zero,
         ];
-        let mut next_out = 0;
-        let record =
-            |stats: &mut Moments, k: usize, x: &Mechanical<Lanes<LANES>>, f: &[Lanes<LANES>; 3]| {
+        let mut fs: Vec<[Lanes<LANES>; 3]> = vec![f0; n_batches];
+        let record = |stats: &mut Moments,
+                      k: usize,
+                      xs: &[Mechanical<Lanes<LANES>>],
+                      fs: &[[Lanes<LANES>; 3]]| {
+            for (b, (x, f)) in xs.iter().zip(fs).enumerate() {
                 let ys: [State; LANES] = std::array::from_fn(|l| {
                     State::from([
                         x[0].0[l], x[1].0[l], x[2].0[l], x[3].0[l], x[4].0[l], x[5].0[l],
                         f[0].0[l], f[1].0[l], f[2].0[l],
                     ])
                 });
-                stats.add_batch(k, &ys[..valid]);
-            };
+                stats.add_batch(k, &ys[..valid(b)], b * LANES);
+            }
+        };
+        let mut next_out = 0;
         while next_out < n_out && self.output_steps[next_out] == 0 {
-            record(stats, next_out, &x, &f);
+            record(stats, next_out, &xs, &fs);
             next_out += 1;
         }
-        // One exact filter step over h/2: Φ f + L ξ.
-        // Plain arrays of the 3 × 3 factors (no matrix indexing in the loop).
+        // One exact filter step over h/2: Φ f + L ξ, with the 3 × 3 factors as plain arrays.
+        let phi = &self.filter_step.transition;
+        let lq = &self.filter_step.noise_factor;
         let phi: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| phi[(i, j)]));
         let lq: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| lq[(i, j)]));
         #[inline(always)]
@@ -291,59 +300,63 @@ impl Plan {
         let mut xi1 = [zero; 3];
         let mut xi2 = [zero; 3];
         for n in 0..self.n_steps {
-            for (l, rng) in rngs.iter_mut().enumerate() {
-                for xi in xi1.iter_mut().chain(xi2.iter_mut()) {
-                    xi.0[l] = rng.normal();
-                }
-            }
-            let f_half = filter_step(&f, &xi1, &phi, &lq);
-            let f_next = filter_step(&f_half, &xi2, &phi, &lq);
-            let (s0, s_half, s1) = (self.sway(&f), self.sway(&f_half), self.sway(&f_next));
             let (c0, c_half, c1) = (
                 &self.coefficients[2 * n],
                 &self.coefficients[2 * n + 1],
                 &self.coefficients[2 * n + 2],
             );
-            let k1 = mechanical_rhs_nonlinear(c0, &x, s0);
-            let k2 = mechanical_rhs_nonlinear(c_half, &axpy(&x, 0.5 * h, &k1), s_half);
-            let k3 = mechanical_rhs_nonlinear(c_half, &axpy(&x, 0.5 * h, &k2), s_half);
-            let k4 = mechanical_rhs_nonlinear(c1, &axpy(&x, h, &k3), s1);
-            for i in 0..6 {
-                x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
-            }
-            f = f_next;
-            if let Some(l) = (0..LANES).find(|&l| !x.iter().all(|v| v.0[l].is_finite())) {
-                return Err(CablersError::PathDiverged {
-                    path: first + l,
-                    t_s: (n + 1) as f64 * h,
-                });
+            for b in 0..n_batches {
+                for (l, rng) in rngs[b].iter_mut().enumerate() {
+                    for xi in xi1.iter_mut().chain(xi2.iter_mut()) {
+                        xi.0[l] = rng.normal();
+                    }
+                }
+                let f = &fs[b];
+                let f_half = filter_step(f, &xi1, &phi, &lq);
+                let f_next = filter_step(&f_half, &xi2, &phi, &lq);
+                let (s0, s_half, s1) = (self.sway(f), self.sway(&f_half), self.sway(&f_next));
+                let x = &mut xs[b];
+                let k1 = mechanical_rhs_nonlinear(c0, x, s0);
+                let k2 = mechanical_rhs_nonlinear(c_half, &axpy(x, 0.5 * h, &k1), s_half);
+                let k3 = mechanical_rhs_nonlinear(c_half, &axpy(x, 0.5 * h, &k2), s_half);
+                let k4 = mechanical_rhs_nonlinear(c1, &axpy(x, h, &k3), s1);
+                for i in 0..6 {
+                    x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
+                }
+                fs[b] = f_next;
+                if let Some(l) = (0..valid(b)).find(|&l| !x.iter().all(|v| v.0[l].is_finite())) {
+                    return Err(CablersError::PathDiverged {
+                        path: first + b * LANES + l,
+                        t_s: (n + 1) as f64 * h,
+                    });
+                }
             }
             while next_out < n_out && self.output_steps[next_out] == n + 1 {
-                record(stats, next_out, &x, &f);
+                record(stats, next_out, &xs, &fs);
                 next_out += 1;
             }
         }
         Ok(())
     }
 
-    /// [`Plan::simulate_batch_generic`] compiled for AVX2 + FMA (4-wide f64, fused multiply-add).
+    /// [`Plan::simulate_chunk_generic`] compiled for AVX2 + FMA (4-wide f64, fused multiply-add).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn simulate_batch_avx2(&self, first: usize, valid: usize, stats: &mut Moments) -> Result<()> {
-        self.simulate_batch_generic(first, valid, stats)
+    fn simulate_chunk_avx2(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
+        self.simulate_chunk_generic(first, last, stats)
     }
 
-    /// Simulates one batch, with the AVX2 + FMA build where the CPU has it (checked at run time;
+    /// Simulates one chunk, with the AVX2 + FMA build where the CPU has it (checked at run time;
     /// the baseline x86-64 build otherwise).
-    fn simulate_batch(&self, first: usize, valid: usize, stats: &mut Moments) -> Result<()> {
+    fn simulate_chunk(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
         #[cfg(target_arch = "x86_64")]
         if self.use_avx2 {
             // SAFETY: `use_avx2` is set only when the CPU reports both AVX2 and FMA
             // (`is_x86_feature_detected!` in `Plan::new`), the precondition of this call.
             #[allow(unsafe_code)]
-            return unsafe { self.simulate_batch_avx2(first, valid, stats) };
+            return unsafe { self.simulate_chunk_avx2(first, last, stats) };
         }
-        self.simulate_batch_generic(first, valid, stats)
+        self.simulate_chunk_generic(first, last, stats)
     }
 
     /// Statistics of chunk `chunk` (paths chunk·64 .. min(n_paths, (chunk+1)·64)).
@@ -351,15 +364,8 @@ impl Plan {
         let first = chunk * CHUNK_PATHS;
         let last = (first + CHUNK_PATHS).min(self.n_paths);
         let mut stats = Moments::empty(self.output_times.len());
-        // Whole batches of LANES paths; the spare lanes of the last batch are simulated and
-        // dropped, so a path's result never depends on its neighbours.
-        let mut start = first;
-        while start < last {
-            let valid = (last - start).min(LANES);
-            self.simulate_batch(start, valid, &mut stats)?;
-            stats.count += valid;
-            start += valid;
-        }
+        self.simulate_chunk(first, last, &mut stats)?;
+        stats.count = last - first;
         Ok(stats)
     }
 
