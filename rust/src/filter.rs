@@ -4,7 +4,7 @@
 //! v̈₀ + 2ζ_fΩ₀v̇₀ + Ω₀²v₀ = X,   Ẋ + αX = α√(2πS₀) ξ(t),   E[ξ(t)ξ(s)] = δ(t − s).
 //! ```
 
-use crate::error::Result;
+use crate::error::{CablersError, Result};
 use crate::params::Params;
 use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3};
 use std::f64::consts::PI;
@@ -13,15 +13,34 @@ use std::f64::consts::PI;
 /// square). Requires π S₀ > ζ_f Ω₀³ A₀² ([`Params::validate_stochastic`]).
 pub fn alpha(p: &Params) -> Result<f64> {
     p.validate_stochastic()?;
-    Ok(alpha_unchecked(p))
+    let a = alpha_unchecked(p);
+    let noise = noise_amplitude(p, a);
+    if !(a.is_finite() && noise.is_finite()) {
+        return Err(CablersError::invalid(
+            "filter_damping_ratio",
+            p.filter_damping_ratio,
+            format!(
+                "with noise_intensity_m2_per_s3 = {} gives a non-finite filter pole α = {a} or \
+                 noise amplitude α√(2πS₀) = {noise}",
+                p.noise_intensity_m2_per_s3
+            ),
+        ));
+    }
+    Ok(a)
 }
 
-/// eq. 14 without validation.
+/// eq. 14 without validation, in the cancellation-free form
+/// α = Ω₀ r / (ζ_f + √(ζ_f² + r)), r = ζ_fΩ₀³A₀² / (πS₀ − ζ_fΩ₀³A₀²)
+/// (algebraically equal to Ω₀(−ζ_f + √(ζ_f² + r))).
 pub fn alpha_unchecked(p: &Params) -> f64 {
     let omega = p.sway_omega_rad_per_s();
     let zeta = p.filter_damping_ratio;
     let x = zeta * omega.powi(3) * p.sway_amplitude_m.powi(2);
-    omega * (-zeta + (zeta * zeta + x / (PI * p.noise_intensity_m2_per_s3 - x)).sqrt())
+    let r = x / (PI * p.noise_intensity_m2_per_s3 - x);
+    if r == 0.0 {
+        return 0.0;
+    }
+    omega * r / (zeta + (zeta * zeta + r).sqrt())
 }
 
 /// Noise amplitude b₉ = α√(2πS₀) [m/s^(5/2)].
