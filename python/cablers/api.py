@@ -90,6 +90,15 @@ def _atol(value: Any) -> float | FloatArray:
     return _float_array("atol", value, 1)
 
 
+def _step_limits(max_steps: Any, first_step: Any, max_step: Any) -> tuple[int, float | None, float]:
+    """The checked (max_steps, first_step, max_step) every solver passes to the core."""
+    return (
+        _int("max_steps", max_steps, 1),
+        None if first_step is None else _real("first_step", first_step),
+        _real("max_step", max_step),
+    )
+
+
 def _stats(d: dict[str, int]) -> SolverStats:
     return SolverStats(**d)
 
@@ -213,9 +222,7 @@ def solve_deterministic(
         _times(params, t_eval_s),
         _real("rtol", rtol),
         _atol(atol),
-        _int("max_steps", max_steps, 1),
-        None if first_step is None else _real("first_step", first_step),
-        _real("max_step", max_step),
+        *_step_limits(max_steps, first_step, max_step),
     )
     sol = _deterministic(raw, params)
     _raise_on_failure(raw, sol)
@@ -303,9 +310,7 @@ def solve_deterministic_batch(
         t_eval,
         _real("rtol", rtol),
         _atol(atol),
-        _int("max_steps", max_steps, 1),
-        None if first_step is None else _real("first_step", first_step),
-        _real("max_step", max_step),
+        *_step_limits(max_steps, first_step, max_step),
         None if threads is None else _int("threads", threads, 1),
     )
     results = [_deterministic(raw, p) for raw, p in zip(raws, items, strict=True)]
@@ -334,9 +339,7 @@ def solve_moments_batch(
         t_eval,
         _real("rtol", rtol),
         DEFAULT_MOMENT_ATOL if atol is None else _atol(atol),
-        _int("max_steps", max_steps, 1),
-        None if first_step is None else _real("first_step", first_step),
-        _real("max_step", max_step),
+        *_step_limits(max_steps, first_step, max_step),
         None if threads is None else _int("threads", threads, 1),
     )
     results = [_moments(raw, p) for raw, p in zip(raws, items, strict=True)]
@@ -447,9 +450,7 @@ def solve_moments(
         DEFAULT_MOMENT_ATOL if atol is None else _atol(atol),
         None if mean0 is None else _float_array("mean0", mean0, 1),
         None if cov0 is None else _float_array("cov0", cov0, 2),
-        _int("max_steps", max_steps, 1),
-        None if first_step is None else _real("first_step", first_step),
-        _real("max_step", max_step),
+        *_step_limits(max_steps, first_step, max_step),
     )
     sol = _moments(raw, params)
     _raise_on_failure(raw, sol)
