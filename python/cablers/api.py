@@ -242,13 +242,11 @@ def _deterministic(raw: dict[str, Any], params: Params) -> DeterministicSolution
 
 
 def _moments(raw: dict[str, Any], params: Params) -> MomentSolution:
-    cov = raw["cov"]
-    std = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
     return MomentSolution(
         t_s=raw["t_s"],
         mean=raw["mean"],
-        cov=cov,
-        std=std,
+        cov=raw["cov"],
+        std=raw["std"],
         stats=_stats(raw["stats"]),
         labels=state_labels(params.mode_count),
         params=params,

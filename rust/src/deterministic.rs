@@ -46,11 +46,13 @@ impl OdeSystem for Deterministic {
     #[inline]
     fn rhs(&self, t: f64, y: &State, dy: &mut State) {
         let p = &self.params;
-        match self.coefficients.at(p, p.length_m(t)) {
-            Ok(c) => {
-                let x = [y[0], y[1], y[2], y[3], y[4], y[5]];
-                *dy = State::from(mechanical_rhs_nonlinear(&c, &x, harmonic_sway(p, t)));
-            }
+        let x = [y[0], y[1], y[2], y[3], y[4], y[5]];
+        let sway = harmonic_sway(p, t);
+        match self
+            .coefficients
+            .with(p, p.length_m(t), |c| mechanical_rhs_nonlinear(c, &x, sway))
+        {
+            Ok(d) => *dy = State::from(d),
             // Only reachable for parameters that passed validation if the root finder fails;
             // a NaN derivative makes the integrator stop with a non-finite-state failure.
             Err(_) => dy.fill(f64::NAN),

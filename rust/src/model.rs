@@ -10,10 +10,10 @@ use crate::error::Result;
 use crate::modes::{modal_properties, modal_properties_from_root, root_near, ModalProperties};
 use crate::params::Params;
 use crate::real::Real;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, TryLockError};
 
 /// Length-dependent coefficients of the single-mode equations at one L (MODEL.md §3–§5).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Coefficients {
     /// Cable length L [m].
     pub length_m: f64,
@@ -53,39 +53,86 @@ pub struct Coefficients {
     pub inverse_length_per_m: f64,
 }
 
-/// Evaluates [`Coefficients`] along a run, starting each root search from the last root found
-/// (consecutive right-hand-side stages are at nearby lengths). Thread-safe; the result does not
-/// depend on the start beyond the last bit of the root.
+/// Evaluates [`Coefficients`] along a run. Consecutive right-hand-side stages are at nearby
+/// lengths, so each root search starts from the root extrapolated (quadratically in L) from the
+/// last three evaluations, and a repeated length (the last two Dormand–Prince stages share t + h)
+/// returns the last coefficients. Thread-safe (a source shared by threads that contend for it
+/// computes without the history); the result does not depend on the start beyond the last bit
+/// of the root.
 #[derive(Debug, Default)]
 pub struct CoefficientSource {
-    /// The last two (L, λL) pairs, as f64 bits (0 = none yet).
-    last: [AtomicU64; 2],
-    previous: [AtomicU64; 2],
+    history: Mutex<History>,
+}
+
+/// The last evaluations of a [`CoefficientSource`].
+#[derive(Debug, Default)]
+struct History {
+    /// The last coefficients (valid once `count` > 0).
+    last: Coefficients,
+    /// Up to three (L, λL) pairs at distinct lengths, newest last.
+    roots: [(f64, f64); 3],
+    /// How many of `roots` are set.
+    count: usize,
+}
+
+impl History {
+    /// λL at `length_m` extrapolated from the stored roots (None before the first).
+    fn guess(&self, length_m: f64) -> Option<f64> {
+        let [(l0, z0), (l1, z1), (l2, z2)] = self.roots;
+        match self.count {
+            0 => None,
+            1 => Some(z2),
+            2 => Some(z2 + (z2 - z1) / (l2 - l1) * (length_m - l2)),
+            _ => {
+                // Newton's divided differences through the last three points.
+                let d21 = (z2 - z1) / (l2 - l1);
+                let d10 = (z1 - z0) / (l1 - l0);
+                let d210 = (d21 - d10) / (l2 - l0);
+                let z = z2 + (length_m - l2) * (d21 + d210 * (length_m - l1));
+                Some(if z.is_finite() { z } else { z2 })
+            }
+        }
+    }
+
+    /// Adds the root of `last` to the history.
+    fn record(&mut self) {
+        let (l, z) = (self.last.length_m, self.last.eigenvalue_times_length);
+        if self.count > 0 && self.roots.iter().rev().take(self.count).any(|r| r.0 == l) {
+            // Keep the lengths distinct (the divided differences divide by their differences).
+        } else {
+            self.roots.rotate_left(1);
+            self.roots[2] = (l, z);
+            self.count = (self.count + 1).min(3);
+        }
+    }
 }
 
 impl CoefficientSource {
-    /// The coefficients at length L [m]; Newton starts from the root extrapolated linearly in L
-    /// from the last two evaluations (or the last one).
+    /// The coefficients at length L [m].
     #[inline]
     pub fn at(&self, p: &Params, length_m: f64) -> Result<Coefficients> {
-        let load = |a: &AtomicU64| f64::from_bits(a.load(Ordering::Relaxed));
-        let (l1, z1) = (load(&self.last[0]), load(&self.last[1]));
-        let (l0, z0) = (load(&self.previous[0]), load(&self.previous[1]));
-        let guess = if z1 == 0.0 {
-            None
-        } else if z0 != 0.0 && l1 != l0 {
-            Some(z1 + (z1 - z0) / (l1 - l0) * (length_m - l1))
-        } else {
-            Some(z1)
+        self.with(p, length_m, |c| *c)
+    }
+
+    /// `f` applied to the coefficients at length L [m], without copying them out.
+    #[inline]
+    pub fn with<R>(
+        &self,
+        p: &Params,
+        length_m: f64,
+        f: impl FnOnce(&Coefficients) -> R,
+    ) -> Result<R> {
+        let mut history = match self.history.try_lock() {
+            Ok(h) => h,
+            Err(TryLockError::Poisoned(h)) => h.into_inner(),
+            Err(TryLockError::WouldBlock) => return Ok(f(&Coefficients::at(p, length_m)?)),
         };
-        let c = Coefficients::near(p, length_m, guess)?;
-        if length_m != l1 {
-            self.previous[0].store(l1.to_bits(), Ordering::Relaxed);
-            self.previous[1].store(z1.to_bits(), Ordering::Relaxed);
+        if history.count == 0 || history.last.length_m != length_m {
+            let guess = history.guess(length_m);
+            history.last = Coefficients::near(p, length_m, guess)?;
+            history.record();
         }
-        self.last[0].store(length_m.to_bits(), Ordering::Relaxed);
-        self.last[1].store(c.eigenvalue_times_length.to_bits(), Ordering::Relaxed);
-        Ok(c)
+        Ok(f(&history.last))
     }
 }
 
@@ -237,4 +284,69 @@ pub fn mechanical_rhs_nonlinear<T: Real>(
     sway: Sway<T>,
 ) -> Mechanical<T> {
     mechanical_rhs(c, x, sway, c.stretch_forces(x[0], x[4], sway.v0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
+    }
+
+    #[test]
+    fn source_along_a_run_equals_cold_evaluations() {
+        // Lengths as the stepper visits them: forward in stages, a repeated stage length, a
+        // rejected step going back, and jumps; every value must equal the cold evaluation.
+        let p = Params::default();
+        let source = CoefficientSource::default();
+        let mut lengths = Vec::new();
+        let mut l = 100.0;
+        for step in 0..200 {
+            let h = if step % 17 == 5 { 2.0 } else { 0.05 };
+            for c in [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0] {
+                lengths.push(l + c * h);
+            }
+            if step % 17 != 5 {
+                l += h;
+            }
+        }
+        lengths.extend([150.0, 120.0, 120.0, 180.0]);
+        for &l in &lengths {
+            let warm = source.at(&p, l).unwrap();
+            let cold = Coefficients::at(&p, l).unwrap();
+            assert_eq!(warm.length_m, l);
+            assert!(rel(warm.eigenvalue_times_length, cold.eigenvalue_times_length) <= 4e-16);
+            for (w, c) in [
+                (warm.modal_mass_kg, cold.modal_mass_kg),
+                (warm.stiffness_n_per_m, cold.stiffness_n_per_m),
+                (warm.end_value, cold.end_value),
+                (warm.c_per_m, cold.c_per_m),
+                (warm.excitation[2], cold.excitation[2]),
+                (warm.strain[0], cold.strain[0]),
+            ] {
+                assert!(rel(w, c) <= 1e-14, "L = {l}: {w} vs {c}");
+            }
+        }
+        // A repeated length returns the same coefficients.
+        assert_eq!(source.at(&p, 180.0).unwrap(), source.at(&p, 180.0).unwrap());
+    }
+
+    #[test]
+    fn quadratic_extrapolation_of_the_root() {
+        // Along L the extrapolated start is far better than the last root: the Halley iteration
+        // then stops after one step.
+        let p = Params::default();
+        let mut history = History::default();
+        for l in [100.0, 100.01, 100.02] {
+            history.last = Coefficients::at(&p, l).unwrap();
+            history.record();
+        }
+        let exact = Coefficients::at(&p, 100.03)
+            .unwrap()
+            .eigenvalue_times_length;
+        let guess = history.guess(100.03).unwrap();
+        let last = history.roots[2].1;
+        assert!((guess - exact).abs() <= 1e-6 * (last - exact).abs());
+    }
 }

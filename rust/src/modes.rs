@@ -25,18 +25,41 @@ pub(crate) fn sinc(x: f64) -> f64 {
 /// The frequency function divided by T_Md·λ, as a function of z = λL:
 /// g(z) = (kL/T − (M/(mL)) z²) sinc(z) + cos z. It has the roots of eq. 9 but not the
 /// spurious one at λ = 0, and g((n−1)π) and g(nπ) have opposite signs (MODEL.md §3).
-/// Returns (g, dg/dz, sin z, cos z).
+#[derive(Debug, Clone, Copy)]
+struct ScaledFrequency {
+    /// g(z).
+    g: f64,
+    /// dg/dz.
+    dg: f64,
+    /// d²g/dz².
+    d2g: f64,
+    /// sin z.
+    sin_z: f64,
+    /// cos z.
+    cos_z: f64,
+}
+
+/// g and its first two derivatives at z (one sin/cos), for a = kL/T and β = M/(mL).
 #[inline]
-fn scaled_frequency_function(a: f64, beta: f64, z: f64) -> (f64, f64, f64, f64) {
+fn scaled_frequency_function(a: f64, beta: f64, z: f64) -> ScaledFrequency {
     let (s, c) = z.sin_cos();
+    // A(z) = a − βz² and sinc with their derivatives; (z sinc)″ = −sin z gives
+    // sinc″ = −sinc − 2 sinc′/z.
     let amp = a - beta * z * z;
-    let sc = sinc(z);
-    let dsc = if z.abs() < 1e-4 {
-        -z / 3.0
+    let (sc, dsc, d2sc) = if z.abs() < 1e-4 {
+        (1.0 - z * z / 6.0, -z / 3.0, -1.0 / 3.0 + z * z / 10.0)
     } else {
-        (z * c - s) / (z * z)
+        let sc = s / z;
+        let dsc = (c - sc) / z;
+        (sc, dsc, -sc - 2.0 * dsc / z)
     };
-    (amp * sc + c, -2.0 * beta * z * sc + amp * dsc - s, s, c)
+    ScaledFrequency {
+        g: amp * sc + c,
+        dg: -2.0 * beta * z * sc + amp * dsc - s,
+        d2g: -2.0 * beta * sc - 4.0 * beta * z * dsc + amp * d2sc - c,
+        sin_z: s,
+        cos_z: c,
+    }
 }
 
 /// The frequency function F(λ) of eq. 9 [N/m], exactly as printed (for tests and scans).
@@ -93,8 +116,13 @@ pub fn root_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) -> Res
     let mut hi = n as f64 * PI;
     // Sign of g at the low end: (−1)^(n−1) (g(0) = a + 1 > 0 for n = 1).
     let sign_lo = if n.is_multiple_of(2) { -1.0 } else { 1.0 };
-    let (g_hi, ..) = scaled_frequency_function(a, beta, hi);
-    if g_hi * sign_lo >= 0.0 {
+    // g(nπ) = (−1)ⁿ exactly, opposite to the low end; the f64 nπ is off by |ε| ≤ 4.5e-16 n, so
+    // |g(hi) − (−1)ⁿ| ≤ |A(hi)| 4.5e-16 n / hi + ε²: the sign is certain unless |A| is huge,
+    // and g(hi) is evaluated only then.
+    let amp_hi = a - beta * hi * hi;
+    if amp_hi.abs() * 4.5e-16 * n as f64 >= 0.5 * hi
+        && scaled_frequency_function(a, beta, hi).g * sign_lo >= 0.0
+    {
         return Err(CablersError::RootNotBracketed { mode: n, length_m });
     }
     let mut z = match guess {
@@ -103,37 +131,42 @@ pub fn root_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) -> Res
     };
     let (mut sin_z, mut cos_z) = (f64::NAN, f64::NAN);
     for _ in 0..200 {
-        let (g, dg, s, c) = scaled_frequency_function(a, beta, z);
-        (sin_z, cos_z) = (s, c);
-        if g == 0.0 {
+        let f = scaled_frequency_function(a, beta, z);
+        (sin_z, cos_z) = (f.sin_z, f.cos_z);
+        if f.g == 0.0 {
             break;
         }
-        if g * sign_lo > 0.0 {
+        if f.g * sign_lo > 0.0 {
             lo = z;
         } else {
             hi = z;
         }
-        let newton = z - g / dg;
-        // A Newton step may land on a bracket end (it is the last iterate there, not a bisection).
-        let is_newton = newton >= lo && newton <= hi && dg.is_finite();
-        let next = if is_newton { newton } else { 0.5 * (lo + hi) };
-        let step = (next - z).abs();
+        // Halley's step (cubic convergence; Newton's where its denominator degenerates), kept in
+        // the bracket by bisection.
+        let halley_den = 2.0 * f.dg * f.dg - f.g * f.d2g;
+        let (trial, is_halley) = if halley_den > 0.0 && halley_den.is_finite() {
+            (z - 2.0 * f.g * f.dg / halley_den, true)
+        } else {
+            (z - f.g / f.dg, false)
+        };
+        // A step may land on a bracket end (it is the last iterate there, not a bisection).
+        let in_bracket = trial >= lo && trial <= hi && trial.is_finite();
+        let next = if in_bracket { trial } else { 0.5 * (lo + hi) };
         let delta = next - z;
+        let step = delta.abs();
         z = next;
-        // Newton converges quadratically: after a step below 1e-9 z the error is ~ (1e-9)² z,
-        // below round-off, so the iterate just taken is final.
-        if (is_newton && step < 1e-9 * z.abs())
-            || step <= 2.0 * f64::EPSILON * z.abs()
-            || hi - lo <= 2.0 * f64::EPSILON * hi
-        {
-            // sin, cos at the final z from those at the previous one (|δ| < 1e-9 z here or
-            // round-off small; the δ³ terms are below 1e-26).
-            let half = 0.5 * delta * delta;
-            (sin_z, cos_z) = (
-                sin_z * (1.0 - half) + cos_z * delta,
-                cos_z * (1.0 - half) - sin_z * delta,
-            );
-            if step >= 1e-9 * z.abs() {
+        // After a Halley step δ the error is O(δ³), after a Newton step O(δ²): below 1e-6 z and
+        // 1e-9 z respectively that is ~1e-18 z, beyond round-off, so the iterate just taken is
+        // final.
+        let converged = in_bracket && step < if is_halley { 1e-6 } else { 1e-9 } * z.abs();
+        if converged || step <= 2.0 * f64::EPSILON * z.abs() || hi - lo <= 2.0 * f64::EPSILON * hi {
+            // sin, cos at the final z from those at the previous one: |δ| < 1e-6 z < 3.2e-6 n
+            // (or round-off small), so the series to δ⁵ is exact to δ⁶/720 < 1.5e-36 n⁶.
+            let d2 = delta * delta;
+            let cos_d = 1.0 - 0.5 * d2 * (1.0 - d2 / 12.0);
+            let sin_d = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0));
+            (sin_z, cos_z) = (sin_z * cos_d + cos_z * sin_d, cos_z * cos_d - sin_z * sin_d);
+            if !converged && step > 1e-6 * z.abs() {
                 (sin_z, cos_z) = z.sin_cos();
             }
             break;

@@ -156,15 +156,20 @@ impl Stochastic {
         Ok(self.linearize_with(&self.coefficients(t_s)?, mean, cov))
     }
 
-    /// [`Stochastic::linearize`] with the coefficients supplied.
+    /// E[c] (values) and the rows of B (gradients) as the duals of one drift evaluation.
     ///
     /// With z = (q, v₀), S = [[s_qq, s_qv], [s_qv, s_vv]], G = (C, −wU), ε = u/L + ½ zᵀSz
     /// (MODEL.md §9.6 for N = 1):
     /// E[ε] = μ_u/L + ½(μ_zᵀSμ_z + tr SΣ_zz),  E[ε Gz] = E[ε] Gμ_z + G Σ_zu/L + G Σ_zz S μ_z,
     /// ∂E[ε Gz]/∂μ_z = Gμ_z (Sμ_z)ᵀ + E[ε] G + G Σ_zz S,  ∂E[ε Gz]/∂μ_u = Gμ_z/L,
     /// ∂E[ε]/∂μ_z = Sμ_z,  ∂E[ε]/∂μ_u = 1/L.
-    #[inline]
-    pub fn linearize_with(&self, c: &Coefficients, mean: &State, cov: &Matrix) -> Linearization {
+    #[inline(always)]
+    fn linearized_rows(
+        &self,
+        c: &Coefficients,
+        mean: &State,
+        sigma: &[[f64; DIM]; DIM],
+    ) -> [Dual<DIM>; DIM] {
         use idx::{Q, U_M, V0};
         let [sqq, sqv, svv] = c.strain;
         let l = c.length_m;
@@ -172,7 +177,8 @@ impl Stochastic {
         let g = [c.c_per_m, -c.w_per_m * c.end_value];
         let mz = [mean[Q], mean[V0]];
         let s_mz = [sqq * mz[0] + sqv * mz[1], sqv * mz[0] + svv * mz[1]];
-        let (szz_qq, szz_qv, szz_vv) = (cov[(Q, Q)], cov[(Q, V0)], cov[(V0, V0)]);
+        // Σ by columns: Σ_ij = sigma[j][i].
+        let (szz_qq, szz_qv, szz_vv) = (sigma[Q][Q], sigma[V0][Q], sigma[V0][V0]);
         let tr_s_szz = sqq * szz_qq + 2.0 * sqv * szz_qv + svv * szz_vv;
         let e_strain = mean[U_M] / l + 0.5 * (mz[0] * s_mz[0] + mz[1] * s_mz[1] + tr_s_szz);
         let g_mz = g[0] * mz[0] + g[1] * mz[1];
@@ -182,7 +188,7 @@ impl Stochastic {
             g_szz[0] * sqq + g_szz[1] * sqv,
             g_szz[0] * sqv + g_szz[1] * svv,
         ];
-        let g_szu = g[0] * cov[(Q, U_M)] + g[1] * cov[(V0, U_M)];
+        let g_szu = g[0] * sigma[U_M][Q] + g[1] * sigma[U_M][V0];
         let e_modal = e_strain * g_mz + g_szu / l + g_szz_s[0] * mz[0] + g_szz_s[1] * mz[1];
         // The expected stretching forces as duals: value and gradient in (q, v₀, u_M).
         let d_modal_dz = [
@@ -201,28 +207,85 @@ impl Stochastic {
         // Jacobian of the linear part from the equations themselves plus the gradients of the
         // expected stretching forces.
         let y: [Dual<DIM>; DIM] = std::array::from_fn(|j| Dual::variable(mean[j], j));
-        let rows = self.drift_generic(
+        self.drift_generic(
             c,
             &y,
             StretchForces {
                 modal_n: modal,
                 axial_n: axial,
             },
-        );
-        let expected_drift = State::from_fn(|i, _| rows[i].v);
-        let jacobian = Matrix::from_fn(|i, j| rows[i].d[j]);
+        )
+    }
+
+    /// [`Stochastic::linearize`] with the coefficients supplied.
+    #[inline]
+    pub fn linearize_with(&self, c: &Coefficients, mean: &State, cov: &Matrix) -> Linearization {
+        let sigma = std::array::from_fn(|j| std::array::from_fn(|i| cov[(i, j)]));
+        let rows = self.linearized_rows(c, mean, &sigma);
         Linearization {
-            expected_drift,
-            jacobian,
+            expected_drift: State::from_fn(|i, _| rows[i].v),
+            jacobian: Matrix::from_fn(|i, j| rows[i].d[j]),
         }
     }
 
-    /// The moment right-hand side (μ̇, Σ̇) at time t.
+    /// The moment right-hand side (μ̇, Σ̇) at time t (eq. 30; the same kernel as the solver's).
     pub fn moment_rhs(&self, t_s: f64, mean: &State, cov: &Matrix) -> Result<(State, Matrix)> {
-        let lin = self.linearize(t_s, mean, cov)?;
-        let b = self.diffusion();
-        let bs = lin.jacobian * cov;
-        Ok((lin.expected_drift, bs + bs.transpose() + b * b.transpose()))
+        let c = self.coefficients(t_s)?;
+        let mut dy = MomentState::zeros();
+        self.moment_derivative(&c, &pack(mean, cov), &mut dy);
+        Ok(unpack(&dy))
+    }
+
+    /// The moment right-hand side on the packed state: μ̇ = E[c], Σ̇ = BΣ + ΣBᵀ + b bᵀ (eq. 30).
+    ///
+    /// With Q = ΣBᵀ, Σ̇ = Q + Qᵀ + b bᵀ and column i of Q is Σ_k B_ik Σ_:,k (Σ symmetric). The
+    /// kinematic rows of B (i = 0, 2, 4, 6: ẋ = velocity) make column i of Q the column i + 1 of
+    /// Σ, the filter row (8) makes it B₈₈ Σ_:,8; only the acceleration rows 1, 3, 5, 7 are general
+    /// (20 of their 36 entries are nonzero; the zeros are skipped), each a sum of 9-wide axpys
+    /// over contiguous columns of Σ. About 180 multiply-adds and 45 additions, against 1458 for
+    /// the dense BΣ + ΣBᵀ (the structure is tested against the dense product).
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // (i, j) and (j, i) index the same pair
+    pub fn moment_derivative(&self, c: &Coefficients, y: &MomentState, dy: &mut MomentState) {
+        let mut mean = State::zeros();
+        mean.copy_from(&y.fixed_rows::<DIM>(0));
+        // Σ as columns (= rows, Σ symmetric).
+        let mut sigma = [[0.0; DIM]; DIM];
+        let mut k = DIM;
+        for i in 0..DIM {
+            for j in i..DIM {
+                sigma[i][j] = y[k];
+                sigma[j][i] = y[k];
+                k += 1;
+            }
+        }
+        let rows = self.linearized_rows(c, &mean, &sigma);
+        for i in 0..DIM {
+            dy[i] = rows[i].v;
+        }
+        let mut accel = [[0.0; DIM]; 4];
+        for (col, row) in accel.iter_mut().zip([1, 3, 5, 7]) {
+            for (k, &b) in rows[row].d.iter().enumerate() {
+                if b != 0.0 {
+                    for (x, s) in col.iter_mut().zip(&sigma[k]) {
+                        *x += b * s;
+                    }
+                }
+            }
+        }
+        let filter = sigma[idx::X].map(|s| rows[idx::X].d[idx::X] * s);
+        let q: [&[f64; DIM]; DIM] = [
+            &sigma[1], &accel[0], &sigma[3], &accel[1], &sigma[5], &accel[2], &sigma[7], &accel[3],
+            &filter,
+        ];
+        let mut k = DIM;
+        for i in 0..DIM {
+            for j in i..DIM {
+                dy[k] = q[j][i] + q[i][j];
+                k += 1;
+            }
+        }
+        dy[MOMENT_DIM - 1] += self.noise * self.noise;
     }
 
     /// The harmonic sway's initial state (§7): μ(0) = [0, …, 0, v̇₀ = A₀Ω₀, 0], Σ(0) = 0.
@@ -231,31 +294,6 @@ impl Stochastic {
         m[idx::V0_DOT] = self.params.sway_amplitude_m * self.omega0;
         m
     }
-}
-
-/// B Σ, using the structure of B: rows 0, 2, 4, 6 are the kinematic rows (ẋ = velocity, a unit
-/// entry one column to the right), row 8 is −α e₈ (the filter pole); only the acceleration rows
-/// 1, 3, 5, 7 are general. Equal to the full product (tested).
-#[inline]
-pub fn jacobian_times(b: &Matrix, cov: &Matrix) -> Matrix {
-    let mut out = Matrix::zeros();
-    for i in [0, 2, 4, 6] {
-        out.set_row(i, &cov.row(i + 1));
-    }
-    // Acceleration rows: a sum of the rows of Σ weighted by the nonzero entries of B's row
-    // (20 of their 36 entries are nonzero), each a 9-wide axpy.
-    for i in [1, 3, 5, 7] {
-        let mut acc = nalgebra::RowSVector::<f64, DIM>::zeros();
-        for k in 0..DIM {
-            let bik = b[(i, k)];
-            if bik != 0.0 {
-                acc += cov.row(k) * bik;
-            }
-        }
-        out.set_row(i, &acc);
-    }
-    out.set_row(8, &(cov.row(8) * b[(8, 8)]));
-    out
 }
 
 /// Packs (μ, Σ) into the moment state (upper triangle of Σ, row by row).
@@ -291,7 +329,6 @@ pub fn unpack(y: &MomentState) -> (State, Matrix) {
 /// after every accepted step.
 pub struct MomentSystem {
     model: Stochastic,
-    noise_outer: Matrix,
     /// Variances below this are treated as zero by the PSD check [unit²].
     variance_floor: f64,
     /// Allowed negative eigenvalue of the correlation matrix.
@@ -314,9 +351,7 @@ impl MomentSystem {
 
     /// The moment ODE for the model; `variance_floor` is the absolute tolerance of the variances.
     pub fn new(model: Stochastic, variance_floor: f64) -> Self {
-        let b = model.diffusion();
         MomentSystem {
-            noise_outer: b * b.transpose(),
             model,
             variance_floor,
             psd_tolerance: PSD_TOLERANCE,
@@ -330,20 +365,14 @@ impl OdeSystem for MomentSystem {
 
     #[inline]
     fn rhs(&self, t: f64, y: &MomentState, dy: &mut MomentState) {
-        let Ok(c) = self.model.coefficients(t) else {
+        let model = &self.model;
+        let length = model.params.length_m(t);
+        if model
+            .source
+            .with(&model.params, length, |c| model.moment_derivative(c, y, dy))
+            .is_err()
+        {
             dy.fill(f64::NAN);
-            return;
-        };
-        let (mean, cov) = unpack(y);
-        let lin = self.model.linearize_with(&c, &mean, &cov);
-        let bs = jacobian_times(&lin.jacobian, &cov);
-        dy.fixed_rows_mut::<DIM>(0).copy_from(&lin.expected_drift);
-        let mut k = DIM;
-        for i in 0..DIM {
-            for j in i..DIM {
-                dy[k] = bs[(i, j)] + bs[(j, i)] + self.noise_outer[(i, j)];
-                k += 1;
-            }
         }
     }
 
@@ -522,6 +551,7 @@ pub fn check_initial_dyn(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::Formulation;
 
     fn random_gaussian(seed: u64) -> (State, Matrix) {
         let mut rng = crate::rng::Xoshiro256pp::seed_from(seed, 0);
@@ -572,14 +602,28 @@ mod tests {
     }
 
     #[test]
-    fn structured_product_equals_full_product() {
-        let model = Stochastic::new(&Params::default()).unwrap();
-        for seed in 0..4 {
-            let (mean, cov) = random_gaussian(seed);
-            let lin = model.linearize(20.0, &mean, &cov).unwrap();
-            let full = lin.jacobian * cov;
-            let fast = jacobian_times(&lin.jacobian, &cov);
-            assert!((full - fast).abs().max() <= 1e-15 * full.abs().max());
+    fn structured_kernel_equals_the_dense_moment_equations() {
+        // μ̇ = E[c], Σ̇ = BΣ + ΣBᵀ + bbᵀ with the dense 9 × 9 products, for both formulations,
+        // before, at and after the resonance.
+        for formulation in [Formulation::Paper, Formulation::Consistent] {
+            let p = Params {
+                formulation,
+                ..Params::default()
+            };
+            let model = Stochastic::new(&p).unwrap();
+            let b = model.diffusion();
+            for (seed, t) in [(0, 5.0), (1, 20.0), (2, 40.0), (3, 70.0)] {
+                let (mean, cov) = random_gaussian(seed);
+                let lin = model.linearize(t, &mean, &cov).unwrap();
+                let dense = lin.jacobian * cov + cov * lin.jacobian.transpose() + b * b.transpose();
+                let (dm, dc) = model.moment_rhs(t, &mean, &cov).unwrap();
+                // (The two calls' root searches start differently: equal to the last bits.)
+                let drift_scale = lin.expected_drift.abs().max();
+                assert!((dm - lin.expected_drift).abs().max() <= 1e-14 * drift_scale);
+                let scale = dense.abs().max();
+                assert!((dense - dc).abs().max() <= 1e-14 * scale, "t = {t}");
+                assert_eq!(dc, dc.transpose());
+            }
         }
     }
 

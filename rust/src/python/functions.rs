@@ -533,7 +533,7 @@ fn solve_moments<'py>(
         let system = multimode::MultiMomentSystem::new(model, floor);
         let y0 = multimode::pack(&mean0, &cov0);
         let sol = integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
-        return multi_moment_dict(py, &sol, dim);
+        return moment_dict(py, &sol, dim);
     }
     let model = Stochastic::new(&p).map_err(to_pyerr)?;
     let mean0 = match mean0 {
@@ -557,7 +557,7 @@ fn solve_moments<'py>(
         output(t_eval_s),
         opts,
     )?;
-    moment_dict(py, &sol)
+    moment_dict(py, &sol, DIM)
 }
 
 /// The absolute tolerance of the covariances (the PSD check's floor), checking the atol shape.
@@ -584,30 +584,6 @@ fn variance_floor_dim(opts: &Options, dim: usize) -> Result<f64, CablersError> {
             Ok(v[dim..].iter().copied().fold(0.0, f64::max))
         }
     }
-}
-
-fn multi_moment_dict<'py>(
-    py: Python<'py>,
-    sol: &Solution<nalgebra::DVector<f64>>,
-    dim: usize,
-) -> PyResult<Bound<'py, PyDict>> {
-    let n = sol.t.len();
-    let mut means: Vec<f64> = Vec::with_capacity(n * dim);
-    let mut covs: Vec<f64> = Vec::with_capacity(n * dim * dim);
-    for y in &sol.y {
-        let (mean, cov) = multimode::unpack(y, dim);
-        means.extend(mean.iter());
-        covs.extend(cov.iter());
-    }
-    let means = Array2::from_shape_vec((n, dim), means).expect("n·dim values");
-    let covs = Array3::from_shape_vec((n, dim, dim), covs).expect("n·dim² values");
-    let d = PyDict::new(py);
-    d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
-    d.set_item("mean", means.into_pyarray(py))?;
-    d.set_item("cov", covs.into_pyarray(py))?;
-    d.set_item("stats", stats_dict(py, &sol.stats)?)?;
-    failure_items(&d, &sol.failure)?;
-    Ok(d)
 }
 
 /// The matrices of MODEL.md §9.3 for the modes `mode .. mode + mode_count − 1` at one length.
@@ -662,25 +638,42 @@ fn modal_matrices<'py>(
     Ok(d)
 }
 
-fn moment_dict<'py>(
+/// The moment solution as NumPy arrays: t_s (n,), mean (n, d), cov (n, d, d) and std (n, d)
+/// (√max(Σᵢᵢ, 0)), from the packed states [μ, upper triangle of Σ row by row].
+fn moment_dict<'py, S: OdeState>(
     py: Python<'py>,
-    sol: &Solution<moments::MomentState>,
+    sol: &Solution<S>,
+    dim: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = sol.t.len();
-    let mut means: Vec<f64> = Vec::with_capacity(n * DIM);
-    let mut covs: Vec<f64> = Vec::with_capacity(n * DIM * DIM);
-    for y in &sol.y {
-        let (mean, cov) = moments::unpack(y);
-        means.extend(mean.iter());
-        // nalgebra is column-major and Σ is symmetric, so its storage is also row-major.
-        covs.extend(cov.iter());
+    let mut means = Array2::<f64>::zeros((n, dim));
+    let mut covs = Array3::<f64>::zeros((n, dim, dim));
+    let mut stds = Array2::<f64>::zeros((n, dim));
+    let (mean_rows, cov_rows, std_rows) = (
+        means.as_slice_mut().expect("C order"),
+        covs.as_slice_mut().expect("C order"),
+        stds.as_slice_mut().expect("C order"),
+    );
+    for (r, y) in sol.y.iter().enumerate() {
+        let y = y.as_slice();
+        mean_rows[r * dim..(r + 1) * dim].copy_from_slice(&y[..dim]);
+        let cov = &mut cov_rows[r * dim * dim..(r + 1) * dim * dim];
+        let std = &mut std_rows[r * dim..(r + 1) * dim];
+        let mut k = dim;
+        for i in 0..dim {
+            std[i] = y[k].max(0.0).sqrt();
+            for j in i..dim {
+                cov[i * dim + j] = y[k];
+                cov[j * dim + i] = y[k];
+                k += 1;
+            }
+        }
     }
-    let means = Array2::from_shape_vec((n, DIM), means).expect("n·9 values");
-    let covs = Array3::from_shape_vec((n, DIM, DIM), covs).expect("n·81 values");
     let d = PyDict::new(py);
     d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
     d.set_item("mean", means.into_pyarray(py))?;
     d.set_item("cov", covs.into_pyarray(py))?;
+    d.set_item("std", stds.into_pyarray(py))?;
     d.set_item("stats", stats_dict(py, &sol.stats)?)?;
     failure_items(&d, &sol.failure)?;
     Ok(d)
@@ -838,8 +831,8 @@ fn solve_moments_batch<'py>(
     sols.iter()
         .zip(&ps)
         .map(|(sol, p)| match sol {
-            Either::Single(s) => moment_dict(py, s),
-            Either::Multi(s) => multi_moment_dict(py, s, 2 * p.mode_count + 7),
+            Either::Single(s) => moment_dict(py, s, DIM),
+            Either::Multi(s) => moment_dict(py, s, 2 * p.mode_count + 7),
         })
         .collect()
 }

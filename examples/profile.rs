@@ -1,0 +1,58 @@
+//! Runs one solver of the pure-Rust core on the paper case, for profilers (no Python involved).
+//!
+//! ```text
+//! cargo build --release --example profile
+//! valgrind --tool=callgrind target/release/examples/profile moments 10
+//! perf stat target/release/examples/profile deterministic 100
+//! ```
+//!
+//! Cases: `deterministic`, `moments` (the Python API's default tolerances, every accepted step
+//! reported, as `cablers.solve_deterministic`/`solve_moments` do), `monte-carlo` (paths per repeat
+//! as the third argument, default 128; one thread). Prints the wall time per repeat.
+
+use cablers::deterministic;
+use cablers::moments;
+use cablers::monte_carlo;
+use cablers::ode::{Atol, Options, Output};
+use cablers::Params;
+use std::hint::black_box;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let case = args.get(1).map_or("moments", String::as_str);
+    let repeats: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let p = Params::default();
+    let start = Instant::now();
+    for _ in 0..repeats {
+        match case {
+            "deterministic" => {
+                let options = Options {
+                    rtol: 1e-8,
+                    atol: Atol::Scalar(1e-10),
+                    ..Options::default()
+                };
+                black_box(deterministic::solve(&p, Output::Steps, &options).unwrap());
+            }
+            "moments" => {
+                let options = Options {
+                    rtol: 1e-8,
+                    atol: Atol::Scalar(moments::DEFAULT_ATOL),
+                    ..Options::default()
+                };
+                black_box(moments::solve(&p, None, None, Output::Steps, &options).unwrap());
+            }
+            "monte-carlo" => {
+                let paths = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(128);
+                let t_eval: Vec<f64> = (0..=800).map(|i| i as f64 * 0.1).collect();
+                black_box(monte_carlo::run(&p, paths, 1, &t_eval, 5e-3, Some(1)).unwrap());
+            }
+            other => {
+                eprintln!("unknown case {other:?}: deterministic | moments | monte-carlo");
+                std::process::exit(2);
+            }
+        }
+    }
+    let per = start.elapsed().as_secs_f64() / repeats as f64;
+    println!("{case}: {:.3} ms per repeat ({repeats} repeats)", per * 1e3);
+}
