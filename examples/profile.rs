@@ -8,7 +8,7 @@
 //!
 //! Cases: `deterministic`, `moments` (the Python API's default tolerances, every accepted step
 //! reported, as `cablers.solve_deterministic`/`solve_moments` do), `monte-carlo` (paths per repeat
-//! as the third argument, default 128; one thread). Prints the wall time per repeat.
+//! as the third argument, default 128; threads as the fourth, default 1). Prints the wall time per repeat.
 
 use cablers::deterministic;
 use cablers::moments;
@@ -44,8 +44,9 @@ fn main() {
             }
             "monte-carlo" => {
                 let paths = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(128);
+                let threads = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1);
                 let t_eval: Vec<f64> = (0..=800).map(|i| i as f64 * 0.1).collect();
-                black_box(monte_carlo::run(&p, paths, 1, &t_eval, 5e-3, Some(1)).unwrap());
+                black_box(monte_carlo::run(&p, paths, 1, &t_eval, 5e-3, Some(threads)).unwrap());
             }
             other => {
                 eprintln!("unknown case {other:?}: deterministic | moments | monte-carlo");

@@ -13,7 +13,7 @@ use crate::model::{mechanical_rhs_nonlinear, Coefficients, Mechanical, Sway};
 use crate::moments::{Matrix, State};
 use crate::params::Params;
 use crate::real::{Lanes, Real};
-use crate::rng::Xoshiro256pp;
+use crate::rng::{LaneRngs, Xoshiro256pp};
 use rayon::prelude::*;
 
 /// Paths per chunk (fixed, so that results do not depend on the thread count).
@@ -40,8 +40,8 @@ pub struct Plan {
     output_steps: Vec<usize>,
     n_paths: usize,
     seed: u64,
-    /// The CPU has AVX2 and FMA (then the batches run in the AVX2 build).
-    use_avx2: bool,
+    /// The instruction set the batches are compiled for (the best this CPU has).
+    isa: Isa,
 }
 
 /// Running statistics of a set of paths at every output time (Chan et al.'s pairwise merge).
@@ -194,7 +194,7 @@ impl Plan {
             output_steps,
             n_paths,
             seed,
-            use_avx2: cpu_has_avx2_fma(),
+            isa: Isa::detect(),
         })
     }
 
@@ -229,11 +229,11 @@ impl Plan {
         let count = last - first;
         let n_batches = count.div_ceil(LANES);
         let valid = |b: usize| (count - b * LANES).min(LANES);
-        let mut rngs: Vec<[Xoshiro256pp; LANES]> = (0..n_batches)
+        let mut rngs: Vec<LaneRngs<LANES>> = (0..n_batches)
             .map(|b| {
-                std::array::from_fn(|l| {
+                LaneRngs::from_streams(std::array::from_fn(|l| {
                     Xoshiro256pp::seed_from(self.seed, (first + b * LANES + l) as u64)
-                })
+                }))
             })
             .collect();
         let h = self.step_s;
@@ -297,8 +297,8 @@ impl Plan {
                 row(f, xi, &phi[2], &lq[2]),
             ]
         }
-        let mut xi1 = [zero; 3];
-        let mut xi2 = [zero; 3];
+        let mut normals = [[0.0; LANES]; 6];
+        let (mut xi1, mut xi2);
         for n in 0..self.n_steps {
             let (c0, c_half, c1) = (
                 &self.coefficients[2 * n],
@@ -306,11 +306,10 @@ impl Plan {
                 &self.coefficients[2 * n + 2],
             );
             for b in 0..n_batches {
-                for (l, rng) in rngs[b].iter_mut().enumerate() {
-                    for xi in xi1.iter_mut().chain(xi2.iter_mut()) {
-                        xi.0[l] = rng.normal();
-                    }
-                }
+                // The step's 6 normals of every lane: xi1 for the first half step, xi2 for the second.
+                rngs[b].fill_normal(&mut normals);
+                xi1 = std::array::from_fn(|r| Lanes(normals[r]));
+                xi2 = std::array::from_fn(|r| Lanes(normals[3 + r]));
                 let f = &fs[b];
                 let f_half = filter_step(f, &xi1, &phi, &lq);
                 let f_next = filter_step(&f_half, &xi2, &phi, &lq);
@@ -324,11 +323,15 @@ impl Plan {
                     x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
                 }
                 fs[b] = f_next;
-                if let Some(l) = (0..valid(b)).find(|&l| !x.iter().all(|v| v.0[l].is_finite())) {
-                    return Err(CablersError::PathDiverged {
-                        path: first + b * LANES + l,
-                        t_s: (n + 1) as f64 * h,
-                    });
+                // x·0 is 0 for finite x and NaN otherwise: one vectorised probe per batch.
+                let probe = x.iter().fold(zero, |acc, &v| acc + v * 0.0);
+                if !probe.0[..valid(b)].iter().all(|p| *p == 0.0) {
+                    if let Some(l) = (0..valid(b)).find(|&l| probe.0[l] != 0.0) {
+                        return Err(CablersError::PathDiverged {
+                            path: first + b * LANES + l,
+                            t_s: (n + 1) as f64 * h,
+                        });
+                    }
                 }
             }
             while next_out < n_out && self.output_steps[next_out] == n + 1 {
@@ -339,24 +342,51 @@ impl Plan {
         Ok(())
     }
 
-    /// [`Plan::simulate_chunk_generic`] compiled for AVX2 + FMA (4-wide f64, fused multiply-add).
+    /// [`Plan::simulate_chunk_generic`] compiled for AVX2 (4-wide f64).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn simulate_chunk_avx2(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
         self.simulate_chunk_generic(first, last, stats)
     }
 
-    /// Simulates one chunk, with the AVX2 + FMA build where the CPU has it (checked at run time;
-    /// the baseline x86-64 build otherwise).
-    fn simulate_chunk(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
-        #[cfg(target_arch = "x86_64")]
-        if self.use_avx2 {
-            // SAFETY: `use_avx2` is set only when the CPU reports both AVX2 and FMA
-            // (`is_x86_feature_detected!` in `Plan::new`), the precondition of this call.
-            #[allow(unsafe_code)]
-            return unsafe { self.simulate_chunk_avx2(first, last, stats) };
-        }
+    /// [`Plan::simulate_chunk_generic`] compiled for AVX-512 (8-wide f64 and u64: a batch of 8
+    /// paths is one register; vector rotates and i64 → f64 conversions for the generator).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+    fn simulate_chunk_avx512(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
         self.simulate_chunk_generic(first, last, stats)
+    }
+
+    /// Simulates one chunk in the build for `self.isa`. The builds differ only in vector width:
+    /// the same IEEE operations in the same order (no fused multiply-adds are introduced), so
+    /// every build gives bitwise the same result (tested).
+    fn simulate_chunk(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
+        match self.isa {
+            Isa::Baseline => self.simulate_chunk_generic(first, last, stats),
+            // SAFETY (both): `isa` is `Avx2`/`Avx512` only when `is_x86_feature_detected!` has
+            // reported every feature the function enables (`Isa::detect`, `Plan::with_isa`),
+            // the precondition of calling it.
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unsafe_code)]
+            Isa::Avx2 => unsafe { self.simulate_chunk_avx2(first, last, stats) },
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unsafe_code)]
+            Isa::Avx512 => unsafe { self.simulate_chunk_avx512(first, last, stats) },
+        }
+    }
+
+    /// The instruction set the paths are simulated with.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// This plan with the paths simulated in the build for `isa`, if the CPU supports it
+    /// (otherwise unchanged); for comparing the builds.
+    pub fn with_isa(mut self, isa: Isa) -> Self {
+        if isa.is_supported() {
+            self.isa = isa;
+        }
+        self
     }
 
     /// Statistics of chunk `chunk` (paths chunk·64 .. min(n_paths, (chunk+1)·64)).
@@ -405,14 +435,47 @@ impl Plan {
     }
 }
 
-fn cpu_has_avx2_fma() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+/// The instruction sets the Monte Carlo batches are compiled for, chosen at run time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// The target's baseline (SSE2 on x86-64).
+    Baseline,
+    /// AVX2 and FMA.
+    Avx2,
+    /// AVX-512 F/DQ/VL (with AVX2 and FMA).
+    Avx512,
+}
+
+impl Isa {
+    /// The best instruction set this CPU supports.
+    pub fn detect() -> Self {
+        [Isa::Avx512, Isa::Avx2]
+            .into_iter()
+            .find(|isa| isa.is_supported())
+            .unwrap_or(Isa::Baseline)
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
+
+    /// Whether this CPU can run the build for `self`.
+    pub fn is_supported(self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::is_x86_feature_detected as has;
+            match self {
+                Isa::Baseline => true,
+                Isa::Avx2 => has!("avx2") && has!("fma"),
+                Isa::Avx512 => {
+                    has!("avx2")
+                        && has!("fma")
+                        && has!("avx512f")
+                        && has!("avx512dq")
+                        && has!("avx512vl")
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self == Isa::Baseline
+        }
     }
 }
 
@@ -501,5 +564,36 @@ mod tests {
         let b = run(&p, 200, 7, &ts, 5e-3, Some(2)).unwrap();
         assert_eq!(a.mean, b.mean);
         assert_eq!(a.cov, b.cov);
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        // 100 paths: a full and a partial chunk, a partial batch; a strong sway so that the
+        // stretching nonlinearity matters.
+        let p = Params {
+            duration_s: 2.0,
+            sway_amplitude_m: 1.0,
+            ..Params::default()
+        };
+        let ts = [0.5, 1.0, 2.0];
+        let results: Vec<(Isa, McResult)> = [Isa::Baseline, Isa::Avx2, Isa::Avx512]
+            .into_iter()
+            .filter(|isa| isa.is_supported())
+            .map(|isa| {
+                let plan = Plan::new(&p, 100, 3, &ts, 5e-3).unwrap().with_isa(isa);
+                assert_eq!(plan.isa(), isa);
+                let mut total = plan.empty_moments();
+                plan.run_chunks(0..plan.n_chunks(), &mut total).unwrap();
+                (isa, plan.finish(total))
+            })
+            .collect();
+        for (isa, r) in &results[1..] {
+            assert_eq!(r.mean, results[0].1.mean, "{isa:?}");
+            assert_eq!(r.cov, results[0].1.cov, "{isa:?}");
+        }
+        eprintln!(
+            "compared {:?}",
+            results.iter().map(|r| r.0).collect::<Vec<_>>()
+        );
     }
 }

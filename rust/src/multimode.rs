@@ -1133,7 +1133,10 @@ mod tests {
                 - model.linearize(40.0, &down, &cov).unwrap().0)
                 / (2.0 * h);
             for i in 0..d {
-                let scale = b[(i, j)].abs().max(1e-6);
+                // Central differences carry round-off ~ ε|c|/h: entries far below their row's
+                // largest are checked against 1e-4 of it.
+                let row_max = b.row(i).abs().max();
+                let scale = b[(i, j)].abs().max(1e-4 * row_max).max(1e-6);
                 assert!(
                     (fd[i] - b[(i, j)]).abs() < 1e-6 * scale,
                     "B[{i},{j}] {} vs {}",

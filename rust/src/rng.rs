@@ -1,23 +1,24 @@
 //! A small, fast, reproducible random-number generator: xoshiro256++ (Blackman & Vigna 2019)
 //! seeded by SplitMix64 from (seed, stream), and standard normal variates by the ziggurat method
-//! (Marsaglia & Tsang 2000, in Doornik's 2005 ZIGNOR form, 128 layers): one 64-bit draw per
-//! variate on the fast path, which is ~99 % of draws. Every Monte Carlo path has its own stream,
+//! (Marsaglia & Tsang 2000, in Doornik's 2005 ZIGNOR form, 256 layers): one 64-bit draw per
+//! variate on the fast path, which is 98.5 % of draws. Every Monte Carlo path has its own stream,
 //! so results do not depend on the thread count.
 
 use std::sync::OnceLock;
 
 /// Number of ziggurat layers.
-const ZIG_LAYERS: usize = 128;
-/// Start of the tail, R, for 128 layers (Doornik 2005).
-const ZIG_R: f64 = 3.442619855899;
-/// Area of each layer, V, for 128 layers (Doornik 2005).
-const ZIG_V: f64 = 9.91256303526217e-3;
+const ZIG_LAYERS: usize = 256;
+/// Start of the tail, R, for 256 layers (Marsaglia & Tsang 2000).
+const ZIG_R: f64 = 3.654_152_885_361_009;
+/// Area of each layer, V, for 256 layers (Marsaglia & Tsang 2000).
+const ZIG_V: f64 = 4.92867323399e-3;
 
-/// Ziggurat tables: layer edges x[i] (x[0] = V/f(R), x[1] = R, …, x[128] = 0) and the ratios
-/// x[i+1]/x[i].
+/// Ziggurat tables: layer edges x[i] (x[0] = V/f(R), x[1] = R, …, x[256] = 0), the ratios
+/// x[i+1]/x[i] and the density f(x[i]) = exp(−x[i]²/2).
 struct Ziggurat {
     x: [f64; ZIG_LAYERS + 1],
     ratio: [f64; ZIG_LAYERS],
+    density: [f64; ZIG_LAYERS + 1],
 }
 
 fn ziggurat() -> &'static Ziggurat {
@@ -32,7 +33,8 @@ fn ziggurat() -> &'static Ziggurat {
         }
         x[ZIG_LAYERS] = 0.0;
         let ratio = std::array::from_fn(|i| x[i + 1] / x[i]);
-        Ziggurat { x, ratio }
+        let density = x.map(density);
+        Ziggurat { x, ratio, density }
     })
 }
 
@@ -126,15 +128,13 @@ impl Xoshiro256pp {
                     }
                 }
             }
+            // The wedge of layer i: a height uniform between f(x[i+1]) and f(x[i]) under f(x).
             let x = u * zig.x[i];
-            let f0 = (-0.5 * (zig.x[i] * zig.x[i] - x * x)).exp();
-            let f1 = (-0.5 * (zig.x[i + 1] * zig.x[i + 1] - x * x)).exp();
-            if f1 + self.uniform() * (f0 - f1) < 1.0 {
+            let (f_inner, f_outer) = (zig.density[i + 1], zig.density[i]);
+            if f_inner + self.uniform() * (f_outer - f_inner) < (-0.5 * x * x).exp() {
                 return x;
             }
-            let bits = self.next_u64();
-            u = 2.0 * ((bits >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64) - 1.0;
-            i = (bits & (ZIG_LAYERS as u64 - 1)) as usize;
+            (u, i) = candidate(self.next_u64());
         }
     }
 
@@ -143,6 +143,112 @@ impl Xoshiro256pp {
     fn uniform_open(&mut self) -> f64 {
         ((self.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
     }
+}
+
+/// N independent xoshiro256++ streams in structure-of-arrays form, so that one draw in every
+/// lane is a handful of vector instructions. Lane l produces exactly the numbers of the scalar
+/// [`Xoshiro256pp`] it was built from (tested): the ziggurat's fast path runs for all lanes at
+/// once, and a lane that needs the slow path (~1 % of draws) takes it on its own stream.
+#[derive(Clone)]
+pub struct LaneRngs<const N: usize> {
+    s: [[u64; N]; 4],
+    zig: &'static Ziggurat,
+}
+
+impl<const N: usize> std::fmt::Debug for LaneRngs<N> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LaneRngs").field("s", &self.s).finish()
+    }
+}
+
+impl<const N: usize> LaneRngs<N> {
+    /// The lanes' streams, lane l continuing `streams[l]`.
+    pub fn from_streams(streams: [Xoshiro256pp; N]) -> Self {
+        LaneRngs {
+            s: std::array::from_fn(|k| std::array::from_fn(|l| streams[l].s[k])),
+            zig: ziggurat(),
+        }
+    }
+
+    /// Lane `l` as a scalar generator (its state is moved back by [`LaneRngs::set_lane`]).
+    fn lane(&self, l: usize) -> Xoshiro256pp {
+        Xoshiro256pp {
+            s: std::array::from_fn(|k| self.s[k][l]),
+            zig: self.zig,
+        }
+    }
+
+    fn set_lane(&mut self, l: usize, rng: &Xoshiro256pp) {
+        for k in 0..4 {
+            self.s[k][l] = rng.s[k];
+        }
+    }
+
+    /// The next 64-bit output of every lane.
+    #[inline(always)]
+    pub fn next_u64(&mut self) -> [u64; N] {
+        let [s0, s1, s2, s3] = &mut self.s;
+        let mut out = [0u64; N];
+        for l in 0..N {
+            out[l] = (s0[l].wrapping_add(s3[l]))
+                .rotate_left(23)
+                .wrapping_add(s0[l]);
+            let t = s1[l] << 17;
+            s2[l] ^= s0[l];
+            s3[l] ^= s1[l];
+            s1[l] ^= s2[l];
+            s0[l] ^= s3[l];
+            s2[l] ^= t;
+            s3[l] = s3[l].rotate_left(45);
+        }
+        out
+    }
+
+    /// K standard normal variates in every lane, `out[r][l]` (the ziggurat of
+    /// [`Xoshiro256pp::normal`], in blocks): each lane first draws K 64-bit numbers, one per
+    /// variate, and runs the fast test on all of them at once (no branches, vectorised); each
+    /// variate that fails it (1.5 %) then continues on its lane's stream, in the order r = 0..K.
+    /// Every variate uses its own bits, so they are independent N(0, 1); a lane's values depend
+    /// only on its own stream.
+    #[inline(always)]
+    pub fn fill_normal<const K: usize>(&mut self, out: &mut [[f64; N]; K]) {
+        let zig = self.zig;
+        let mut u = [[0.0; N]; K];
+        let mut layer = [[0usize; N]; K];
+        let mut slow = [[false; N]; K];
+        let mut any_slow = false;
+        for r in 0..K {
+            let bits = self.next_u64();
+            for l in 0..N {
+                let (ur, i) = candidate(bits[l]);
+                u[r][l] = ur;
+                layer[r][l] = i;
+                out[r][l] = ur * zig.x[i];
+                slow[r][l] = ur.abs() >= zig.ratio[i];
+                any_slow |= slow[r][l];
+            }
+        }
+        if any_slow {
+            for r in 0..K {
+                for l in 0..N {
+                    if slow[r][l] {
+                        let mut rng = self.lane(l);
+                        out[r][l] = rng.normal_slow(u[r][l], layer[r][l]);
+                        self.set_lane(l, &rng);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The ziggurat's candidate from 64 random bits: u uniform in (−1, 1) from the top 53 bits and
+/// the layer from the low 8. (bits >> 11) < 2⁵³ converts exactly through i64 (one instruction
+/// on x86-64, vectorisable with AVX-512).
+#[inline(always)]
+fn candidate(bits: u64) -> (f64, usize) {
+    let u = 2.0 * (((bits >> 11) as i64) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64) - 1.0;
+    (u, (bits & (ZIG_LAYERS as u64 - 1)) as usize)
 }
 
 #[cfg(test)]
@@ -191,6 +297,68 @@ mod tests {
             let se = (phi * (1.0 - phi) / n as f64).sqrt();
             assert!((f - phi).abs() < 5.0 * se, "x = {x}: {f} vs {phi}");
         }
+    }
+
+    /// The block semantics of [`LaneRngs::fill_normal`] for one lane, written with the scalar
+    /// generator.
+    fn block_of_normals<const K: usize>(rng: &mut Xoshiro256pp) -> [f64; K] {
+        let candidates: [(f64, usize); K] = std::array::from_fn(|_| candidate(rng.next_u64()));
+        candidates.map(|(u, i)| {
+            if u.abs() < rng.zig.ratio[i] {
+                u * rng.zig.x[i]
+            } else {
+                rng.normal_slow(u, i)
+            }
+        })
+    }
+
+    #[test]
+    fn lanes_reproduce_the_scalar_streams() {
+        // 8 lanes × 6 × 40 000 normals (≈ 29 000 slow-path draws), lane by lane, bit by bit.
+        let mut scalar: Vec<Xoshiro256pp> = (0..8).map(|l| Xoshiro256pp::seed_from(9, l)).collect();
+        let mut lanes = LaneRngs::<8>::from_streams(std::array::from_fn(|l| scalar[l].clone()));
+        let mut block = [[0.0; 8]; 6];
+        for k in 0..40_000 {
+            lanes.fill_normal(&mut block);
+            for (l, rng) in scalar.iter_mut().enumerate() {
+                let expected = block_of_normals::<6>(rng);
+                for r in 0..6 {
+                    assert_eq!(block[r][l].to_bits(), expected[r].to_bits(), "{k} {r} {l}");
+                }
+            }
+        }
+        let raw = lanes.next_u64();
+        for l in 0..8 {
+            assert_eq!(raw[l], scalar[l].next_u64());
+        }
+    }
+
+    #[test]
+    fn block_normals_are_standard_normal_and_independent() {
+        // Moments, the tail beyond R = 3.65 and the lag-one correlation within and across lanes.
+        let mut lanes = LaneRngs::<8>::from_streams(std::array::from_fn(|l| {
+            Xoshiro256pp::seed_from(5, l as u64)
+        }));
+        let mut block = [[0.0; 8]; 6];
+        let mut values = Vec::new();
+        for _ in 0..25_000 {
+            lanes.fill_normal(&mut block);
+            values.extend(block.iter().flatten());
+        }
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| v * v).sum::<f64>() / n;
+        let kurt = values.iter().map(|v| v.powi(4)).sum::<f64>() / n;
+        let tail = values.iter().filter(|v| v.abs() > 3.7).count() as f64 / n;
+        let lag = values.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / n;
+        let se = 1.0 / n.sqrt();
+        assert!(mean.abs() < 5.0 * se);
+        assert!((var - 1.0).abs() < 5.0 * 2f64.sqrt() * se);
+        assert!((kurt - 3.0).abs() < 5.0 * 96f64.sqrt() * se);
+        // P(|Z| > 3.7) = 2.1563e-4.
+        let p = 2.1563e-4;
+        assert!((tail - p).abs() < 5.0 * (p / n).sqrt());
+        assert!(lag.abs() < 5.0 * se);
     }
 
     #[test]
