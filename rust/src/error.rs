@@ -34,6 +34,9 @@ pub enum CablersError {
         /// Time [s].
         t_s: f64,
     },
+    /// The run was cancelled (e.g. Ctrl-C) before it finished.
+    #[error("cancelled")]
+    Cancelled,
 }
 
 impl CablersError {

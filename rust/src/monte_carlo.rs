@@ -15,6 +15,8 @@ use crate::params::Params;
 use crate::real::{Lanes, Real};
 use crate::rng::{LaneRngs, Xoshiro256pp};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 /// Paths per chunk (fixed, so that results do not depend on the thread count).
 pub const CHUNK_PATHS: usize = 64;
@@ -22,6 +24,8 @@ pub const CHUNK_PATHS: usize = 64;
 pub const MAX_STEPS: usize = 10_000_000;
 /// Largest number of output times of one run (each chunk keeps 90 numbers per output time).
 pub const MAX_OUTPUTS: usize = 200_000;
+/// Steps between checks for [`Plan::cancel`] inside a chunk (~20 ms of work).
+pub const CANCEL_CHECK_STEPS: usize = 1024;
 /// Paths advanced in lockstep (structure of arrays) inside a chunk.
 pub const LANES: usize = 8;
 
@@ -42,6 +46,8 @@ pub struct Plan {
     seed: u64,
     /// The instruction set the batches are compiled for (the best this CPU has).
     isa: Isa,
+    /// Set by [`Plan::cancel`].
+    cancelled: AtomicBool,
 }
 
 /// Running statistics of a set of paths at every output time (Chan et al.'s pairwise merge).
@@ -195,6 +201,7 @@ impl Plan {
             n_paths,
             seed,
             isa: Isa::detect(),
+            cancelled: AtomicBool::new(false),
         })
     }
 
@@ -300,6 +307,9 @@ impl Plan {
         let mut normals = [[0.0; LANES]; 6];
         let (mut xi1, mut xi2);
         for n in 0..self.n_steps {
+            if n % CANCEL_CHECK_STEPS == 0 && self.cancelled.load(Ordering::Relaxed) {
+                return Err(CablersError::Cancelled);
+            }
             let (c0, c_half, c1) = (
                 &self.coefficients[2 * n],
                 &self.coefficients[2 * n + 1],
@@ -399,17 +409,70 @@ impl Plan {
         Ok(stats)
     }
 
-    /// Runs chunks `range` in parallel and merges them into `total` in chunk order.
+    /// Runs chunks `range` on the threads of the current rayon pool and merges them into
+    /// `total` in chunk order. Each thread takes the next chunk as soon as it is free (so the
+    /// load balances whatever the threads' speeds), and finished chunks are merged as soon as
+    /// every earlier one is, so only a few are held at a time. A failing chunk stops the run:
+    /// `total` then holds the chunks before the first failing one, as after a serial run, and
+    /// that chunk's error is returned. [`Plan::cancel`] (from any thread) stops the run within
+    /// about a thousand steps with [`CablersError::Cancelled`].
     pub fn run_chunks(&self, range: std::ops::Range<usize>, total: &mut Moments) -> Result<()> {
-        let parts = range
-            .into_par_iter()
-            .map(|c| self.run_chunk(c))
-            .collect::<Result<Vec<_>>>()?;
-        // Chunk by chunk, in chunk order, whatever the batching: the same round-off always.
-        for part in &parts {
-            total.merge(part);
+        struct Merge<'a> {
+            total: &'a mut Moments,
+            next: usize,
+            pending: std::collections::BTreeMap<usize, Moments>,
+            failure: Option<(usize, CablersError)>,
         }
-        Ok(())
+        let next_chunk = AtomicUsize::new(range.start);
+        let stop = AtomicBool::new(false);
+        let merge = Mutex::new(Merge {
+            total,
+            next: range.start,
+            pending: std::collections::BTreeMap::new(),
+            failure: None,
+        });
+        rayon::broadcast(|_| loop {
+            if stop.load(Ordering::Relaxed) || self.cancelled.load(Ordering::Relaxed) {
+                return;
+            }
+            let c = next_chunk.fetch_add(1, Ordering::Relaxed);
+            if c >= range.end {
+                return;
+            }
+            let result = self.run_chunk(c);
+            let mut m = merge.lock().unwrap_or_else(|e| e.into_inner());
+            match result {
+                Ok(part) => {
+                    m.pending.insert(c, part);
+                    loop {
+                        let next = m.next;
+                        let Some(part) = m.pending.remove(&next) else {
+                            break;
+                        };
+                        m.total.merge(&part);
+                        m.next += 1;
+                    }
+                }
+                Err(err) => {
+                    if m.failure.as_ref().is_none_or(|(k, _)| c < *k) {
+                        m.failure = Some((c, err));
+                    }
+                    stop.store(true, Ordering::Relaxed);
+                }
+            }
+        });
+        let m = merge.into_inner().unwrap_or_else(|e| e.into_inner());
+        match m.failure {
+            Some((_, err)) => Err(err),
+            None if m.next < range.end => Err(CablersError::Cancelled),
+            None => Ok(()),
+        }
+    }
+
+    /// Asks a running [`Plan::run_chunks`] to stop (thread-safe; it returns
+    /// [`CablersError::Cancelled`]). A cancelled plan stays cancelled.
+    pub fn cancel(&self) {
+        self.cancelled.store(true, Ordering::Relaxed);
     }
 
     /// Empty statistics for this plan's output times.
@@ -564,6 +627,53 @@ mod tests {
         let b = run(&p, 200, 7, &ts, 5e-3, Some(2)).unwrap();
         assert_eq!(a.mean, b.mean);
         assert_eq!(a.cov, b.cov);
+    }
+
+    #[test]
+    fn a_failing_run_keeps_the_chunks_before_the_first_failure() {
+        // A sway far beyond the step's stability: path 347 (chunk 5) diverges first; chunks
+        // 0..5 are kept, whatever the threads and however far the later chunks got.
+        let p = Params {
+            sway_amplitude_m: 54.0,
+            noise_intensity_m2_per_s3: 1e4,
+            duration_s: 8.0,
+            ..Params::default()
+        };
+        let ts: Vec<f64> = (0..=80).map(|i| f64::from(i) * 0.1).collect();
+        let outcomes: Vec<(CablersError, Moments)> = [1, 2]
+            .into_iter()
+            .map(|threads| {
+                let plan = Plan::new(&p, 640, 1, &ts, 0.1).unwrap();
+                let mut total = plan.empty_moments();
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let err = pool
+                    .install(|| plan.run_chunks(0..plan.n_chunks(), &mut total))
+                    .unwrap_err();
+                (err, total)
+            })
+            .collect();
+        for (err, total) in &outcomes {
+            assert!(
+                matches!(err, CablersError::PathDiverged { path: 347, .. }),
+                "{err}"
+            );
+            assert_eq!(total.count, 5 * CHUNK_PATHS);
+        }
+        assert_eq!(outcomes[0].1.mean, outcomes[1].1.mean);
+        assert_eq!(outcomes[0].1.m2, outcomes[1].1.m2);
+    }
+
+    #[test]
+    fn a_cancelled_run_stops() {
+        let plan = Plan::new(&Params::default(), 256, 1, &[80.0], 5e-3).unwrap();
+        plan.cancel();
+        let mut total = plan.empty_moments();
+        let err = plan.run_chunks(0..plan.n_chunks(), &mut total).unwrap_err();
+        assert_eq!(err, CablersError::Cancelled);
+        assert_eq!(total.count, 0);
     }
 
     #[test]

@@ -4,7 +4,7 @@ use crate::error::CablersError;
 use crate::ode::{Atol, Stats};
 use crate::params::{Formulation, Params};
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -106,6 +106,7 @@ pub fn to_pyerr(err: CablersError) -> PyErr {
         CablersError::InvalidParameter { .. } | CablersError::RootNotBracketed { .. } => {
             PyValueError::new_err(err.to_string())
         }
+        CablersError::Cancelled => PyKeyboardInterrupt::new_err(err.to_string()),
         _ => PyRuntimeError::new_err(err.to_string()),
     }
 }

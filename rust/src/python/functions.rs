@@ -889,25 +889,54 @@ fn monte_carlo<'py>(
     let plan = detached(py, || {
         pool.install(|| mc::Plan::new(&p, n_paths, seed, &t_eval, step_s))
     })?;
-    // Chunks in batches, so that Ctrl-C is noticed between batches.
-    let batch = 2 * pool.current_num_threads().max(1);
+    // The run goes on a helper thread; this one checks for Ctrl-C every 50 ms meanwhile and
+    // cancels the run on an interrupt.
     let mut total = plan.empty_moments();
-    let mut failure: Option<(String, f64)> = None;
-    let mut start = 0;
-    while start < plan.n_chunks() {
-        let end = (start + batch).min(plan.n_chunks());
-        match detached_raw(py, || {
-            pool.install(|| plan.run_chunks(start..end, &mut total))
-        })? {
-            Ok(()) => {}
-            Err(err @ CablersError::PathDiverged { t_s, .. }) => {
-                failure = Some((err.to_string(), t_s));
-                break;
+    let outcome = std::thread::scope(|scope| {
+        let (sender, receiver) = std::sync::mpsc::channel();
+        let (plan, pool, total) = (&plan, &pool, &mut total);
+        scope.spawn(move || {
+            let result = catch_unwind(AssertUnwindSafe(|| {
+                pool.install(|| plan.run_chunks(0..plan.n_chunks(), total))
+            }));
+            // The receiver outlives this thread (the scope joins it first).
+            let _ = sender.send(result);
+        });
+        let mut receiver = receiver;
+        loop {
+            // (The receiver is not Sync: it moves into the detached closure and back.)
+            let (back, poll) = py.detach(move || {
+                let poll = receiver.recv_timeout(std::time::Duration::from_millis(50));
+                (receiver, poll)
+            });
+            receiver = back;
+            match poll {
+                Ok(result) => return Ok(result),
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if let Err(interrupt) = py.check_signals() {
+                        plan.cancel();
+                        let _ = py.detach(move || receiver.recv());
+                        return Err(interrupt);
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Ok(Err(Box::new("the Monte Carlo thread ended") as _));
+                }
             }
-            Err(err) => return Err(to_pyerr(err)),
         }
-        start = end;
-        py.check_signals()?;
+    })?;
+    let mut failure: Option<(String, f64)> = None;
+    match outcome {
+        Ok(Ok(())) => {}
+        Ok(Err(err @ CablersError::PathDiverged { t_s, .. })) => {
+            failure = Some((err.to_string(), t_s));
+        }
+        Ok(Err(err)) => return Err(to_pyerr(err)),
+        Err(_) => {
+            return Err(PyRuntimeError::new_err(
+                "internal error in the cablers core (a Rust panic); please report it",
+            ))
+        }
     }
     let d = PyDict::new(py);
     match &failure {
