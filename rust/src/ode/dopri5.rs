@@ -304,53 +304,50 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         }
     }
 
-    /// Stages 2..7 of a step of size h from (t, y); k[0] must hold f(t, y).
+    /// Stages 2..7 of a step of size h from (t, y); k[0] must hold f(t, y). Stage 7 is
+    /// evaluated at y_new, which stage 6's combination writes directly.
     fn rk_stages(&mut self, h: f64, t_new: f64) {
-        let y = self.y.as_slice();
         for s in 1..7 {
-            {
-                let stage = self.stage.as_mut_slice();
-                stage.copy_from_slice(y);
-                for (j, a) in A[s].iter().enumerate().take(s) {
-                    if *a != 0.0 {
-                        let kj = self.k[j].as_slice();
-                        for (x, d) in stage.iter_mut().zip(kj) {
-                            *x += h * a * d;
-                        }
-                    }
-                }
-            }
-            let t_stage = if s == 6 { t_new } else { self.t + C[s] * h };
             let (done, rest) = self.k.split_at_mut(s);
-            let _ = done;
-            self.system.rhs(t_stage, &self.stage, &mut rest[0]);
-            if s == 6 {
-                // Stage 7 is evaluated at y_new (FSAL).
-                self.y_new
-                    .as_mut_slice()
-                    .copy_from_slice(self.stage.as_slice());
-            }
+            let out = if s == 6 {
+                &mut self.y_new
+            } else {
+                &mut self.stage
+            };
+            combine(
+                out.as_mut_slice(),
+                Some(self.y.as_slice()),
+                A[s][..s]
+                    .iter()
+                    .zip(done.iter())
+                    .filter(|(a, _)| **a != 0.0)
+                    .map(|(a, k)| (h * a, k.as_slice())),
+            );
+            let t_stage = if s == 6 { t_new } else { self.t + C[s] * h };
+            self.system.rhs(t_stage, out, &mut rest[0]);
         }
     }
 
-    /// RMS norm of the embedded error estimate scaled by atol + rtol max(|y|, |y_new|).
+    /// RMS norm of the embedded error estimate h Σ_j E_j k_j scaled by
+    /// atol + rtol max(|y|, |y_new|).
     fn error_norm(&mut self, h: f64) -> f64 {
         let n = self.y.as_slice().len();
         if n == 0 {
             return 0.0;
         }
-        // err = h Σ_j E_j k_j, accumulated into the stage buffer (free until the next step).
+        // err = Σ_j E_j k_j, into the stage buffer (free until the next step).
         let err = self.stage.as_mut_slice();
-        err.fill(0.0);
-        for (j, e) in E.iter().enumerate() {
-            if *e != 0.0 {
-                for (x, d) in err.iter_mut().zip(self.k[j].as_slice()) {
-                    *x += e * d;
-                }
-            }
-        }
-        let y = self.y.as_slice();
-        let y_new = self.y_new.as_slice();
+        combine(
+            err,
+            None,
+            E.iter()
+                .zip(self.k.iter())
+                .filter(|(e, _)| **e != 0.0)
+                .map(|(e, k)| (*e, k.as_slice())),
+        );
+        let y = &self.y.as_slice()[..n];
+        let y_new = &self.y_new.as_slice()[..n];
+        let err = &err[..n];
         let rtol = self.options.rtol;
         let sum: f64 = match &self.options.atol {
             Atol::Scalar(a) => (0..n)
@@ -434,6 +431,66 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     /// Current state.
     pub fn y(&self) -> &S::State {
         &self.y
+    }
+}
+
+/// out = base + Σ_j w_j k_j (base = 0 if None), accumulated term by term in the given order
+/// for each component (the terms are at most 7), in one pass over the components.
+#[inline(always)]
+fn combine<'k>(
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    terms: impl Iterator<Item = (f64, &'k [f64])>,
+) {
+    let n = out.len();
+    let mut weights = [0.0; 7];
+    let mut ks: [&[f64]; 7] = [&[]; 7];
+    let mut m = 0;
+    for (w, k) in terms {
+        weights[m] = w;
+        ks[m] = &k[..n];
+        m += 1;
+    }
+    // One pass with the term count known at compile time, so the inner sum unrolls and the
+    // outer loop vectorises.
+    #[inline(always)]
+    fn pass<const M: usize>(out: &mut [f64], base: Option<&[f64]>, w: &[f64; 7], k: &[&[f64]; 7]) {
+        let n = out.len();
+        let k: [&[f64]; M] = std::array::from_fn(|j| &k[j][..n]);
+        match base {
+            Some(y) => {
+                let y = &y[..n];
+                for i in 0..n {
+                    let mut x = y[i];
+                    for j in 0..M {
+                        x += w[j] * k[j][i];
+                    }
+                    out[i] = x;
+                }
+            }
+            None => {
+                for i in 0..n {
+                    let mut x = w[0] * k[0][i];
+                    for j in 1..M {
+                        x += w[j] * k[j][i];
+                    }
+                    out[i] = x;
+                }
+            }
+        }
+    }
+    match m {
+        0 => match base {
+            Some(y) => out.copy_from_slice(&y[..n]),
+            None => out.fill(0.0),
+        },
+        1 => pass::<1>(out, base, &weights, &ks),
+        2 => pass::<2>(out, base, &weights, &ks),
+        3 => pass::<3>(out, base, &weights, &ks),
+        4 => pass::<4>(out, base, &weights, &ks),
+        5 => pass::<5>(out, base, &weights, &ks),
+        6 => pass::<6>(out, base, &weights, &ks),
+        _ => pass::<7>(out, base, &weights, &ks),
     }
 }
 
