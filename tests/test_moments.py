@@ -239,3 +239,22 @@ def test_integration_error_partial_and_bad_inputs() -> None:
         cablers.solve_moments(p, mean0=np.zeros(8))
     with pytest.raises(ValueError, match="atol"):
         cablers.solve_moments(p, atol=np.ones(9))
+
+
+def test_core_time_is_reported_and_not_compared() -> None:
+    import math
+    import time
+
+    p = cablers.Params(duration_s=10.0)
+    start = time.perf_counter()
+    sol = cablers.solve_moments(p)
+    wall = time.perf_counter() - start
+    det = cablers.solve_deterministic(p)
+    assert 0.0 < sol.stats.core_time_s <= wall
+    assert det.stats.core_time_s > 0.0
+    # The counters define equality; the timing does not.
+    again = cablers.solve_moments(p)
+    assert again.stats == sol.stats
+    batch = cablers.solve_moments_batch([p], threads=1)[0]
+    assert math.isnan(batch.stats.core_time_s)
+    assert batch.stats == sol.stats

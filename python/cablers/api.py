@@ -99,7 +99,7 @@ def _step_limits(max_steps: Any, first_step: Any, max_step: Any) -> tuple[int, f
     )
 
 
-def _stats(d: dict[str, int]) -> SolverStats:
+def _stats(d: dict[str, Any]) -> SolverStats:
     return SolverStats(**d)
 
 

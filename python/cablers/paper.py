@@ -544,7 +544,10 @@ def summarize(res: RunResults) -> dict[str, Any]:
     }
     if res.det is not None:
         s["extremes"] = _extremes(res.det)
-        s["deterministic_stats"] = dataclasses.asdict(res.det.stats)
+        # The counters only: the summary is the same on every run (no timings).
+        stats = dataclasses.asdict(res.det.stats)
+        stats.pop("core_time_s")
+        s["deterministic_stats"] = stats
     if res.det is not None and res.moments:
         s["fig3_max_percent"] = _fig3_maxima(res)
     if res.moments:

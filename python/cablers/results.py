@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -61,11 +62,17 @@ def _freeze(obj: Any) -> None:
 
 @dataclass(frozen=True, slots=True)
 class SolverStats:
-    """Counters of one integration."""
+    """Counters of one integration, and the wall time the Rust core spent on it.
+
+    ``core_time_s`` [s] is the integration alone (with the GIL released), without parameter
+    checks and the conversion of the result to NumPy; NaN where not measured (batch solves).
+    It is not part of equality.
+    """
 
     n_rhs_evals: int
     n_accepted: int
     n_rejected: int
+    core_time_s: float = field(default=math.nan, compare=False)
 
 
 @dataclass(frozen=True, slots=True)

@@ -56,7 +56,8 @@ fn params(p: PyParams) -> PyResult<crate::Params> {
     p.into_params().map_err(to_pyerr)
 }
 
-/// Integrates with the GIL released, checking for Ctrl-C every few hundred steps.
+/// Integrates with the GIL released, checking for Ctrl-C every few hundred steps. Also returns
+/// the wall time spent integrating with the GIL released [s] (the core's share of the call).
 fn integrate_interruptible<S: OdeSystem + Sync>(
     py: Python<'_>,
     system: &S,
@@ -64,15 +65,29 @@ fn integrate_interruptible<S: OdeSystem + Sync>(
     t_end: f64,
     output: Output,
     options: Options,
-) -> PyResult<Solution<S::State>> {
+) -> PyResult<(Solution<S::State>, f64)> {
     let mut solver = Dopri5::new(system, 0.0, y0, t_end, output, options).map_err(to_pyerr)?;
+    let mut core_s = 0.0;
     loop {
-        let progress = detached(py, || Ok(solver.advance(STEPS_PER_SIGNAL_CHECK)))?;
-        if progress == Progress::Finished {
-            return Ok(solver.into_solution());
+        let progress = detached(py, || {
+            let start = std::time::Instant::now();
+            let progress = solver.advance(STEPS_PER_SIGNAL_CHECK);
+            Ok((progress, start.elapsed().as_secs_f64()))
+        })?;
+        core_s += progress.1;
+        if progress.0 == Progress::Finished {
+            return Ok((solver.into_solution(), core_s));
         }
         py.check_signals()?;
     }
+}
+
+/// Records the core's wall time [s] in a result dict's stats.
+fn with_core_time<'py>(d: Bound<'py, PyDict>, core_s: f64) -> PyResult<Bound<'py, PyDict>> {
+    if let Some(stats) = d.get_item("stats")? {
+        stats.set_item("core_time_s", core_s)?;
+    }
+    Ok(d)
 }
 
 fn output(t_eval: Option<PyReadonlyArray1<'_, f64>>) -> Output {
@@ -287,11 +302,12 @@ fn solve_deterministic<'py>(
     if p.mode_count > 1 {
         let system = multimode::MultiDeterministic::new(&p).map_err(to_pyerr)?;
         let y0 = nalgebra::DVector::zeros(2 * p.mode_count + 4);
-        let sol = integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
-        return deterministic_dict(py, &p, &sol);
+        let (sol, core_s) =
+            integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
+        return with_core_time(deterministic_dict(py, &p, &sol)?, core_s);
     }
     let system = deterministic::Deterministic::new(&p).map_err(to_pyerr)?;
-    let sol = integrate_interruptible(
+    let (sol, core_s) = integrate_interruptible(
         py,
         &system,
         deterministic::State::zeros(),
@@ -299,7 +315,7 @@ fn solve_deterministic<'py>(
         output(t_eval_s),
         opts,
     )?;
-    deterministic_dict(py, &p, &sol)
+    with_core_time(deterministic_dict(py, &p, &sol)?, core_s)
 }
 
 /// U_n(L(t)) at each output time, (n, N): the mode shapes at the car, for v̄_M = Σ U_n q_n.
@@ -532,8 +548,9 @@ fn solve_moments<'py>(
         moments::check_initial_dyn(&mean0, &cov0).map_err(to_pyerr)?;
         let system = multimode::MultiMomentSystem::new(model, floor);
         let y0 = multimode::pack(&mean0, &cov0);
-        let sol = integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
-        return moment_dict(py, &sol, dim);
+        let (sol, core_s) =
+            integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
+        return with_core_time(moment_dict(py, &sol, dim)?, core_s);
     }
     let model = Stochastic::new(&p).map_err(to_pyerr)?;
     let mean0 = match mean0 {
@@ -549,7 +566,7 @@ fn solve_moments<'py>(
     let floor = variance_floor(&opts).map_err(to_pyerr)?;
     let t_end = model.params().duration_s;
     let system = moments::MomentSystem::new(model, floor);
-    let sol = integrate_interruptible(
+    let (sol, core_s) = integrate_interruptible(
         py,
         &system,
         moments::pack(&mean0, &cov0),
@@ -557,7 +574,7 @@ fn solve_moments<'py>(
         output(t_eval_s),
         opts,
     )?;
-    moment_dict(py, &sol, DIM)
+    with_core_time(moment_dict(py, &sol, DIM)?, core_s)
 }
 
 /// The absolute tolerance of the covariances (the PSD check's floor), checking the atol shape.
@@ -646,29 +663,27 @@ fn moment_dict<'py, S: OdeState>(
     dim: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = sol.t.len();
-    let mut means = Array2::<f64>::zeros((n, dim));
-    let mut covs = Array3::<f64>::zeros((n, dim, dim));
-    let mut stds = Array2::<f64>::zeros((n, dim));
-    let (mean_rows, cov_rows, std_rows) = (
-        means.as_slice_mut().expect("C order"),
-        covs.as_slice_mut().expect("C order"),
-        stds.as_slice_mut().expect("C order"),
-    );
-    for (r, y) in sol.y.iter().enumerate() {
+    // Position of Σ_ij in the packed state, row-major over (i, j).
+    let packed: Vec<usize> = (0..dim * dim)
+        .map(|ij| {
+            let (i, j) = (ij / dim, ij % dim);
+            let (a, b) = (i.min(j), i.max(j));
+            dim + a * dim - a * (a + 1) / 2 + b
+        })
+        .collect();
+    let diagonal: Vec<usize> = (0..dim).map(|i| packed[i * dim + i]).collect();
+    let mut means = Vec::with_capacity(n * dim);
+    let mut covs = Vec::with_capacity(n * dim * dim);
+    let mut stds = Vec::with_capacity(n * dim);
+    for y in &sol.y {
         let y = y.as_slice();
-        mean_rows[r * dim..(r + 1) * dim].copy_from_slice(&y[..dim]);
-        let cov = &mut cov_rows[r * dim * dim..(r + 1) * dim * dim];
-        let std = &mut std_rows[r * dim..(r + 1) * dim];
-        let mut k = dim;
-        for i in 0..dim {
-            std[i] = y[k].max(0.0).sqrt();
-            for j in i..dim {
-                cov[i * dim + j] = y[k];
-                cov[j * dim + i] = y[k];
-                k += 1;
-            }
-        }
+        means.extend_from_slice(&y[..dim]);
+        covs.extend(packed.iter().map(|&k| y[k]));
+        stds.extend(diagonal.iter().map(|&k| y[k].max(0.0).sqrt()));
     }
+    let means = Array2::from_shape_vec((n, dim), means).expect("n·dim values");
+    let covs = Array3::from_shape_vec((n, dim, dim), covs).expect("n·dim² values");
+    let stds = Array2::from_shape_vec((n, dim), stds).expect("n·dim values");
     let d = PyDict::new(py);
     d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
     d.set_item("mean", means.into_pyarray(py))?;
