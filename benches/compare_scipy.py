@@ -11,13 +11,19 @@ Cases (one process, default parameters unless ``--quick``):
   paths, step and output times (different random streams, so only the statistics agree); a
   single-threaded cablers run is listed as well.
 
+Then (unless ``--no-targets``) the targets that have no SciPy counterpart: Monte Carlo with
+20 000 paths (2000 with ``--quick``) on all cores and on one, batches of 64 moment and
+deterministic solves on all cores and on one, and the Python share of a moment solve (the
+median call's time outside ``stats.core_time_s``: argument checks, conversion to NumPy, result
+objects), with every accepted step reported and on a 0.1 s grid.
+
 Each cablers call is timed as the best of ``--repeats`` runs; each baseline runs once (with the
 reference's modal-coefficient cache cleared first). Step counts are accepted/rejected steps; for
 SciPy's RK45 they are recovered from ``nfev = 2 + 6 (accepted + rejected)`` and ``len(t) - 1``.
 
 Usage::
 
-    python benches/compare_scipy.py [--quick] [--repeats N] [--json PATH]
+    python benches/compare_scipy.py [--quick] [--repeats N] [--json PATH] [--no-targets]
 """
 
 from __future__ import annotations
@@ -257,6 +263,86 @@ def case_monte_carlo(duration_s: float, repeats: int, nproc: int) -> list[dict[s
     ]
 
 
+TARGET_MC_PATHS = 20_000
+BATCH_CONFIGS = 64
+
+
+def batch_params(duration_s: float) -> list[cablers.Params]:
+    """64 TMD designs around the default (damping × stiffness, 8 × 8)."""
+    base = cablers.Params(duration_s=duration_s)
+    return [
+        base.replace(
+            tmd_stiffness_n_per_m=base.tmd_stiffness_n_per_m * k,
+            tmd_damping_n_s_per_m=base.tmd_damping_n_s_per_m * c,
+        )
+        for k in np.linspace(0.8, 1.2, 8)
+        for c in np.linspace(0.5, 2.0, 8)
+    ]
+
+
+def targets(duration_s: float, repeats: int, nproc: int, mc_paths: int) -> list[dict[str, Any]]:
+    """The issue's non-SciPy targets: Monte Carlo wall time and thread scaling, batch scaling,
+    and the Python share of a moment solve (total call time minus ``stats.core_time_s``)."""
+    rows: list[dict[str, Any]] = []
+    params = cablers.Params(duration_s=duration_s)
+    t_eval = mc_times(duration_s)
+    t_all, _ = once(
+        lambda: cablers.monte_carlo(params, mc_paths, MC_SEED, t_eval, MC_STEP_S, threads=None)
+    )
+    t_one, _ = once(
+        lambda: cablers.monte_carlo(params, mc_paths, MC_SEED, t_eval, MC_STEP_S, threads=1)
+    )
+    rows.append(
+        {
+            "target": f"Monte Carlo {mc_paths} paths, h={MC_STEP_S:g} s",
+            "value": f"{fmt_time(t_all)} on {nproc} threads, {fmt_time(t_one)} on 1",
+            "ratio": t_one / t_all,
+        }
+    )
+    items = batch_params(duration_s)
+    for name, fn in (
+        ("moments", cablers.solve_moments_batch),
+        ("deterministic", cablers.solve_deterministic_batch),
+    ):
+        t_b1, _ = best_of(lambda fn=fn: fn(items, threads=1), max(1, repeats // 2))
+        t_bn, _ = best_of(lambda fn=fn: fn(items, threads=None), max(1, repeats // 2))
+        rows.append(
+            {
+                "target": f"batch of {BATCH_CONFIGS} {name} solves",
+                "value": f"{fmt_time(t_bn)} on {nproc} threads, {fmt_time(t_b1)} on 1",
+                "ratio": t_b1 / t_bn,
+            }
+        )
+    grid = np.linspace(0.0, duration_s, round(duration_s / 0.1) + 1)
+    for label, t_eval_s in (("every accepted step", None), ("0.1 s output grid", grid)):
+        samples = []
+        for _ in range(max(10, 4 * repeats)):
+            start = time.perf_counter()
+            sol = cablers.solve_moments(params, t_eval_s)
+            total = time.perf_counter() - start
+            samples.append((total, total - sol.stats.core_time_s))
+        samples.sort()
+        total, outside = samples[len(samples) // 2]  # the median call
+        rows.append(
+            {
+                "target": f"Python share of a moment solve, {label} ({len(sol.t_s)} outputs)",
+                "value": f"{fmt_time(outside)} of {fmt_time(total)}",
+                "ratio": outside / total,
+            }
+        )
+    return rows
+
+
+def print_targets(rows: list[dict[str, Any]]) -> None:
+    width = max(len(r["target"]) for r in rows)
+    print(f"{'target':<{width}}  measured")
+    print("-" * (width + 40))
+    for r in rows:
+        share = r["target"].startswith("Python share")
+        ratio = f"{100 * r['ratio']:.1f} %" if share else f"{r['ratio']:.2f}x"
+        print(f"{r['target']:<{width}}  {r['value']}  ({ratio})")
+
+
 def fmt_time(s: float) -> str:
     if s < 1e-3:
         return f"{s * 1e6:.0f} µs"
@@ -297,6 +383,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--repeats", type=int, default=5, help="timed cablers runs per case (best)")
     ap.add_argument("--json", type=Path, metavar="PATH", help="also write the results as JSON")
+    ap.add_argument(
+        "--no-targets",
+        action="store_true",
+        help="skip the Monte Carlo (20 000 paths), batch and Python-share measurements",
+    )
     args = ap.parse_args(argv)
     if args.repeats < 1:
         ap.error("--repeats must be >= 1")
@@ -329,10 +420,18 @@ def main(argv: list[str] | None = None) -> int:
     for r in rows:
         r["ratio"] = r["baseline_s"] / r["cablers_s"]
 
+    target_rows: list[dict[str, Any]] = []
+    if not args.no_targets:
+        print("running targets ...", file=sys.stderr, flush=True)
+        mc_paths = MC_PATHS if args.quick else TARGET_MC_PATHS
+        target_rows = targets(duration_s, args.repeats, info["nproc"], mc_paths)
     info["loadavg_end"] = loadavg()
     print_table(rows)
     for r in rows:
         print(f"  {r['case']}: {r['detail']}")
+    if target_rows:
+        print()
+        print_targets(target_rows)
     print(
         f"load average (1/5/15 min): {info['loadavg_start']} at start, {info['loadavg_end']} at end"
     )
@@ -344,6 +443,7 @@ def main(argv: list[str] | None = None) -> int:
             "quick": args.quick,
             "repeats": args.repeats,
             "results": rows,
+            "targets": target_rows,
         }
         args.json.write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote {args.json}")

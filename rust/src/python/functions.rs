@@ -304,7 +304,7 @@ fn solve_deterministic<'py>(
         let y0 = nalgebra::DVector::zeros(2 * p.mode_count + 4);
         let (sol, core_s) =
             integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
-        return with_core_time(deterministic_dict(py, &p, &sol)?, core_s);
+        return with_core_time(DeterministicArrays::new(&p, sol).into_dict(py)?, core_s);
     }
     let system = deterministic::Deterministic::new(&p).map_err(to_pyerr)?;
     let (sol, core_s) = integrate_interruptible(
@@ -315,7 +315,7 @@ fn solve_deterministic<'py>(
         output(t_eval_s),
         opts,
     )?;
-    with_core_time(deterministic_dict(py, &p, &sol)?, core_s)
+    with_core_time(DeterministicArrays::new(&p, sol).into_dict(py)?, core_s)
 }
 
 /// U_n(L(t)) at each output time, (n, N): the mode shapes at the car, for v̄_M = Σ U_n q_n.
@@ -334,28 +334,50 @@ fn end_values(p: &crate::Params, t: &[f64]) -> PyResult<Array2<f64>> {
     Ok(out)
 }
 
-fn deterministic_dict<'py, S: OdeState>(
-    py: Python<'py>,
-    p: &crate::Params,
-    sol: &Solution<S>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let n = sol.t.len();
-    let d = PyDict::new(py);
-    let dim = 2 * p.mode_count + 4;
-    let state = Array2::from_shape_fn((n, dim), |(k, i)| sol.y[k].as_slice()[i]);
-    d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
-    d.set_item("state", state.into_pyarray(py))?;
-    let sway: Array1<f64> = sol
-        .t
-        .iter()
-        .map(|&t| deterministic::harmonic_sway(p, t).v0)
-        .collect();
-    d.set_item("v0", sway.into_pyarray(py))?;
-    let lengths: Array1<f64> = sol.t.iter().map(|&t| p.length_m(t)).collect();
-    d.set_item("length_m", lengths.into_pyarray(py))?;
-    d.set_item("stats", stats_dict(py, &sol.stats)?)?;
-    failure_items(&d, &sol.failure)?;
-    Ok(d)
+/// A deterministic solution laid out as the Python result's arrays: t_s (n,), state (n, d),
+/// the sway v₀ (n,) and the length L (n,) at the output times. Built without the GIL (in a
+/// batch, on the worker threads).
+struct DeterministicArrays {
+    t: Vec<f64>,
+    state: Array2<f64>,
+    v0: Vec<f64>,
+    length_m: Vec<f64>,
+    stats: crate::ode::Stats,
+    failure: Option<crate::ode::Failure>,
+}
+
+impl DeterministicArrays {
+    fn new<S: OdeState>(p: &crate::Params, sol: Solution<S>) -> Self {
+        let dim = 2 * p.mode_count + 4;
+        let mut state = Vec::with_capacity(sol.t.len() * dim);
+        for y in &sol.y {
+            state.extend_from_slice(&y.as_slice()[..dim]);
+        }
+        DeterministicArrays {
+            state: Array2::from_shape_vec((sol.t.len(), dim), state).expect("n·dim values"),
+            v0: sol
+                .t
+                .iter()
+                .map(|&t| deterministic::harmonic_sway(p, t).v0)
+                .collect(),
+            length_m: sol.t.iter().map(|&t| p.length_m(t)).collect(),
+            t: sol.t,
+            stats: sol.stats,
+            failure: sol.failure,
+        }
+    }
+
+    /// The result dict (the arrays move into NumPy without copies).
+    fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("t_s", Array1::from(self.t).into_pyarray(py))?;
+        d.set_item("state", self.state.into_pyarray(py))?;
+        d.set_item("v0", Array1::from(self.v0).into_pyarray(py))?;
+        d.set_item("length_m", Array1::from(self.length_m).into_pyarray(py))?;
+        d.set_item("stats", stats_dict(py, &self.stats)?)?;
+        failure_items(&d, &self.failure)?;
+        Ok(d)
+    }
 }
 
 /// α of eq. 14 [1/s].
@@ -550,7 +572,7 @@ fn solve_moments<'py>(
         let y0 = multimode::pack(&mean0, &cov0);
         let (sol, core_s) =
             integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
-        return with_core_time(moment_dict(py, &sol, dim)?, core_s);
+        return with_core_time(MomentArrays::new(sol, dim).into_dict(py)?, core_s);
     }
     let model = Stochastic::new(&p).map_err(to_pyerr)?;
     let mean0 = match mean0 {
@@ -574,7 +596,7 @@ fn solve_moments<'py>(
         output(t_eval_s),
         opts,
     )?;
-    with_core_time(moment_dict(py, &sol, DIM)?, core_s)
+    with_core_time(MomentArrays::new(sol, DIM).into_dict(py)?, core_s)
 }
 
 /// The absolute tolerance of the covariances (the PSD check's floor), checking the atol shape.
@@ -655,43 +677,60 @@ fn modal_matrices<'py>(
     Ok(d)
 }
 
-/// The moment solution as NumPy arrays: t_s (n,), mean (n, d), cov (n, d, d) and std (n, d)
-/// (√max(Σᵢᵢ, 0)), from the packed states [μ, upper triangle of Σ row by row].
-fn moment_dict<'py, S: OdeState>(
-    py: Python<'py>,
-    sol: &Solution<S>,
-    dim: usize,
-) -> PyResult<Bound<'py, PyDict>> {
-    let n = sol.t.len();
-    // Position of Σ_ij in the packed state, row-major over (i, j).
-    let packed: Vec<usize> = (0..dim * dim)
-        .map(|ij| {
-            let (i, j) = (ij / dim, ij % dim);
-            let (a, b) = (i.min(j), i.max(j));
-            dim + a * dim - a * (a + 1) / 2 + b
-        })
-        .collect();
-    let diagonal: Vec<usize> = (0..dim).map(|i| packed[i * dim + i]).collect();
-    let mut means = Vec::with_capacity(n * dim);
-    let mut covs = Vec::with_capacity(n * dim * dim);
-    let mut stds = Vec::with_capacity(n * dim);
-    for y in &sol.y {
-        let y = y.as_slice();
-        means.extend_from_slice(&y[..dim]);
-        covs.extend(packed.iter().map(|&k| y[k]));
-        stds.extend(diagonal.iter().map(|&k| y[k].max(0.0).sqrt()));
+/// A moment solution laid out as the Python result's arrays: t_s (n,), mean (n, d),
+/// cov (n, d, d) and std (n, d) (√max(Σᵢᵢ, 0)), from the packed states [μ, upper triangle of Σ
+/// row by row]. Built without the GIL (in a batch, on the worker threads).
+struct MomentArrays {
+    t: Vec<f64>,
+    mean: Array2<f64>,
+    cov: Array3<f64>,
+    std: Array2<f64>,
+    stats: crate::ode::Stats,
+    failure: Option<crate::ode::Failure>,
+}
+
+impl MomentArrays {
+    fn new<S: OdeState>(sol: Solution<S>, dim: usize) -> Self {
+        let n = sol.t.len();
+        // Position of Σ_ij in the packed state, row-major over (i, j).
+        let packed: Vec<usize> = (0..dim * dim)
+            .map(|ij| {
+                let (i, j) = (ij / dim, ij % dim);
+                let (a, b) = (i.min(j), i.max(j));
+                dim + a * dim - a * (a + 1) / 2 + b
+            })
+            .collect();
+        let diagonal: Vec<usize> = (0..dim).map(|i| packed[i * dim + i]).collect();
+        let mut means = Vec::with_capacity(n * dim);
+        let mut covs = Vec::with_capacity(n * dim * dim);
+        let mut stds = Vec::with_capacity(n * dim);
+        for y in &sol.y {
+            let y = y.as_slice();
+            means.extend_from_slice(&y[..dim]);
+            covs.extend(packed.iter().map(|&k| y[k]));
+            stds.extend(diagonal.iter().map(|&k| y[k].max(0.0).sqrt()));
+        }
+        MomentArrays {
+            mean: Array2::from_shape_vec((n, dim), means).expect("n·dim values"),
+            cov: Array3::from_shape_vec((n, dim, dim), covs).expect("n·dim² values"),
+            std: Array2::from_shape_vec((n, dim), stds).expect("n·dim values"),
+            t: sol.t,
+            stats: sol.stats,
+            failure: sol.failure,
+        }
     }
-    let means = Array2::from_shape_vec((n, dim), means).expect("n·dim values");
-    let covs = Array3::from_shape_vec((n, dim, dim), covs).expect("n·dim² values");
-    let stds = Array2::from_shape_vec((n, dim), stds).expect("n·dim values");
-    let d = PyDict::new(py);
-    d.set_item("t_s", Array1::from(sol.t.clone()).into_pyarray(py))?;
-    d.set_item("mean", means.into_pyarray(py))?;
-    d.set_item("cov", covs.into_pyarray(py))?;
-    d.set_item("std", stds.into_pyarray(py))?;
-    d.set_item("stats", stats_dict(py, &sol.stats)?)?;
-    failure_items(&d, &sol.failure)?;
-    Ok(d)
+
+    /// The result dict (the arrays move into NumPy without copies).
+    fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("t_s", Array1::from(self.t).into_pyarray(py))?;
+        d.set_item("mean", self.mean.into_pyarray(py))?;
+        d.set_item("cov", self.cov.into_pyarray(py))?;
+        d.set_item("std", self.std.into_pyarray(py))?;
+        d.set_item("stats", stats_dict(py, &self.stats)?)?;
+        failure_items(&d, &self.failure)?;
+        Ok(d)
+    }
 }
 
 /// A rayon pool of `threads` workers (`None`: one per core), built for this call. A pool per call
@@ -716,31 +755,92 @@ fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
-/// Runs `job(i)` for i in 0..n in parallel with the GIL released, in blocks (checking for
-/// Ctrl-C between blocks); results in index order.
+/// Runs `work` on a helper thread, with the GIL released, while this thread checks for Ctrl-C
+/// every 50 ms; on an interrupt it calls `cancel`, waits for `work` to return and raises the
+/// `KeyboardInterrupt`. A panic in `work` becomes a `RuntimeError`.
+fn run_interruptible<R: Send>(
+    py: Python<'_>,
+    work: impl FnOnce() -> R + Send,
+    cancel: impl Fn(),
+) -> PyResult<R> {
+    let outcome = std::thread::scope(|scope| {
+        let (sender, receiver) = std::sync::mpsc::channel();
+        scope.spawn(move || {
+            // The receiver outlives this thread (the scope joins it first).
+            let _ = sender.send(catch_unwind(AssertUnwindSafe(work)));
+        });
+        // (The receiver is not Sync: it moves into each detached closure and back.)
+        let mut receiver = receiver;
+        loop {
+            let (back, poll) = py.detach(move || {
+                let poll = receiver.recv_timeout(std::time::Duration::from_millis(50));
+                (receiver, poll)
+            });
+            receiver = back;
+            match poll {
+                Ok(result) => return Ok(result),
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if let Err(interrupt) = py.check_signals() {
+                        cancel();
+                        let _ = py.detach(move || receiver.recv());
+                        return Err(interrupt);
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Ok(Err(Box::new("the worker thread ended") as _));
+                }
+            }
+        }
+    })?;
+    outcome.map_err(|_| {
+        PyRuntimeError::new_err(
+            "internal error in the cablers core (a Rust panic); please report it",
+        )
+    })
+}
+
+/// Runs `job(i)` for i in 0..n on `threads` threads, each taking the next index as soon as it is
+/// free (configurations of unequal cost balance), with Ctrl-C checked meanwhile (between jobs);
+/// results in index order. An error stops the batch; the error of the lowest index that ran is
+/// returned.
 fn run_batch<T: Send>(
     py: Python<'_>,
     threads: Option<usize>,
     n: usize,
     job: impl Fn(usize) -> Result<T, CablersError> + Sync,
 ) -> PyResult<Vec<T>> {
-    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     let pool = pool(threads)?;
-    let block = 2 * pool.current_num_threads().max(1);
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let results: std::sync::Mutex<Vec<Option<Result<T, CablersError>>>> =
+        std::sync::Mutex::new((0..n).map(|_| None).collect());
+    let work = || {
+        pool.broadcast(|_| loop {
+            if stop.load(Ordering::Relaxed) {
+                return;
+            }
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= n {
+                return;
+            }
+            let result = job(i);
+            if result.is_err() {
+                stop.store(true, Ordering::Relaxed);
+            }
+            results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(result);
+        })
+    };
+    run_interruptible(py, work, || stop.store(true, Ordering::Relaxed))?;
+    let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
     let mut out = Vec::with_capacity(n);
-    let mut start = 0;
-    while start < n {
-        let end = (start + block).min(n);
-        let run = || {
-            (start..end)
-                .into_par_iter()
-                .map(&job)
-                .collect::<Result<Vec<T>, _>>()
-        };
-        let part = detached(py, || pool.install(run))?;
-        out.extend(part);
-        start = end;
-        py.check_signals()?;
+    for result in results {
+        match result {
+            Some(Ok(value)) => out.push(value),
+            Some(Err(err)) => return Err(to_pyerr(err)),
+            // Jobs after an error were not run.
+            None => return Err(to_pyerr(CablersError::Cancelled)),
+        }
     }
     Ok(out)
 }
@@ -775,27 +875,17 @@ fn solve_deterministic_batch<'py>(
             let system = multimode::MultiDeterministic::new(p)?;
             let y0 = nalgebra::DVector::zeros(2 * p.mode_count + 4);
             let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
-            Ok(Either::Multi(sol))
+            Ok(DeterministicArrays::new(p, sol))
         } else {
             let system = deterministic::Deterministic::new(p)?;
             let y0 = deterministic::State::zeros();
             let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
-            Ok(Either::Single(sol))
+            Ok(DeterministicArrays::new(p, sol))
         }
     })?;
-    sols.iter()
-        .zip(&ps)
-        .map(|(sol, p)| match sol {
-            Either::Single(s) => deterministic_dict(py, p, s),
-            Either::Multi(s) => deterministic_dict(py, p, s),
-        })
+    sols.into_iter()
+        .map(|arrays| arrays.into_dict(py))
         .collect()
-}
-
-/// A single-mode (fixed-size) or N-mode (dynamic) solution.
-enum Either<A, B> {
-    Single(A),
-    Multi(B),
 }
 
 /// Moment solves of many configurations in parallel (§7 initial state); a list of dicts.
@@ -834,21 +924,17 @@ fn solve_moments_batch<'py>(
             let zero = nalgebra::DMatrix::zeros(d, d);
             let y0 = multimode::pack(&system.model().initial_mean(), &zero);
             let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
-            Ok(Either::Multi(sol))
+            Ok(MomentArrays::new(sol, d))
         } else {
             let system = moments::MomentSystem::new(Stochastic::new(p)?, floors[i]);
             let mean0 = system.model().initial_mean();
             let y0 = moments::pack(&mean0, &moments::Matrix::zeros());
             let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
-            Ok(Either::Single(sol))
+            Ok(MomentArrays::new(sol, DIM))
         }
     })?;
-    sols.iter()
-        .zip(&ps)
-        .map(|(sol, p)| match sol {
-            Either::Single(s) => moment_dict(py, s, DIM),
-            Either::Multi(s) => moment_dict(py, s, 2 * p.mode_count + 7),
-        })
+    sols.into_iter()
+        .map(|arrays| arrays.into_dict(py))
         .collect()
 }
 
@@ -904,54 +990,23 @@ fn monte_carlo<'py>(
     let plan = detached(py, || {
         pool.install(|| mc::Plan::new(&p, n_paths, seed, &t_eval, step_s))
     })?;
-    // The run goes on a helper thread; this one checks for Ctrl-C every 50 ms meanwhile and
-    // cancels the run on an interrupt.
+    // The run goes on a helper thread; this one checks for Ctrl-C meanwhile and cancels it.
     let mut total = plan.empty_moments();
-    let outcome = std::thread::scope(|scope| {
-        let (sender, receiver) = std::sync::mpsc::channel();
+    let outcome = {
         let (plan, pool, total) = (&plan, &pool, &mut total);
-        scope.spawn(move || {
-            let result = catch_unwind(AssertUnwindSafe(|| {
-                pool.install(|| plan.run_chunks(0..plan.n_chunks(), total))
-            }));
-            // The receiver outlives this thread (the scope joins it first).
-            let _ = sender.send(result);
-        });
-        let mut receiver = receiver;
-        loop {
-            // (The receiver is not Sync: it moves into the detached closure and back.)
-            let (back, poll) = py.detach(move || {
-                let poll = receiver.recv_timeout(std::time::Duration::from_millis(50));
-                (receiver, poll)
-            });
-            receiver = back;
-            match poll {
-                Ok(result) => return Ok(result),
-                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                    if let Err(interrupt) = py.check_signals() {
-                        plan.cancel();
-                        let _ = py.detach(move || receiver.recv());
-                        return Err(interrupt);
-                    }
-                }
-                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                    return Ok(Err(Box::new("the Monte Carlo thread ended") as _));
-                }
-            }
-        }
-    })?;
+        run_interruptible(
+            py,
+            move || pool.install(|| plan.run_chunks(0..plan.n_chunks(), total)),
+            || plan.cancel(),
+        )?
+    };
     let mut failure: Option<(String, f64)> = None;
     match outcome {
-        Ok(Ok(())) => {}
-        Ok(Err(err @ CablersError::PathDiverged { t_s, .. })) => {
+        Ok(()) => {}
+        Err(err @ CablersError::PathDiverged { t_s, .. }) => {
             failure = Some((err.to_string(), t_s));
         }
-        Ok(Err(err)) => return Err(to_pyerr(err)),
-        Err(_) => {
-            return Err(PyRuntimeError::new_err(
-                "internal error in the cablers core (a Rust panic); please report it",
-            ))
-        }
+        Err(err) => return Err(to_pyerr(err)),
     }
     let d = PyDict::new(py);
     match &failure {
