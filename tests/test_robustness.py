@@ -212,7 +212,26 @@ LONG_SOLVE = textwrap.dedent(
 )
 
 
-@pytest.mark.parametrize("script", [LONG_MONTE_CARLO, LONG_SOLVE], ids=["monte_carlo", "moments"])
+LONG_BATCH = textwrap.dedent(
+    """
+    import signal, sys, time, cablers
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    print("ready", flush=True)
+    try:
+        cablers.solve_moments_batch([cablers.Params()] * 5000)
+    except KeyboardInterrupt:
+        print("interrupted", flush=True)
+        sys.exit(0)
+    print("finished", flush=True)
+    """
+)
+
+
+@pytest.mark.parametrize(
+    "script",
+    [LONG_MONTE_CARLO, LONG_SOLVE, LONG_BATCH],
+    ids=["monte_carlo", "moments", "moments_batch"],
+)
 def test_ctrl_c_interrupts_a_long_run_promptly(script: str) -> None:
     proc = subprocess.Popen(
         [sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd="/"
