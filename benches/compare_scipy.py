@@ -15,7 +15,7 @@ Then (unless ``--no-targets``) the targets that have no SciPy counterpart: Monte
 20 000 paths (2000 with ``--quick``) on all cores and on one, batches of 64 moment and
 deterministic solves on all cores and on one, and the Python share of a moment solve (the
 median call's time outside ``stats.core_time_s``: argument checks, conversion to NumPy, result
-objects), with every accepted step reported and on a 0.1 s grid.
+objects), with every accepted step reported and on the ``cablers paper`` run's 0.05 s grid.
 
 Each cablers call is timed as the best of ``--repeats`` runs; each baseline runs once (with the
 reference's modal-coefficient cache cleared first). Step counts are accepted/rejected steps; for
@@ -43,6 +43,7 @@ import numpy as np
 import scipy
 
 import cablers
+from cablers import config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 import reference
@@ -304,8 +305,8 @@ def targets(duration_s: float, repeats: int, nproc: int, mc_paths: int) -> list[
         ("moments", cablers.solve_moments_batch),
         ("deterministic", cablers.solve_deterministic_batch),
     ):
-        t_b1, _ = best_of(lambda fn=fn: fn(items, threads=1), max(1, repeats // 2))
-        t_bn, _ = best_of(lambda fn=fn: fn(items, threads=None), max(1, repeats // 2))
+        t_b1, _ = best_of(lambda fn=fn: fn(items, threads=1), repeats)
+        t_bn, _ = best_of(lambda fn=fn: fn(items, threads=None), repeats)
         rows.append(
             {
                 "target": f"batch of {BATCH_CONFIGS} {name} solves",
@@ -313,8 +314,10 @@ def targets(duration_s: float, repeats: int, nproc: int, mc_paths: int) -> list[
                 "ratio": t_b1 / t_bn,
             }
         )
-    grid = np.linspace(0.0, duration_s, round(duration_s / 0.1) + 1)
-    for label, t_eval_s in (("every accepted step", None), ("0.1 s output grid", grid)):
+    # The `cablers paper` run's output grid (0.05 s), and every accepted step.
+    step = config.PAPER_RUN.output_step_s
+    grid = np.linspace(0.0, duration_s, round(duration_s / step) + 1)
+    for label, t_eval_s in (("every accepted step", None), (f"{step:g} s grid", grid)):
         samples = []
         for _ in range(max(10, 4 * repeats)):
             start = time.perf_counter()
