@@ -287,29 +287,33 @@ pub fn modal_properties_from_root(
     let acc = p.acceleration_m_per_s2;
     let (sz, cz) = (root.sin_z, root.cos_z);
     let (s2z, c2z) = (2.0 * sz * cz, (cz - sz) * (cz + sz));
-    let shape = 0.5 * l - s2z / (4.0 * lam);
-    let kappa = lam * lam * (0.5 * l + s2z / (4.0 * lam));
+    // Reciprocals once (this runs at every right-hand-side stage; divisions are slow).
+    let (inv_lam, inv_l) = (1.0 / lam, 1.0 / l);
+    let s2z_4lam = 0.25 * s2z * inv_lam; // sin 2z / (4λ)
+    let shape = 0.5 * l - s2z_4lam;
+    let kappa = lam * lam * (0.5 * l + s2z_4lam);
     let gamma = -lam * lam * shape;
     let w_int = 0.5 * sz * sz;
     let h_int =
-        -lam * lam * (0.25 * l * l - l * s2z / (4.0 * lam) - (c2z - 1.0) / (8.0 * lam * lam));
-    let i1 = (1.0 - cz) / lam;
-    let i2 = sz / (lam * lam) - l * cz / lam;
+        -lam * lam * (0.25 * l * l - l * s2z_4lam - 0.125 * (c2z - 1.0) * inv_lam * inv_lam);
+    let i1 = (1.0 - cz) * inv_lam;
+    let i2 = (sz * inv_lam - l * cz) * inv_lam;
     let end_value = sz;
     let end_slope = lam * cz;
     let c_rr = gamma - end_slope * end_value;
     let modal_mass = m * shape + p.car_mass_kg * end_value * end_value;
-    let omega = lam * (tension / m).sqrt();
-    let modal_stiffness = modal_mass * omega * omega;
+    let wave_speed_sq = tension / m;
+    let omega = lam * wave_speed_sq.sqrt();
+    let modal_stiffness = modal_mass * lam * lam * wave_speed_sq; // m_r ω²
     let geometric = m * (g * w_int + (g - acc) * (h_int - l * gamma));
     let omega_tilde = ((modal_stiffness + geometric) / modal_mass).sqrt();
     let bending = bending_at_car(p, l);
-    let w = (bending - 1.0) / l;
-    let rpi = r as f64 * PI;
+    let w = (bending - 1.0) * inv_l;
+    let inv_rpi = 1.0 / (r as f64 * PI);
     let parity = if r.is_multiple_of(2) { 1.0 } else { -1.0 }; // (−1)^r
-    let b0 = 2.0 * g / rpi * w * (parity - 1.0);
-    let b1 = 4.0 * p.speed_m_per_s / rpi * w * (parity - 1.0);
-    let b2 = 2.0 / rpi * (parity * bending - 1.0);
+    let b0 = 2.0 * g * inv_rpi * w * (parity - 1.0);
+    let b1 = 4.0 * p.speed_m_per_s * inv_rpi * w * (parity - 1.0);
+    let b2 = 2.0 * inv_rpi * (parity * bending - 1.0);
     let (excitation, strain_qv) = match p.formulation {
         Formulation::Paper => ([b0, b1, b2], w * end_value),
         Formulation::Consistent => (
@@ -321,7 +325,7 @@ pub fn modal_properties_from_root(
                 -2.0 * m * p.speed_m_per_s * w * i1 - p.tmd_damping_n_s_per_m * bending * end_value,
                 -m * (i1 + w * i2) - p.car_mass_kg * bending * end_value,
             ],
-            w * end_value / l,
+            w * end_value * inv_l,
         ),
     };
     ModalProperties {
