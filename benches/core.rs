@@ -20,9 +20,12 @@ const H_RHS_S: f64 = 0.03;
 /// in a step, so that the root search (warm-started from the last root) sees nearby lengths.
 const STAGE_NODES: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
 
-/// The stage times of one step of size `H_RHS_S` from `T_RHS_S`.
-fn stage_times() -> [f64; 7] {
-    STAGE_NODES.map(|c| T_RHS_S + c * H_RHS_S)
+/// The stage times of 1000 consecutive steps of size `H_RHS_S` from `T_RHS_S`, in order (as a
+/// solve visits them; the root search starts from the history of the last lengths).
+fn stage_times() -> Vec<f64> {
+    (0..1000)
+        .flat_map(|n| STAGE_NODES.map(|c| T_RHS_S + (f64::from(n) + c) * H_RHS_S))
+        .collect()
 }
 
 /// Options of the deterministic solve (the Python API's defaults).
@@ -60,12 +63,13 @@ fn bench_deterministic_rhs(c: &mut Criterion) {
         deterministic::solve(&p, Output::Times(vec![T_RHS_S]), &deterministic_options()).unwrap();
     let y = sol.y[0];
     let mut dy = y;
+    let mut workspace = system.workspace();
     let times = stage_times();
     let mut k = 0;
     c.bench_function("deterministic_rhs", |b| {
         b.iter(|| {
             k = (k + 1) % times.len();
-            system.rhs(black_box(times[k]), black_box(&y), &mut dy);
+            system.rhs(&mut workspace, black_box(times[k]), black_box(&y), &mut dy);
             black_box(&dy);
         })
     });
@@ -87,12 +91,13 @@ fn bench_moment_rhs(c: &mut Criterion) {
     let y: MomentState = moments::pack(&mean, &cov);
     let system = MomentSystem::new(Stochastic::new(&p).unwrap(), moments::DEFAULT_ATOL);
     let mut dy = y;
+    let mut workspace = system.workspace();
     let times = stage_times();
     let mut k = 0;
     c.bench_function("moment_rhs", |b| {
         b.iter(|| {
             k = (k + 1) % times.len();
-            system.rhs(black_box(times[k]), black_box(&y), &mut dy);
+            system.rhs(&mut workspace, black_box(times[k]), black_box(&y), &mut dy);
             black_box(&dy);
         })
     });

@@ -1,7 +1,7 @@
 //! The deterministic response to harmonic sway v₀ = A₀ sin(Ω₀ t) (MODEL.md §4, §5).
 
 use crate::error::Result;
-use crate::model::{mechanical_rhs_nonlinear, CoefficientSource, Sway};
+use crate::model::{mechanical_rhs_nonlinear, CoefficientHistory, Sway};
 use crate::ode::{self, OdeSystem, Options, Output, Solution};
 use crate::params::Params;
 use nalgebra::SVector;
@@ -27,7 +27,6 @@ pub fn harmonic_sway(p: &Params, t_s: f64) -> Sway {
 /// The ODE of §4 with coefficients evaluated at L(t) on every stage.
 pub struct Deterministic {
     params: Params,
-    coefficients: CoefficientSource,
 }
 
 impl Deterministic {
@@ -36,22 +35,22 @@ impl Deterministic {
         params.validate()?;
         Ok(Deterministic {
             params: params.clone(),
-            coefficients: CoefficientSource::default(),
         })
     }
 }
 
 impl OdeSystem for Deterministic {
     type State = State;
+    type Workspace = CoefficientHistory;
+    fn workspace(&self) -> CoefficientHistory {
+        CoefficientHistory::default()
+    }
     #[inline]
-    fn rhs(&self, t: f64, y: &State, dy: &mut State) {
+    fn rhs(&self, history: &mut CoefficientHistory, t: f64, y: &State, dy: &mut State) {
         let p = &self.params;
         let x = [y[0], y[1], y[2], y[3], y[4], y[5]];
         let sway = harmonic_sway(p, t);
-        match self
-            .coefficients
-            .with(p, p.length_m(t), |c| mechanical_rhs_nonlinear(c, &x, sway))
-        {
+        match history.with(p, p.length_m(t), |c| mechanical_rhs_nonlinear(c, &x, sway)) {
             Ok(d) => *dy = State::from(d),
             // Only reachable for parameters that passed validation if the root finder fails;
             // a NaN derivative makes the integrator stop with a non-finite-state failure.

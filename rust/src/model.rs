@@ -56,17 +56,10 @@ pub struct Coefficients {
 /// Evaluates [`Coefficients`] along a run. Consecutive right-hand-side stages are at nearby
 /// lengths, so each root search starts from the root extrapolated (quadratically in L) from the
 /// last three evaluations, and a repeated length (the last two Dormand–Prince stages share t + h)
-/// returns the last coefficients. Thread-safe (a source shared by threads that contend for it
-/// computes without the history); the result does not depend on the start beyond the last bit
-/// of the root.
-#[derive(Debug, Default)]
-pub struct CoefficientSource {
-    history: Mutex<History>,
-}
-
-/// The last evaluations of a [`CoefficientSource`].
-#[derive(Debug, Default)]
-struct History {
+/// returns the last coefficients. One per integration (the ODE systems' workspace); the result
+/// does not depend on the history beyond the last bit of the root.
+#[derive(Debug, Default, Clone)]
+pub struct CoefficientHistory {
     /// The last coefficients (valid once `count` > 0).
     last: Coefficients,
     /// Up to three (L, λL) pairs at distinct lengths, newest last.
@@ -75,7 +68,29 @@ struct History {
     count: usize,
 }
 
-impl History {
+impl CoefficientHistory {
+    /// `f` applied to the coefficients at length L [m], without copying them out.
+    #[inline]
+    pub fn with<R>(
+        &mut self,
+        p: &Params,
+        length_m: f64,
+        f: impl FnOnce(&Coefficients) -> R,
+    ) -> Result<R> {
+        if self.count == 0 || self.last.length_m != length_m {
+            let guess = self.guess(length_m);
+            self.last = Coefficients::near(p, length_m, guess)?;
+            self.record();
+        }
+        Ok(f(&self.last))
+    }
+
+    /// The coefficients at length L [m].
+    #[inline]
+    pub fn at(&mut self, p: &Params, length_m: f64) -> Result<Coefficients> {
+        self.with(p, length_m, |c| *c)
+    }
+
     /// λL at `length_m` extrapolated from the stored roots (None before the first).
     fn guess(&self, length_m: f64) -> Option<f64> {
         let [(l0, z0), (l1, z1), (l2, z2)] = self.roots;
@@ -107,32 +122,21 @@ impl History {
     }
 }
 
+/// A [`CoefficientHistory`] behind a lock, for evaluations through a shared reference (a source
+/// shared by threads that contend for it computes without the history).
+#[derive(Debug, Default)]
+pub struct CoefficientSource {
+    history: Mutex<CoefficientHistory>,
+}
+
 impl CoefficientSource {
     /// The coefficients at length L [m].
-    #[inline]
     pub fn at(&self, p: &Params, length_m: f64) -> Result<Coefficients> {
-        self.with(p, length_m, |c| *c)
-    }
-
-    /// `f` applied to the coefficients at length L [m], without copying them out.
-    #[inline]
-    pub fn with<R>(
-        &self,
-        p: &Params,
-        length_m: f64,
-        f: impl FnOnce(&Coefficients) -> R,
-    ) -> Result<R> {
-        let mut history = match self.history.try_lock() {
-            Ok(h) => h,
-            Err(TryLockError::Poisoned(h)) => h.into_inner(),
-            Err(TryLockError::WouldBlock) => return Ok(f(&Coefficients::at(p, length_m)?)),
-        };
-        if history.count == 0 || history.last.length_m != length_m {
-            let guess = history.guess(length_m);
-            history.last = Coefficients::near(p, length_m, guess)?;
-            history.record();
+        match self.history.try_lock() {
+            Ok(mut h) => h.at(p, length_m),
+            Err(TryLockError::Poisoned(h)) => h.into_inner().at(p, length_m),
+            Err(TryLockError::WouldBlock) => Coefficients::at(p, length_m),
         }
-        Ok(f(&history.last))
     }
 }
 
@@ -337,7 +341,7 @@ mod tests {
         // Along L the extrapolated start is far better than the last root: the Halley iteration
         // then stops after one step.
         let p = Params::default();
-        let mut history = History::default();
+        let mut history = CoefficientHistory::default();
         for l in [100.0, 100.01, 100.02] {
             history.last = Coefficients::at(&p, l).unwrap();
             history.record();

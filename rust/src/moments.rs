@@ -12,7 +12,9 @@
 
 use crate::error::{CablersError, Result};
 use crate::filter;
-use crate::model::{mechanical_rhs, CoefficientSource, Coefficients, StretchForces, Sway};
+use crate::model::{
+    mechanical_rhs, CoefficientHistory, CoefficientSource, Coefficients, StretchForces, Sway,
+};
 use crate::ode::{self, FailureKind, OdeSystem, Options, Output, Solution};
 use crate::params::Params;
 use crate::real::{Dual, Real};
@@ -362,13 +364,17 @@ impl MomentSystem {
 
 impl OdeSystem for MomentSystem {
     type State = MomentState;
+    type Workspace = CoefficientHistory;
+
+    fn workspace(&self) -> CoefficientHistory {
+        CoefficientHistory::default()
+    }
 
     #[inline]
-    fn rhs(&self, t: f64, y: &MomentState, dy: &mut MomentState) {
+    fn rhs(&self, history: &mut CoefficientHistory, t: f64, y: &MomentState, dy: &mut MomentState) {
         let model = &self.model;
         let length = model.params.length_m(t);
-        if model
-            .source
+        if history
             .with(&model.params, length, |c| model.moment_derivative(c, y, dy))
             .is_err()
         {

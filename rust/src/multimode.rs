@@ -424,7 +424,9 @@ impl MultiDeterministic {
 
 impl OdeSystem for MultiDeterministic {
     type State = DVector<f64>;
-    fn rhs(&self, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+    type Workspace = ();
+    fn workspace(&self) {}
+    fn rhs(&self, _: &mut (), t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
         let p = &self.params;
         match self.cache.coefficients(p, p.length_m(t)) {
             Ok(c) => c.mechanical_rhs_nonlinear(
@@ -684,7 +686,9 @@ impl MultiMomentSystem {
 
 impl OdeSystem for MultiMomentSystem {
     type State = DVector<f64>;
-    fn rhs(&self, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+    type Workspace = ();
+    fn workspace(&self) {}
+    fn rhs(&self, _: &mut (), t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
         let p = &self.model.params;
         let Ok(c) = self.model.cache.coefficients(p, p.length_m(t)) else {
             dy.fill(f64::NAN);

@@ -103,6 +103,7 @@ pub enum Progress {
 /// interrupts, and resume it).
 pub struct Dopri5<'a, S: OdeSystem> {
     system: &'a S,
+    workspace: S::Workspace,
     t: f64,
     y: S::State,
     t_end: f64,
@@ -155,8 +156,9 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
                 ));
             }
         }
+        let mut workspace = system.workspace();
         let mut f0 = y0.clone();
-        system.rhs(t0, &y0, &mut f0);
+        system.rhs(&mut workspace, t0, &y0, &mut f0);
         let mut stats = Stats {
             n_rhs_evals: 1,
             ..Stats::default()
@@ -184,7 +186,8 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         let h_abs = match options.first_step {
             Some(h) => h.min(options.max_step),
             None => {
-                let (h, evals) = initial_step(system, t0, &y0, &f0, t_end, &options);
+                let (h, evals) =
+                    initial_step(system, &mut workspace, t0, &y0, &f0, t_end, &options);
                 stats.n_rhs_evals += evals;
                 h
             }
@@ -193,6 +196,7 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         let k = std::array::from_fn(|_| f0.clone());
         Ok(Dopri5 {
             system,
+            workspace,
             t: t0,
             y_new: y0.clone(),
             stage: y0.clone(),
@@ -324,7 +328,8 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
                     .map(|(a, k)| (h * a, k.as_slice())),
             );
             let t_stage = if s == 6 { t_new } else { self.t + C[s] * h };
-            self.system.rhs(t_stage, out, &mut rest[0]);
+            self.system
+                .rhs(&mut self.workspace, t_stage, out, &mut rest[0]);
         }
     }
 
@@ -510,6 +515,7 @@ fn next_up(t: f64) -> f64 {
 /// Returns the step and the number of RHS evaluations it used.
 fn initial_step<S: OdeSystem>(
     system: &S,
+    workspace: &mut S::Workspace,
     t0: f64,
     y0: &S::State,
     f0: &S::State,
@@ -540,7 +546,7 @@ fn initial_step<S: OdeSystem>(
         *x += h0 * d;
     }
     let mut f1 = y0.clone();
-    system.rhs(t0 + h0, &y1, &mut f1);
+    system.rhs(workspace, t0 + h0, &y1, &mut f1);
     let f1s = f1.as_slice();
     let d2 = rms(&mut (0..n).map(|i| (f1s[i] - f[i]) / scale[i])) / h0;
     let h1 = if d1 <= 1e-15 && d2 <= 1e-15 {
@@ -562,7 +568,9 @@ mod tests {
     struct Oscillator;
     impl OdeSystem for Oscillator {
         type State = SVector<f64, 2>;
-        fn rhs(&self, _t: f64, y: &Self::State, dy: &mut Self::State) {
+        type Workspace = ();
+        fn workspace(&self) {}
+        fn rhs(&self, _: &mut (), _t: f64, y: &Self::State, dy: &mut Self::State) {
             dy[0] = y[1];
             dy[1] = -y[0];
         }
@@ -660,7 +668,9 @@ mod tests {
     struct BlowUp;
     impl OdeSystem for BlowUp {
         type State = SVector<f64, 1>;
-        fn rhs(&self, _t: f64, y: &Self::State, dy: &mut Self::State) {
+        type Workspace = ();
+        fn workspace(&self) {}
+        fn rhs(&self, _: &mut (), _t: f64, y: &Self::State, dy: &mut Self::State) {
             dy[0] = y[0] * y[0];
         }
     }
@@ -692,7 +702,9 @@ mod properties {
     struct Linear(SMatrix<f64, 3, 3>);
     impl OdeSystem for Linear {
         type State = SVector<f64, 3>;
-        fn rhs(&self, _t: f64, y: &Self::State, dy: &mut Self::State) {
+        type Workspace = ();
+        fn workspace(&self) {}
+        fn rhs(&self, _: &mut (), _t: f64, y: &Self::State, dy: &mut Self::State) {
             *dy = self.0 * y;
         }
     }

@@ -43,8 +43,14 @@ impl OdeState for DVector<f64> {
 pub trait OdeSystem {
     /// The state type.
     type State: OdeState;
+    /// Scratch state of one integration that the right-hand side may update (e.g. the history
+    /// a root search starts from), owned by the integrator, so that the system itself is shared
+    /// and needs no locks. `()` for none.
+    type Workspace: Send;
+    /// A fresh workspace for one integration.
+    fn workspace(&self) -> Self::Workspace;
     /// Writes f(t, y) into `dy`.
-    fn rhs(&self, t: f64, y: &Self::State, dy: &mut Self::State);
+    fn rhs(&self, ws: &mut Self::Workspace, t: f64, y: &Self::State, dy: &mut Self::State);
     /// Called after each accepted step; an error stops the integration there
     /// (e.g. a covariance that lost positive semi-definiteness).
     fn check(&self, _t: f64, _y: &Self::State) -> Result<(), FailureKind> {

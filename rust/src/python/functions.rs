@@ -280,7 +280,7 @@ fn deterministic_rhs<'py>(
     let y: deterministic::State = svector(&y, "y").map_err(to_pyerr)?;
     let system = deterministic::Deterministic::new(&p).map_err(to_pyerr)?;
     let mut dy = y;
-    system.rhs(t_s, &y, &mut dy);
+    system.rhs(&mut system.workspace(), t_s, &y, &mut dy);
     Ok(dy.iter().copied().collect::<Array1<f64>>().into_pyarray(py))
 }
 
