@@ -73,14 +73,14 @@ pub fn frequency_function(p: &Params, length_m: f64, lambda_per_m: f64) -> f64 {
 
 /// λ_n [1/m], the n-th positive root (n ≥ 1) of the frequency equation at length L [m].
 ///
-/// The root is bracketed in ((n−1)π/L, nπ/L) and refined by Newton's method safeguarded by
-/// bisection, to round-off. Errors if `n = 0`, `L ≤ 0` or the bracket has no sign change.
+/// The root is bracketed in ((n−1)π/L, nπ/L) and refined by Halley's method (Newton's as a
+/// fallback) safeguarded by bisection, to round-off. Errors if `n = 0`, `L ≤ 0` or the bracket has no sign change.
 pub fn eigenvalue(p: &Params, length_m: f64, n: usize) -> Result<f64> {
     eigenvalue_near(p, length_m, n, None)
 }
 
-/// [`eigenvalue`] with Newton started from `guess` = λL (e.g. the root at a nearby length), which
-/// saves most iterations on the hot path; the bracket safeguard and stopping rule are unchanged.
+/// [`eigenvalue`] with the iteration started from `guess` = λL (e.g. the root at a nearby
+/// length), which saves most iterations on the hot path; the bracket safeguard and stopping rule are unchanged.
 pub fn eigenvalue_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) -> Result<f64> {
     Ok(root_near(p, length_m, n, guess)?.eigenvalue_per_m)
 }
@@ -602,7 +602,7 @@ mod properties {
             prop_assert!(frequency_function(&p, length, lam).abs() <= 1e-11 * scale);
             let cold = eigenvalue(&p, length, n).unwrap();
             prop_assert!((cold - lam).abs() <= 8.0 * f64::EPSILON * lam);
-            // The sine and cosine carried out of the Newton iteration are those of λL.
+            // The sine and cosine carried out of the iteration are those of λL.
             let root = root_near(&p, length, n, guess).unwrap();
             let zr = root.eigenvalue_per_m * length;
             prop_assert!((root.sin_z - zr.sin()).abs() <= 1e-14, "{} {}", root.sin_z, zr.sin());
