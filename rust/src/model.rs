@@ -10,7 +10,6 @@ use crate::error::Result;
 use crate::modes::{modal_properties, modal_properties_from_root, root_near, ModalProperties};
 use crate::params::Params;
 use crate::real::Real;
-use std::sync::{Mutex, TryLockError};
 
 /// Length-dependent coefficients of the single-mode equations at one L (MODEL.md §3–§5).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -118,24 +117,6 @@ impl CoefficientHistory {
             self.roots.rotate_left(1);
             self.roots[2] = (l, z);
             self.count = (self.count + 1).min(3);
-        }
-    }
-}
-
-/// A [`CoefficientHistory`] behind a lock, for evaluations through a shared reference (a source
-/// shared by threads that contend for it computes without the history).
-#[derive(Debug, Default)]
-pub struct CoefficientSource {
-    history: Mutex<CoefficientHistory>,
-}
-
-impl CoefficientSource {
-    /// The coefficients at length L [m].
-    pub fn at(&self, p: &Params, length_m: f64) -> Result<Coefficients> {
-        match self.history.try_lock() {
-            Ok(mut h) => h.at(p, length_m),
-            Err(TryLockError::Poisoned(h)) => h.into_inner().at(p, length_m),
-            Err(TryLockError::WouldBlock) => Coefficients::at(p, length_m),
         }
     }
 }
@@ -299,11 +280,11 @@ mod tests {
     }
 
     #[test]
-    fn source_along_a_run_equals_cold_evaluations() {
+    fn history_along_a_run_equals_cold_evaluations() {
         // Lengths as the stepper visits them: forward in stages, a repeated stage length, a
         // rejected step going back, and jumps; every value must equal the cold evaluation.
         let p = Params::default();
-        let source = CoefficientSource::default();
+        let mut history = CoefficientHistory::default();
         let mut lengths = Vec::new();
         let mut l = 100.0;
         for step in 0..200 {
@@ -317,7 +298,7 @@ mod tests {
         }
         lengths.extend([150.0, 120.0, 120.0, 180.0]);
         for &l in &lengths {
-            let warm = source.at(&p, l).unwrap();
+            let warm = history.at(&p, l).unwrap();
             let cold = Coefficients::at(&p, l).unwrap();
             assert_eq!(warm.length_m, l);
             assert!(rel(warm.eigenvalue_times_length, cold.eigenvalue_times_length) <= 4e-16);
@@ -333,7 +314,10 @@ mod tests {
             }
         }
         // A repeated length returns the same coefficients.
-        assert_eq!(source.at(&p, 180.0).unwrap(), source.at(&p, 180.0).unwrap());
+        assert_eq!(
+            history.at(&p, 180.0).unwrap(),
+            history.at(&p, 180.0).unwrap()
+        );
     }
 
     #[test]

@@ -12,9 +12,7 @@
 
 use crate::error::{CablersError, Result};
 use crate::filter;
-use crate::model::{
-    mechanical_rhs, CoefficientHistory, CoefficientSource, Coefficients, StretchForces, Sway,
-};
+use crate::model::{mechanical_rhs, CoefficientHistory, Coefficients, StretchForces, Sway};
 use crate::ode::{self, FailureKind, OdeSystem, Options, Output, Solution};
 use crate::params::Params;
 use crate::real::{Dual, Real};
@@ -61,7 +59,6 @@ pub struct Stochastic {
     omega0: f64,
     alpha: f64,
     noise: f64,
-    source: CoefficientSource,
 }
 
 /// E[c] and B = E[∂c/∂Y] at one (t, μ, Σ).
@@ -82,7 +79,6 @@ impl Stochastic {
             omega0: p.sway_omega_rad_per_s(),
             alpha,
             noise: filter::noise_amplitude(p, alpha),
-            source: CoefficientSource::default(),
         })
     }
 
@@ -98,7 +94,7 @@ impl Stochastic {
 
     /// The coefficients at time t.
     pub fn coefficients(&self, t_s: f64) -> Result<Coefficients> {
-        self.source.at(&self.params, self.params.length_m(t_s))
+        Coefficients::at(&self.params, self.params.length_m(t_s))
     }
 
     /// The diffusion vector b = [0, …, 0, α√(2πS₀)].
@@ -623,7 +619,7 @@ mod tests {
                 let lin = model.linearize(t, &mean, &cov).unwrap();
                 let dense = lin.jacobian * cov + cov * lin.jacobian.transpose() + b * b.transpose();
                 let (dm, dc) = model.moment_rhs(t, &mean, &cov).unwrap();
-                // (The two calls' root searches start differently: equal to the last bits.)
+                // The drift is the one of `linearize`, to round-off.
                 let drift_scale = lin.expected_drift.abs().max();
                 assert!((dm - lin.expected_drift).abs().max() <= 1e-14 * drift_scale);
                 let scale = dense.abs().max();

@@ -20,7 +20,6 @@ use crate::rng::Xoshiro256pp;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rayon::prelude::*;
 use std::f64::consts::PI;
-use std::sync::Mutex;
 
 /// ∫₀ᴸ cos(cx) dx = L sinc(cL).
 fn f_c(c: f64, l: f64) -> f64 {
@@ -389,17 +388,15 @@ pub fn check_mode_count(p: &Params) -> Result<()> {
     Ok(())
 }
 
-/// Remembers the last roots so the next stage's Newton iterations start close.
-#[derive(Debug, Default)]
-struct RootCache(Mutex<Option<Vec<f64>>>);
+/// The last roots λ_n L of an integration, so that the next stage's root searches start close
+/// (the N-mode systems' workspace).
+#[derive(Debug, Default, Clone)]
+pub struct RootHistory(Option<Vec<f64>>);
 
-impl RootCache {
-    fn coefficients(&self, p: &Params, l: f64) -> Result<MultiCoefficients> {
-        let guess = self.0.lock().ok().and_then(|g| g.clone());
-        let c = MultiCoefficients::at(p, l, guess.as_deref())?;
-        if let Ok(mut g) = self.0.lock() {
-            *g = Some(c.roots.clone());
-        }
+impl RootHistory {
+    fn coefficients(&mut self, p: &Params, l: f64) -> Result<MultiCoefficients> {
+        let c = MultiCoefficients::at(p, l, self.0.as_deref())?;
+        self.0 = Some(c.roots.clone());
         Ok(c)
     }
 }
@@ -407,7 +404,6 @@ impl RootCache {
 /// Deterministic N-mode model (harmonic sway), state dimension 2N + 4.
 pub struct MultiDeterministic {
     params: Params,
-    cache: RootCache,
 }
 
 impl MultiDeterministic {
@@ -415,20 +411,19 @@ impl MultiDeterministic {
     pub fn new(p: &Params) -> Result<Self> {
         p.validate()?;
         check_mode_count(p)?;
-        Ok(MultiDeterministic {
-            params: p.clone(),
-            cache: RootCache::default(),
-        })
+        Ok(MultiDeterministic { params: p.clone() })
     }
 }
 
 impl OdeSystem for MultiDeterministic {
     type State = DVector<f64>;
-    type Workspace = ();
-    fn workspace(&self) {}
-    fn rhs(&self, _: &mut (), t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+    type Workspace = RootHistory;
+    fn workspace(&self) -> RootHistory {
+        RootHistory::default()
+    }
+    fn rhs(&self, roots: &mut RootHistory, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
         let p = &self.params;
-        match self.cache.coefficients(p, p.length_m(t)) {
+        match roots.coefficients(p, p.length_m(t)) {
             Ok(c) => c.mechanical_rhs_nonlinear(
                 y.as_slice(),
                 crate::deterministic::harmonic_sway(p, t),
@@ -463,7 +458,6 @@ pub struct MultiStochastic {
     omega0: f64,
     alpha: f64,
     noise: f64,
-    cache: RootCache,
 }
 
 impl MultiStochastic {
@@ -476,7 +470,6 @@ impl MultiStochastic {
             omega0: p.sway_omega_rad_per_s(),
             alpha,
             noise: filter::noise_amplitude(p, alpha),
-            cache: RootCache::default(),
         })
     }
 
@@ -531,9 +524,7 @@ impl MultiStochastic {
 
     /// The nonlinear drift c(Y, t).
     pub fn drift(&self, t: f64, y: &DVector<f64>) -> Result<DVector<f64>> {
-        let c = self
-            .cache
-            .coefficients(&self.params, self.params.length_m(t))?;
+        let c = MultiCoefficients::at(&self.params, self.params.length_m(t), None)?;
         let n = c.n;
         let q = &y.as_slice()[..n];
         let v0 = y[2 * n + 4];
@@ -551,9 +542,7 @@ impl MultiStochastic {
         mean: &DVector<f64>,
         cov: &DMatrix<f64>,
     ) -> Result<(DVector<f64>, DMatrix<f64>)> {
-        let c = self
-            .cache
-            .coefficients(&self.params, self.params.length_m(t))?;
+        let c = MultiCoefficients::at(&self.params, self.params.length_m(t), None)?;
         Ok(self.linearize_with(&c, mean, cov))
     }
 
@@ -686,11 +675,13 @@ impl MultiMomentSystem {
 
 impl OdeSystem for MultiMomentSystem {
     type State = DVector<f64>;
-    type Workspace = ();
-    fn workspace(&self) {}
-    fn rhs(&self, _: &mut (), t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+    type Workspace = RootHistory;
+    fn workspace(&self) -> RootHistory {
+        RootHistory::default()
+    }
+    fn rhs(&self, roots: &mut RootHistory, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
         let p = &self.model.params;
-        let Ok(c) = self.model.cache.coefficients(p, p.length_m(t)) else {
+        let Ok(c) = roots.coefficients(p, p.length_m(t)) else {
             dy.fill(f64::NAN);
             return;
         };
