@@ -28,6 +28,7 @@ pub mod moments;
 pub mod monte_carlo;
 pub mod multimode;
 pub mod ode;
+pub mod parallel;
 pub mod params;
 pub mod real;
 pub mod rng;

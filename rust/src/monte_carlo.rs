@@ -11,12 +11,12 @@ use crate::error::{CablersError, Result};
 use crate::filter::{self, ExactStep};
 use crate::model::{mechanical_rhs_nonlinear, Coefficients, Mechanical, Sway};
 use crate::moments::{Matrix, State};
+use crate::parallel;
 use crate::params::Params;
 use crate::real::{Lanes, Real};
 use crate::rng::{LaneRngs, Xoshiro256pp};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Paths per chunk (fixed, so that results do not depend on the thread count).
 pub const CHUNK_PATHS: usize = 64;
@@ -417,56 +417,12 @@ impl Plan {
     /// that chunk's error is returned. [`Plan::cancel`] (from any thread) stops the run within
     /// about a thousand steps with [`CablersError::Cancelled`].
     pub fn run_chunks(&self, range: std::ops::Range<usize>, total: &mut Moments) -> Result<()> {
-        struct Merge<'a> {
-            total: &'a mut Moments,
-            next: usize,
-            pending: std::collections::BTreeMap<usize, Moments>,
-            failure: Option<(usize, CablersError)>,
-        }
-        let next_chunk = AtomicUsize::new(range.start);
-        let stop = AtomicBool::new(false);
-        let merge = Mutex::new(Merge {
-            total,
-            next: range.start,
-            pending: std::collections::BTreeMap::new(),
-            failure: None,
-        });
-        rayon::broadcast(|_| loop {
-            if stop.load(Ordering::Relaxed) || self.cancelled.load(Ordering::Relaxed) {
-                return;
-            }
-            let c = next_chunk.fetch_add(1, Ordering::Relaxed);
-            if c >= range.end {
-                return;
-            }
-            let result = self.run_chunk(c);
-            let mut m = merge.lock().unwrap_or_else(|e| e.into_inner());
-            match result {
-                Ok(part) => {
-                    m.pending.insert(c, part);
-                    loop {
-                        let next = m.next;
-                        let Some(part) = m.pending.remove(&next) else {
-                            break;
-                        };
-                        m.total.merge(&part);
-                        m.next += 1;
-                    }
-                }
-                Err(err) => {
-                    if m.failure.as_ref().is_none_or(|(k, _)| c < *k) {
-                        m.failure = Some((c, err));
-                    }
-                    stop.store(true, Ordering::Relaxed);
-                }
-            }
-        });
-        let m = merge.into_inner().unwrap_or_else(|e| e.into_inner());
-        match m.failure {
-            Some((_, err)) => Err(err),
-            None if m.next < range.end => Err(CablersError::Cancelled),
-            None => Ok(()),
-        }
+        parallel::for_each_ordered(
+            range,
+            &self.cancelled,
+            |c| self.run_chunk(c),
+            |part| total.merge(&part),
+        )
     }
 
     /// Asks a running [`Plan::run_chunks`] to stop (thread-safe; it returns

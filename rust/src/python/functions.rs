@@ -801,7 +801,7 @@ fn run_interruptible<R: Send>(
 
 /// Runs `job(i)` for i in 0..n on `threads` threads, each taking the next index as soon as it is
 /// free (configurations of unequal cost balance), with Ctrl-C checked meanwhile (between jobs);
-/// results in index order. An error stops the batch; the error of the lowest index that ran is
+/// results in index order. An error stops the batch; the error of the lowest failing index is
 /// returned.
 fn run_batch<T: Send>(
     py: Python<'_>,
@@ -809,39 +809,14 @@ fn run_batch<T: Send>(
     n: usize,
     job: impl Fn(usize) -> Result<T, CablersError> + Sync,
 ) -> PyResult<Vec<T>> {
-    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::atomic::{AtomicBool, Ordering};
     let pool = pool(threads)?;
-    let next = AtomicUsize::new(0);
-    let stop = AtomicBool::new(false);
-    let results: std::sync::Mutex<Vec<Option<Result<T, CablersError>>>> =
-        std::sync::Mutex::new((0..n).map(|_| None).collect());
-    let work = || {
-        pool.broadcast(|_| loop {
-            if stop.load(Ordering::Relaxed) {
-                return;
-            }
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            if i >= n {
-                return;
-            }
-            let result = job(i);
-            if result.is_err() {
-                stop.store(true, Ordering::Relaxed);
-            }
-            results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(result);
-        })
-    };
-    run_interruptible(py, work, || stop.store(true, Ordering::Relaxed))?;
-    let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    let cancelled = AtomicBool::new(false);
     let mut out = Vec::with_capacity(n);
-    for result in results {
-        match result {
-            Some(Ok(value)) => out.push(value),
-            Some(Err(err)) => return Err(to_pyerr(err)),
-            // Jobs after an error were not run.
-            None => return Err(to_pyerr(CablersError::Cancelled)),
-        }
-    }
+    let work = || {
+        pool.install(|| crate::parallel::for_each_ordered(0..n, &cancelled, &job, |v| out.push(v)))
+    };
+    run_interruptible(py, work, || cancelled.store(true, Ordering::Relaxed))?.map_err(to_pyerr)?;
     Ok(out)
 }
 
