@@ -294,6 +294,15 @@ impl Stochastic {
     }
 }
 
+/// The packed layout of a symmetric d × d matrix: its upper triangle (i ≤ j) row by row; the
+/// k-th pair is stored at offset d + k of a moment state (after the d means). `pack`, `unpack`
+/// and the kernels (here and in `multimode`) write it as plain nested loops, which the compiler
+/// unrolls (this iterator in the moment kernel cost a third more instructions per solve); the
+/// conversion to NumPy uses this. Equal to [`pack`]'s order (tested).
+pub fn upper_triangle(d: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..d).flat_map(move |i| (i..d).map(move |j| (i, j)))
+}
+
 /// Packs (μ, Σ) into the moment state (upper triangle of Σ, row by row).
 pub fn pack(mean: &State, cov: &Matrix) -> MomentState {
     let mut y = MomentState::zeros();
@@ -627,6 +636,16 @@ mod tests {
                 assert_eq!(dc, dc.transpose());
             }
         }
+    }
+
+    #[test]
+    fn packed_layout_is_the_upper_triangle_row_by_row() {
+        let (mean, cov) = random_gaussian(5);
+        let y = pack(&mean, &cov);
+        for (k, (i, j)) in upper_triangle(DIM).enumerate() {
+            assert_eq!(y[DIM + k], cov[(i, j)]);
+        }
+        assert_eq!(upper_triangle(DIM).count(), COV_PACKED);
     }
 
     #[test]

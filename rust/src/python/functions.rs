@@ -693,13 +693,11 @@ impl MomentArrays {
     fn new<S: OdeState>(sol: Solution<S>, dim: usize) -> Self {
         let n = sol.t.len();
         // Position of Σ_ij in the packed state, row-major over (i, j).
-        let packed: Vec<usize> = (0..dim * dim)
-            .map(|ij| {
-                let (i, j) = (ij / dim, ij % dim);
-                let (a, b) = (i.min(j), i.max(j));
-                dim + a * dim - a * (a + 1) / 2 + b
-            })
-            .collect();
+        let mut packed = vec![0; dim * dim];
+        for (k, (i, j)) in moments::upper_triangle(dim).enumerate() {
+            packed[i * dim + j] = dim + k;
+            packed[j * dim + i] = dim + k;
+        }
         let diagonal: Vec<usize> = (0..dim).map(|i| packed[i * dim + i]).collect();
         let mut means = Vec::with_capacity(n * dim);
         let mut covs = Vec::with_capacity(n * dim * dim);
