@@ -4,9 +4,11 @@
 //! `cargo bench --bench core`; `cargo bench --no-run` only builds them.
 
 use cablers::deterministic::{self, Deterministic};
-use cablers::moments::{self, MomentState, MomentSystem, Stochastic};
+use cablers::moments::{self, MomentSystem, Stochastic};
 use cablers::monte_carlo;
 use cablers::ode::{Atol, OdeSystem, Options, Output};
+use cablers::problem::Problem;
+use cablers::solve::Cancel;
 use cablers::{modes, Params};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -58,11 +60,17 @@ fn bench_modal_properties(c: &mut Criterion) {
 /// (the time cycles through the stage times of one step).
 fn bench_deterministic_rhs(c: &mut Criterion) {
     let p = Params::default();
-    let system = Deterministic::new(&p).unwrap();
-    let sol =
-        deterministic::solve(&p, Output::Times(vec![T_RHS_S]), &deterministic_options()).unwrap();
-    let y = sol.y[0];
-    let mut dy = y;
+    let problem = Problem::new(&p).unwrap();
+    let system = Deterministic::<1>::new(&problem);
+    let sol = deterministic::solve(
+        &p,
+        Output::Times(vec![T_RHS_S]),
+        &deterministic_options(),
+        &Cancel::default(),
+    )
+    .unwrap();
+    let y = sol.y[0].clone();
+    let mut dy = y.clone();
     let mut workspace = system.workspace();
     let times = stage_times();
     let mut k = 0;
@@ -85,12 +93,13 @@ fn bench_moment_rhs(c: &mut Criterion) {
         None,
         Output::Times(vec![T_RHS_S]),
         &moment_options(),
+        &Cancel::default(),
     )
     .unwrap();
-    let (mean, cov) = moments::unpack(&sol.y[0]);
-    let y: MomentState = moments::pack(&mean, &cov);
-    let system = MomentSystem::new(Stochastic::new(&p).unwrap(), moments::DEFAULT_ATOL);
-    let mut dy = y;
+    let y = sol.y[0].clone();
+    let model = Stochastic::new(&p).unwrap();
+    let system = MomentSystem::<1, 9>::new(&model, moments::DEFAULT_ATOL);
+    let mut dy = y.clone();
     let mut workspace = system.workspace();
     let times = stage_times();
     let mut k = 0;
@@ -108,7 +117,15 @@ fn bench_deterministic_solve(c: &mut Criterion) {
     let p = Params::default();
     let opts = deterministic_options();
     c.bench_function("deterministic_solve", |b| {
-        b.iter(|| deterministic::solve(black_box(&p), Output::Steps, black_box(&opts)).unwrap())
+        b.iter(|| {
+            deterministic::solve(
+                black_box(&p),
+                Output::Steps,
+                black_box(&opts),
+                &Cancel::default(),
+            )
+            .unwrap()
+        })
     });
 }
 
@@ -118,7 +135,15 @@ fn bench_moment_solve(c: &mut Criterion) {
     let opts = moment_options();
     c.bench_function("moment_solve", |b| {
         b.iter(|| {
-            moments::solve(black_box(&p), None, None, Output::Steps, black_box(&opts)).unwrap()
+            moments::solve(
+                black_box(&p),
+                None,
+                None,
+                Output::Steps,
+                black_box(&opts),
+                &Cancel::default(),
+            )
+            .unwrap()
         })
     });
 }
@@ -163,28 +188,46 @@ fn bench_monte_carlo_threads(c: &mut Criterion) {
     group.finish();
 }
 
-/// (h) Moment solves over 20 s against the number of modes N = 1 (single-mode fast path and
-/// the general path), 2, 4 and 8.
+/// (h) Moment solves over 20 s against the number of modes N = 1, 2, 4, 8 (one generic core;
+/// the cost per right-hand side should grow no faster than the covariance work, d³).
 fn bench_moment_solve_modes(c: &mut Criterion) {
     let opts = moment_options();
     let mut group = c.benchmark_group("moment_solve_20s_modes");
-    let base = Params {
-        duration_s: 20.0,
-        ..Params::default()
-    };
-    group.bench_function("N1_single_mode_path", |b| {
-        b.iter(|| moments::solve(black_box(&base), None, None, Output::Steps, &opts).unwrap())
-    });
     for n in [1, 2, 4, 8] {
         let p = Params {
             mode_count: n,
-            ..base.clone()
+            duration_s: 20.0,
+            ..Params::default()
         };
-        group.bench_function(format!("N{n}_general_path"), |b| {
+        group.bench_function(format!("N{n}"), |b| {
             b.iter(|| {
-                cablers::multimode::solve_moments(black_box(&p), None, None, Output::Steps, &opts)
-                    .unwrap()
+                moments::solve(
+                    black_box(&p),
+                    None,
+                    None,
+                    Output::Steps,
+                    &opts,
+                    &Cancel::default(),
+                )
+                .unwrap()
             })
+        });
+    }
+    group.finish();
+}
+
+/// (h′) Monte Carlo per path against N (256 paths, 10 s, 1 thread).
+fn bench_monte_carlo_modes(c: &mut Criterion) {
+    let t_eval: Vec<f64> = (0..=20).map(|i| f64::from(i) * 0.5).collect();
+    let mut group = c.benchmark_group("monte_carlo_256_paths_10s_modes");
+    for n in [1, 2, 4] {
+        let p = Params {
+            mode_count: n,
+            duration_s: 10.0,
+            ..Params::default()
+        };
+        group.bench_function(format!("N{n}"), |b| {
+            b.iter(|| monte_carlo::run(black_box(&p), 256, 1, &t_eval, 5e-3, Some(1)).unwrap())
         });
     }
     group.finish();
@@ -212,7 +255,16 @@ fn bench_moment_batch(c: &mut Criterion) {
                 pool.install(|| {
                     configs
                         .par_iter()
-                        .map(|p| moments::solve(black_box(p), None, None, Output::Steps, &opts))
+                        .map(|p| {
+                            moments::solve(
+                                black_box(p),
+                                None,
+                                None,
+                                Output::Steps,
+                                &opts,
+                                &Cancel::default(),
+                            )
+                        })
                         .collect::<Vec<_>>()
                 })
             })
@@ -240,6 +292,7 @@ criterion_group! {
         bench_monte_carlo,
         bench_monte_carlo_threads,
         bench_moment_solve_modes,
+        bench_monte_carlo_modes,
         bench_moment_batch
 }
 criterion_main!(benches);

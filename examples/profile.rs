@@ -14,6 +14,7 @@ use cablers::deterministic;
 use cablers::moments;
 use cablers::monte_carlo;
 use cablers::ode::{Atol, Options, Output};
+use cablers::solve::Cancel;
 use cablers::Params;
 use std::hint::black_box;
 use std::time::Instant;
@@ -22,7 +23,14 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let case = args.get(1).map_or("moments", String::as_str);
     let repeats: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
-    let p = Params::default();
+    let modes: usize = std::env::var("CABLERS_MODES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
+    let p = Params {
+        mode_count: modes,
+        ..Params::default()
+    };
     let start = Instant::now();
     for _ in 0..repeats {
         match case {
@@ -32,7 +40,9 @@ fn main() {
                     atol: Atol::Scalar(1e-10),
                     ..Options::default()
                 };
-                black_box(deterministic::solve(&p, Output::Steps, &options).unwrap());
+                black_box(
+                    deterministic::solve(&p, Output::Steps, &options, &Cancel::default()).unwrap(),
+                );
             }
             "moments" => {
                 let options = Options {
@@ -40,7 +50,10 @@ fn main() {
                     atol: Atol::Scalar(moments::DEFAULT_ATOL),
                     ..Options::default()
                 };
-                black_box(moments::solve(&p, None, None, Output::Steps, &options).unwrap());
+                black_box(
+                    moments::solve(&p, None, None, Output::Steps, &options, &Cancel::default())
+                        .unwrap(),
+                );
             }
             "monte-carlo" => {
                 let paths = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(128);

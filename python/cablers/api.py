@@ -21,7 +21,6 @@ from cablers.results import (
     MonteCarloResult,
     SolverStats,
     TmdTuning,
-    state_labels,
 )
 
 Frequency = Literal["omega", "omega_tilde"]
@@ -236,7 +235,7 @@ def _deterministic(raw: dict[str, Any], params: Params) -> DeterministicSolution
         v0=raw["v0"],
         length_m=raw["length_m"],
         stats=_stats(raw["stats"]),
-        labels=state_labels(params.mode_count, stochastic=False),
+        labels=tuple(raw["labels"]),
         params=params,
     )
 
@@ -248,7 +247,7 @@ def _moments(raw: dict[str, Any], params: Params) -> MomentSolution:
         cov=raw["cov"],
         std=raw["std"],
         stats=_stats(raw["stats"]),
-        labels=state_labels(params.mode_count),
+        labels=tuple(raw["labels"]),
         params=params,
     )
 
@@ -528,7 +527,7 @@ def monte_carlo(
             mean_stderr=raw["mean_stderr"],
             std=std,
             n_paths=int(raw["n_paths"]),
-            labels=state_labels(params.mode_count),
+            labels=tuple(raw["labels"]),
             params=params,
         )
     _raise_on_failure(raw, result)

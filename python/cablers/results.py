@@ -25,18 +25,13 @@ STATE_UNITS: tuple[str, ...] = ("-", "1/s", "m", "m/s", "m", "m/s", "m", "m/s", 
 
 
 def state_labels(mode_count: int = 1, stochastic: bool = True) -> tuple[str, ...]:
-    """Names of the state components for N = ``mode_count`` modes (MODEL.md §9.6 order).
+    """Names of the state components for N = ``mode_count`` modes (docs/model §9.6 order).
 
     N = 1 gives :data:`STATE_LABELS` (deterministic: its first six); N > 1 numbers the modal
-    coordinates: q1..qN, q1_dot..qN_dot, then z_d, z_d_dot, u_M, u_M_dot[, v0, v0_dot, X].
+    coordinates: q1..qN, q1_dot..qN_dot, then z_d, z_d_dot, u_M, u_M_dot[, v0, v0_dot, X]. The
+    layout is named once, in the Rust core.
     """
-    if mode_count == 1:
-        return STATE_LABELS if stochastic else DETERMINISTIC_LABELS
-    modal = tuple(f"q{i}" for i in range(1, mode_count + 1)) + tuple(
-        f"q{i}_dot" for i in range(1, mode_count + 1)
-    )
-    rest = STATE_LABELS[2:] if stochastic else DETERMINISTIC_LABELS[2:]
-    return modal + rest
+    return tuple(_core.state_labels(mode_count, stochastic))
 
 
 def state_units(labels: tuple[str, ...]) -> tuple[str, ...]:

@@ -1,68 +1,89 @@
-//! The deterministic response to harmonic sway v₀ = A₀ sin(Ω₀ t) (MODEL.md §4, §5).
+//! The deterministic response to a sway given in time (docs/model §4, §5, §9.4), for any N.
+//!
+//! State [q₁..q_N, q̇₁..q̇_N, z_d, ż_d, u_M, u̇_M] (2N + 4), from rest.
 
 use crate::error::Result;
-use crate::model::{mechanical_rhs_nonlinear, CoefficientHistory, Sway};
-use crate::ode::{self, OdeSystem, Options, Output, Solution};
+use crate::model::{mechanical_rhs_nonlinear, CoefficientHistory};
+use crate::ode::{OdeSystem, Options, Output, Solution};
 use crate::params::Params;
-use nalgebra::SVector;
+use crate::problem::Problem;
+use crate::solve::{integrate, Cancel};
+use nalgebra::DVector;
 
-/// Dimension of the deterministic state [q, q̇, z_d, ż_d, u_M, u̇_M].
-pub const DIM: usize = 6;
-/// The deterministic state.
-pub type State = SVector<f64, DIM>;
+/// The deterministic N-mode system (N a constant, or 0 for a run-time count).
+pub struct Deterministic<'a, const N: usize> {
+    problem: &'a Problem,
+}
 
-/// The harmonic sway at the top at time t [s] (§4).
-#[inline]
-pub fn harmonic_sway(p: &Params, t_s: f64) -> Sway {
-    let omega = p.sway_omega_rad_per_s();
-    let (s, c) = (omega * t_s).sin_cos();
-    let a = p.sway_amplitude_m;
-    Sway {
-        v0: a * s,
-        v0_dot: a * omega * c,
-        v0_ddot: -a * omega * omega * s,
+impl<'a, const N: usize> Deterministic<'a, N> {
+    /// The system of a validated problem.
+    pub fn new(problem: &'a Problem) -> Self {
+        Deterministic { problem }
     }
 }
 
-/// The ODE of §4 with coefficients evaluated at L(t) on every stage.
-pub struct Deterministic {
-    params: Params,
-}
-
-impl Deterministic {
-    /// The system for validated parameters.
-    pub fn new(params: &Params) -> Result<Self> {
-        params.validate()?;
-        Ok(Deterministic {
-            params: params.clone(),
-        })
-    }
-}
-
-impl OdeSystem for Deterministic {
-    type State = State;
+impl<const N: usize> OdeSystem for Deterministic<'_, N> {
+    type State = DVector<f64>;
     type Workspace = CoefficientHistory;
     fn workspace(&self) -> CoefficientHistory {
         CoefficientHistory::default()
     }
     #[inline]
-    fn rhs(&self, history: &mut CoefficientHistory, t: f64, y: &State, dy: &mut State) {
-        let p = &self.params;
-        let x = [y[0], y[1], y[2], y[3], y[4], y[5]];
-        let sway = harmonic_sway(p, t);
-        match history.with(p, p.length_m(t), |c| mechanical_rhs_nonlinear(c, &x, sway)) {
-            Ok(d) => *dy = State::from(d),
-            // Only reachable for parameters that passed validation if the root finder fails;
-            // a NaN derivative makes the integrator stop with a non-finite-state failure.
-            Err(_) => dy.fill(f64::NAN),
+    fn rhs(
+        &self,
+        history: &mut CoefficientHistory,
+        t: f64,
+        y: &DVector<f64>,
+        dy: &mut DVector<f64>,
+    ) {
+        let pr = self.problem;
+        let sway = pr.sway.at(t);
+        let done = history.with(&pr.params, pr.kinematics(t), |c| {
+            mechanical_rhs_nonlinear::<f64, N>(c, y.as_slice(), sway, dy.as_mut_slice())
+        });
+        if done.is_err() {
+            // Only reachable for validated parameters if the root finder fails; a NaN
+            // derivative makes the integrator stop with a non-finite-state failure.
+            dy.fill(f64::NAN);
         }
     }
 }
 
-/// Solves §4 from the zero state on [0, duration_s].
-pub fn solve(p: &Params, output: Output, options: &Options) -> Result<Solution<State>> {
-    let system = Deterministic::new(p)?;
-    ode::integrate(&system, 0.0, State::zeros(), p.duration_s, output, options)
+/// The right-hand side at one (t, y) (y of length 2N + 4).
+pub fn rhs(problem: &Problem, t_s: f64, y: &[f64]) -> Result<Vec<f64>> {
+    crate::solve::check_state_len("y", y.len(), problem.layout().dim())?;
+    let y = DVector::from_column_slice(y);
+    let mut dy = y.clone();
+    crate::with_mode_count!(problem.params.mode_count, |N, K| {
+        let _ = K;
+        let system = Deterministic::<N>::new(problem);
+        system.rhs(&mut system.workspace(), t_s, &y, &mut dy);
+    });
+    Ok(dy.iter().copied().collect())
+}
+
+/// Solves the deterministic model from rest on [0, duration_s].
+pub fn solve(
+    p: &Params,
+    output: Output,
+    options: &Options,
+    cancel: &Cancel,
+) -> Result<Solution<DVector<f64>>> {
+    let problem = Problem::new(p)?;
+    let dim = problem.layout().dim();
+    let stops = problem.breakpoints_in(0.0, p.duration_s);
+    crate::with_mode_count!(p.mode_count, |N, K| {
+        let _ = K;
+        integrate(
+            &Deterministic::<N>::new(&problem),
+            DVector::zeros(dim),
+            p.duration_s,
+            output,
+            options,
+            &stops,
+            cancel,
+        )
+    })
 }
 
 #[cfg(test)]
@@ -71,13 +92,13 @@ mod tests {
     use crate::ode::Atol;
 
     #[test]
-    fn paper_ranges_model_md_section_4() {
+    fn paper_ranges_docs_model_section_4() {
         let opts = Options {
             rtol: 1e-8,
             atol: Atol::Scalar(1e-10),
             ..Options::default()
         };
-        let sol = solve(&Params::default(), Output::Steps, &opts).unwrap();
+        let sol = solve(&Params::default(), Output::Steps, &opts, &Cancel::default()).unwrap();
         assert!(sol.failure.is_none());
         let ext = |i: usize| {
             sol.y
@@ -94,8 +115,48 @@ mod tests {
             "q {qlo} {qhi}"
         );
         assert!(zhi > 0.17 && zhi < 0.25 && zlo < -0.17, "z_d {zlo} {zhi}");
-        // MODEL.md §9.8: the u_M extreme at N = 1 is −3.5995e-3 m.
+        // docs/model §9.8: the u_M extreme at N = 1 is −3.5995e-3 m.
         assert!((ulo + 3.5995e-3).abs() < 5e-6, "u_M {ulo} {uhi}");
         assert!(uhi > 0.0 && uhi < 0.6e-3);
+        // The accepted/rejected step counts of the paper's case at these tolerances, pinned
+        // (they equal SciPy's RK45 on the same equations, README).
+        assert_eq!(
+            (sol.stats.n_accepted, sol.stats.n_rejected),
+            (2676, 62),
+            "step counts"
+        );
+    }
+
+    #[test]
+    fn fixed_and_run_time_mode_counts_agree() {
+        // The same N through the compiled kernel and the run-time one.
+        let p = Params {
+            mode_count: 3,
+            duration_s: 20.0,
+            ..Params::default()
+        };
+        let problem = Problem::new(&p).unwrap();
+        let opts = Options::default();
+        let a = integrate(
+            &Deterministic::<3>::new(&problem),
+            DVector::zeros(10),
+            20.0,
+            Output::Times(vec![5.0, 20.0]),
+            &opts,
+            &[],
+            &Cancel::default(),
+        )
+        .unwrap();
+        let b = integrate(
+            &Deterministic::<0>::new(&problem),
+            DVector::zeros(10),
+            20.0,
+            Output::Times(vec![5.0, 20.0]),
+            &opts,
+            &[],
+            &Cancel::default(),
+        )
+        .unwrap();
+        assert_eq!(a.y, b.y);
     }
 }

@@ -93,6 +93,11 @@ impl ExactStep {
     pub fn new(p: &Params, alpha: f64, tau_s: f64) -> Self {
         let f = drift_matrix(p, alpha);
         let g = Vector3::new(0.0, 0.0, noise_amplitude(p, alpha));
+        Self::from_drift(f, g, tau_s)
+    }
+
+    /// The exact step over τ [s] of ẋ = F x + g ξ (Van Loan).
+    pub fn from_drift(f: Matrix3<f64>, g: Vector3<f64>, tau_s: f64) -> Self {
         let mut van_loan = Matrix6::zeros();
         van_loan
             .fixed_view_mut::<3, 3>(0, 0)

@@ -21,17 +21,22 @@
 
 pub mod deterministic;
 pub mod error;
+pub mod excitation;
 pub mod filter;
+pub mod galerkin;
+pub mod layout;
 pub mod model;
 pub mod modes;
 pub mod moments;
 pub mod monte_carlo;
-pub mod multimode;
 pub mod ode;
 pub mod parallel;
 pub mod params;
+pub mod problem;
 pub mod real;
 pub mod rng;
+pub mod solve;
+pub mod travel;
 
 pub use error::{CablersError, Result};
 pub use params::{Formulation, Params};

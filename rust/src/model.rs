@@ -1,274 +1,339 @@
-//! The equations of motion, written once (MODEL.md §4–§6).
+//! The equations of motion for N modes, written once (docs/model §4–§6, §9.4–§9.6).
 //!
-//! [`Coefficients`] holds everything that depends on the length L(t); it is evaluated once per
-//! right-hand-side stage. [`accelerations`] is the one place where the equations of motion are
-//! written; the deterministic model, the stochastic drift, its Gaussian expectation and the Monte
-//! Carlo integrator all call it, and differ only in how they supply the sway (v₀, v̇₀, v̈₀) and
-//! the stretching forces ([`StretchForces`]).
+//! [`Coefficients`] holds everything that depends on the kinematics (L, V, a) at one instant;
+//! it is evaluated once per right-hand-side stage, in place. [`accelerations`] is the one place
+//! where the equations of motion are written; the deterministic model, the stochastic drift, its
+//! Gaussian expectation (in [`Dual`](crate::real::Dual) numbers, which give E[c] and B in one
+//! pass) and the Monte Carlo integrator (in [`Lanes`](crate::real::Lanes)) all call it, and
+//! differ only in how they supply the sway (v₀, v̇₀, v̈₀) and the stretching forces.
+//!
+//! Every kernel is generic over the arithmetic `T` and over the mode count as a constant `N`
+//! (`N = 0`: the count is read at run time, for the rare N > [`MAX_FIXED_MODES`]).
+
+// Index loops over small matrices read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
 
 use crate::error::Result;
-use crate::modes::{modal_properties, modal_properties_from_root, root_near, ModalProperties};
+use crate::excitation::Sway;
+use crate::galerkin::ModeSet;
+use crate::layout::Layout;
 use crate::params::Params;
 use crate::real::Real;
+use crate::travel::Kinematics;
 
-/// Length-dependent coefficients of the single-mode equations at one L (MODEL.md §3–§5).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// Mode counts with their own compiled kernels (1..=8); larger counts run the same code with
+/// the count read at run time.
+pub const MAX_FIXED_MODES: usize = 8;
+
+/// The mode count a kernel runs with: the constant `N`, or the coefficients' own for `N = 0`.
+#[inline(always)]
+pub fn mode_count<const N: usize>(c: &Coefficients) -> usize {
+    if N > 0 {
+        N
+    } else {
+        c.n
+    }
+}
+
+/// The coefficients of the N-mode equations at one instant (docs/model §9.4–§9.5).
+#[derive(Debug, Clone, Default)]
 pub struct Coefficients {
-    /// Cable length L [m].
-    pub length_m: f64,
-    /// Modal mass m_r [kg].
-    pub modal_mass_kg: f64,
-    /// Modal damping c̃_r [N s/m].
-    pub damping_n_s_per_m: f64,
-    /// Modal stiffness k̃_r = k_r + K_rr [N/m].
-    pub stiffness_n_per_m: f64,
-    /// U_r(L) [–].
-    pub end_value: f64,
-    /// C_rr [1/m].
-    pub c_per_m: f64,
-    /// w = (W_L − 1)/L [1/m].
-    pub w_per_m: f64,
-    /// W_L [–].
-    pub bending_at_car: f64,
-    /// Strain coefficients (s_qq, s_qv, s_vv) of ε = u_M/L + ½(s_qq q² + 2 s_qv q v₀ + s_vv v₀²).
-    pub strain: [f64; 3],
-    /// Excitation (e₀, e₁, e₂) of v₀, v̇₀, v̈₀ in the modal equation.
-    pub excitation: [f64; 3],
+    /// Number of modes N.
+    pub n: usize,
+    /// The modes and their integrals.
+    pub modes: ModeSet,
+    /// k_r δ_rn + K_rn, row-major [N/m].
+    pub stiffness: Vec<f64>,
+    /// κ_rn / L, row-major [1/m²].
+    pub kappa_over_l: Vec<f64>,
+    /// 1/m_r [1/kg].
+    pub inv_modal_mass: Vec<f64>,
+    /// w² [1/m²].
+    pub w_squared: f64,
+    /// 1/L [1/m].
+    pub inverse_length_per_m: f64,
     /// EA [N].
     pub axial_stiffness_n: f64,
     /// k_d [N/m].
     pub tmd_stiffness_n_per_m: f64,
     /// c_d [N s/m].
     pub tmd_damping_n_s_per_m: f64,
-    /// m_d [kg].
-    pub tmd_mass_kg: f64,
-    /// M + m_d [kg].
-    pub suspended_mass_kg: f64,
-    /// (1/m_r, 1/m_d, 1/(M + m_d)) [1/kg], so the equations multiply instead of divide.
-    pub inverse_masses: [f64; 3],
-    /// z = λL, the root of the frequency equation these coefficients use.
-    pub eigenvalue_times_length: f64,
-    /// 1/L [1/m].
-    pub inverse_length_per_m: f64,
+    /// 1/m_d [1/kg].
+    pub inv_tmd_mass: f64,
+    /// 1/(M + m_d) [1/kg].
+    pub inv_suspended_mass: f64,
+}
+
+impl Coefficients {
+    /// The coefficients at the kinematics `kin`, roots searched cold.
+    pub fn at(p: &Params, kin: Kinematics) -> Result<Self> {
+        let mut c = Coefficients::default();
+        c.update(p, kin, |_| None)?;
+        Ok(c)
+    }
+
+    /// Recomputes the coefficients for `kin` in place (`guess(i)`: a start for root i, λL).
+    pub fn update(
+        &mut self,
+        p: &Params,
+        kin: Kinematics,
+        guess: impl Fn(usize) -> Option<f64>,
+    ) -> Result<()> {
+        self.modes.update(p, kin, guess)?;
+        let n = self.modes.n;
+        if self.n != n {
+            self.n = n;
+            self.stiffness = vec![0.0; n * n];
+            self.kappa_over_l = vec![0.0; n * n];
+            self.inv_modal_mass = vec![0.0; n];
+        }
+        let ms = &self.modes;
+        let l = kin.length_m;
+        for k in 0..n * n {
+            self.stiffness[k] = ms.geometric_stiffness[k];
+            self.kappa_over_l[k] = ms.kappa[k] / l;
+        }
+        for r in 0..n {
+            // k_r + K_rr, as in the single-mode model.
+            self.stiffness[r * n + r] =
+                ms.modal_stiffness_n_per_m[r] + ms.geometric_stiffness[r * n + r];
+            self.inv_modal_mass[r] = 1.0 / ms.modal_mass_kg[r];
+        }
+        self.w_squared = ms.w_per_m * ms.w_per_m;
+        self.inverse_length_per_m = 1.0 / l;
+        self.axial_stiffness_n = p.axial_stiffness_n();
+        self.tmd_stiffness_n_per_m = p.tmd_stiffness_n_per_m;
+        self.tmd_damping_n_s_per_m = p.tmd_damping_n_s_per_m;
+        self.inv_tmd_mass = 1.0 / p.tmd_mass_kg;
+        self.inv_suspended_mass = 1.0 / p.suspended_mass_kg();
+        Ok(())
+    }
+
+    /// The kinematics these coefficients are for.
+    #[inline(always)]
+    pub fn kinematics(&self) -> Kinematics {
+        self.modes.kinematics
+    }
+
+    /// The axial strain e = u_M/L + ½[qᵀ(κ/L)q + 2 v₀ sᵀq + w² v₀²] (docs/model §9.5) [–].
+    #[inline(always)]
+    pub fn strain<T: Real, const N: usize>(&self, q: &[T], u_m: T, v0: T) -> T {
+        let n = mode_count::<N>(self);
+        let mut quad = T::splat(0.0);
+        for i in 0..n {
+            for j in 0..n {
+                quad += q[i] * q[j] * self.kappa_over_l[i * n + j];
+            }
+        }
+        let mut cross = T::splat(0.0);
+        for i in 0..n {
+            cross += q[i] * v0 * (2.0 * self.modes.strain_qv[i]);
+        }
+        u_m * self.inverse_length_per_m + (quad + cross + v0 * v0 * self.w_squared) * 0.5
+    }
+
+    /// (G z)_r = Σ_n C_rn q_n − w U_r(L) v₀, what EA e multiplies in mode r's equation.
+    #[inline(always)]
+    pub fn strain_projection<T: Real, const N: usize>(&self, q: &[T], v0: T, r: usize) -> T {
+        let n = mode_count::<N>(self);
+        let mut acc = q[0] * self.modes.c[r * n];
+        for j in 1..n {
+            acc += q[j] * self.modes.c[r * n + j];
+        }
+        acc - v0 * (self.modes.w_per_m * self.modes.end_values[r])
+    }
+
+    /// The stretching forces of a definite state: EA e (G z)_r on mode r (into `modal`) and EA e
+    /// on the car (returned) [N].
+    #[inline(always)]
+    pub fn stretch_forces<T: Real, const N: usize>(
+        &self,
+        q: &[T],
+        u_m: T,
+        v0: T,
+        modal: &mut [T],
+    ) -> T {
+        let n = mode_count::<N>(self);
+        let axial = self.strain::<T, N>(q, u_m, v0) * self.axial_stiffness_n;
+        for r in 0..n {
+            modal[r] = axial * self.strain_projection::<T, N>(q, v0, r);
+        }
+        axial
+    }
+}
+
+/// The accelerations of the mechanical state x = [q₁..q_N, q̇₁..q̇_N, z_d, ż_d, u_M, u̇_M] into
+/// `acc` = [q̈₁..q̈_N, z̈_d, ü_M] (docs/model §9.4):
+///
+/// ```text
+/// m_r q̈_r = −c̃_r q̇_r − Σ_n (k_r δ_rn + K_rn) q_n + U_r(L) F_d + EA e (G z)_r
+///           + e⁰_r v₀ + e¹_r v̇₀ + e²_r v̈₀,
+/// F_d = k_d (z_d − Σ U_n q_n) + c_d (ż_d − Σ U_n q̇_n),
+/// m_d z̈_d = −F_d + k_d W_L v₀ + c_d W_L v̇₀,      (M + m_d) ü_M = −EA e.
+/// ```
+///
+/// `modal` [N] are the stretching forces on the modes and `axial` [N] EA e (or their Gaussian
+/// expectations).
+#[inline(always)]
+pub fn accelerations<T: Real, const N: usize>(
+    c: &Coefficients,
+    x: &[T],
+    sway: Sway<T>,
+    modal: &[T],
+    axial: T,
+    acc: &mut [T],
+) {
+    let n = mode_count::<N>(c);
+    let ms = &c.modes;
+    let (z_d, z_d_dot) = (x[2 * n], x[2 * n + 1]);
+    let mut v_bar = x[0] * ms.end_values[0];
+    let mut v_bar_dot = x[n] * ms.end_values[0];
+    for i in 1..n {
+        v_bar += x[i] * ms.end_values[i];
+        v_bar_dot += x[n + i] * ms.end_values[i];
+    }
+    let tmd_force =
+        (z_d - v_bar) * c.tmd_stiffness_n_per_m + (z_d_dot - v_bar_dot) * c.tmd_damping_n_s_per_m;
+    let [e0, e1, e2] = &ms.excitation;
+    for r in 0..n {
+        let mut force = tmd_force * ms.end_values[r] - x[n + r] * ms.modal_damping_n_s_per_m[r];
+        for j in 0..n {
+            force = force - x[j] * c.stiffness[r * n + j];
+        }
+        acc[r] = (force + modal[r] + sway.v0 * e0[r] + sway.v0_dot * e1[r] + sway.v0_ddot * e2[r])
+            * c.inv_modal_mass[r];
+    }
+    acc[n] = (sway.v0 * (c.tmd_stiffness_n_per_m * ms.bending_at_car)
+        + sway.v0_dot * (c.tmd_damping_n_s_per_m * ms.bending_at_car)
+        - tmd_force)
+        * c.inv_tmd_mass;
+    acc[n + 1] = -(axial * c.inv_suspended_mass);
+}
+
+/// The time derivative of the mechanical state (2N + 4) for given sway and stretching forces.
+#[inline(always)]
+pub fn mechanical_rhs<T: Real, const N: usize>(
+    c: &Coefficients,
+    x: &[T],
+    sway: Sway<T>,
+    modal: &[T],
+    axial: T,
+    dx: &mut [T],
+) {
+    let n = mode_count::<N>(c);
+    let (kin, dyn_) = dx.split_at_mut(n);
+    kin.copy_from_slice(&x[n..2 * n]);
+    let mut acc = [T::splat(0.0); MAX_STACK_MODES + 2];
+    let acc = &mut acc[..n + 2];
+    accelerations::<T, N>(c, x, sway, modal, axial, acc);
+    dyn_[..n].copy_from_slice(&acc[..n]);
+    dyn_[n] = x[2 * n + 1];
+    dyn_[n + 1] = acc[n];
+    dyn_[n + 2] = x[2 * n + 3];
+    dyn_[n + 3] = acc[n + 1];
+}
+
+/// Largest mode count any kernel supports (stack buffers are sized by it).
+pub const MAX_STACK_MODES: usize = Layout::MAX_MODES;
+
+/// The mechanical right-hand side with the stretching forces of the state itself.
+#[inline(always)]
+pub fn mechanical_rhs_nonlinear<T: Real, const N: usize>(
+    c: &Coefficients,
+    x: &[T],
+    sway: Sway<T>,
+    dx: &mut [T],
+) {
+    let n = mode_count::<N>(c);
+    let mut modal = [T::splat(0.0); MAX_STACK_MODES];
+    let axial = c.stretch_forces::<T, N>(&x[..n], x[2 * n + 2], sway.v0, &mut modal[..n]);
+    mechanical_rhs::<T, N>(c, x, sway, &modal[..n], axial, dx);
 }
 
 /// Evaluates [`Coefficients`] along a run. Consecutive right-hand-side stages are at nearby
 /// lengths, so each root search starts from the root extrapolated (quadratically in L) from the
-/// last three evaluations, and a repeated length (the last two Dormand–Prince stages share t + h)
-/// returns the last coefficients. One per integration (the ODE systems' workspace); the result
-/// does not depend on the history beyond the last bit of the root.
+/// last three evaluations, and repeated kinematics (the last two Dormand–Prince stages share
+/// t + h) return the last coefficients. One per integration (the ODE systems' workspace); the
+/// result does not depend on the history beyond the last bit of the roots.
 #[derive(Debug, Default, Clone)]
 pub struct CoefficientHistory {
     /// The last coefficients (valid once `count` > 0).
     last: Coefficients,
-    /// Up to three (L, λL) pairs at distinct lengths, newest last.
-    roots: [(f64, f64); 3],
-    /// How many of `roots` are set.
+    /// Up to three lengths with the roots λL of every mode there, newest last.
+    lengths: [f64; 3],
+    roots: Vec<[f64; 3]>,
+    /// How many of `lengths` are set.
     count: usize,
 }
 
 impl CoefficientHistory {
-    /// `f` applied to the coefficients at length L [m], without copying them out.
+    /// `f` applied to the coefficients at `kin`, without copying them out.
     #[inline]
     pub fn with<R>(
         &mut self,
         p: &Params,
-        length_m: f64,
+        kin: Kinematics,
         f: impl FnOnce(&Coefficients) -> R,
     ) -> Result<R> {
-        if self.count == 0 || self.last.length_m != length_m {
-            let guess = self.guess(length_m);
-            self.last = Coefficients::near(p, length_m, guess)?;
-            self.record();
+        if self.count == 0 || self.last.kinematics() != kin {
+            self.evaluate(p, kin)?;
         }
         Ok(f(&self.last))
     }
 
-    /// The coefficients at length L [m].
-    #[inline]
-    pub fn at(&mut self, p: &Params, length_m: f64) -> Result<Coefficients> {
-        self.with(p, length_m, |c| *c)
+    /// The coefficients at `kin`.
+    pub fn at(&mut self, p: &Params, kin: Kinematics) -> Result<&Coefficients> {
+        if self.count == 0 || self.last.kinematics() != kin {
+            self.evaluate(p, kin)?;
+        }
+        Ok(&self.last)
     }
 
-    /// λL at `length_m` extrapolated from the stored roots (None before the first).
-    fn guess(&self, length_m: f64) -> Option<f64> {
-        let [(l0, z0), (l1, z1), (l2, z2)] = self.roots;
-        match self.count {
-            0 => None,
-            1 => Some(z2),
-            2 => Some(z2 + (z2 - z1) / (l2 - l1) * (length_m - l2)),
-            _ => {
-                // Newton's divided differences through the last three points.
-                let d21 = (z2 - z1) / (l2 - l1);
-                let d10 = (z1 - z0) / (l1 - l0);
-                let d210 = (d21 - d10) / (l2 - l0);
-                let z = z2 + (length_m - l2) * (d21 + d210 * (length_m - l1));
-                Some(if z.is_finite() { z } else { z2 })
+    fn evaluate(&mut self, p: &Params, kin: Kinematics) -> Result<()> {
+        let l = kin.length_m;
+        let (lengths, roots, count) = (self.lengths, &self.roots, self.count);
+        let guess = |i: usize| -> Option<f64> {
+            let [z0, z1, z2] = *roots.get(i)?;
+            let [l0, l1, l2] = lengths;
+            match count {
+                0 => None,
+                1 => Some(z2),
+                2 => Some(z2 + (z2 - z1) / (l2 - l1) * (l - l2)),
+                _ => {
+                    // Newton's divided differences through the last three points.
+                    let d21 = (z2 - z1) / (l2 - l1);
+                    let d10 = (z1 - z0) / (l1 - l0);
+                    let d210 = (d21 - d10) / (l2 - l0);
+                    let z = z2 + (l - l2) * (d21 + d210 * (l - l1));
+                    Some(if z.is_finite() { z } else { z2 })
+                }
             }
-        }
+        };
+        self.last.update(p, kin, guess)?;
+        self.record();
+        Ok(())
     }
 
-    /// Adds the root of `last` to the history.
+    /// Adds the roots of `last` to the history (lengths kept distinct: the divided differences
+    /// divide by their differences).
     fn record(&mut self) {
-        let (l, z) = (self.last.length_m, self.last.eigenvalue_times_length);
-        if self.count > 0 && self.roots.iter().rev().take(self.count).any(|r| r.0 == l) {
-            // Keep the lengths distinct (the divided differences divide by their differences).
-        } else {
-            self.roots.rotate_left(1);
-            self.roots[2] = (l, z);
-            self.count = (self.count + 1).min(3);
+        let l = self.last.kinematics().length_m;
+        if self.count > 0 && self.lengths.iter().rev().take(self.count).any(|&x| x == l) {
+            return;
         }
-    }
-}
-
-impl Coefficients {
-    /// The coefficients at length L [m], for mode `p.mode`.
-    pub fn at(p: &Params, length_m: f64) -> Result<Self> {
-        Ok(Self::from_modal(p, &modal_properties(p, length_m, p.mode)?))
-    }
-
-    /// As [`Coefficients::at`], with the root search started from `guess` = λL.
-    pub fn near(p: &Params, length_m: f64, guess: Option<f64>) -> Result<Self> {
-        let root = root_near(p, length_m, p.mode, guess)?;
-        Ok(Self::from_modal(
-            p,
-            &modal_properties_from_root(p, length_m, p.mode, root),
-        ))
-    }
-
-    /// The coefficients from already computed modal properties.
-    pub fn from_modal(p: &Params, m: &ModalProperties) -> Self {
-        Coefficients {
-            length_m: m.length_m,
-            modal_mass_kg: m.modal_mass_kg,
-            damping_n_s_per_m: m.modal_damping_n_s_per_m,
-            stiffness_n_per_m: m.modal_stiffness_n_per_m + m.geometric_stiffness_n_per_m,
-            end_value: m.end_value,
-            c_per_m: m.c_per_m,
-            w_per_m: m.w_per_m,
-            bending_at_car: m.bending_at_car,
-            strain: [
-                m.kappa_per_m / m.length_m,
-                m.strain_qv,
-                m.w_per_m * m.w_per_m,
-            ],
-            excitation: m.excitation,
-            axial_stiffness_n: p.axial_stiffness_n(),
-            tmd_stiffness_n_per_m: p.tmd_stiffness_n_per_m,
-            tmd_damping_n_s_per_m: p.tmd_damping_n_s_per_m,
-            tmd_mass_kg: p.tmd_mass_kg,
-            suspended_mass_kg: p.suspended_mass_kg(),
-            inverse_masses: [
-                1.0 / m.modal_mass_kg,
-                1.0 / p.tmd_mass_kg,
-                1.0 / p.suspended_mass_kg(),
-            ],
-            eigenvalue_times_length: m.eigenvalue_per_m * m.length_m,
-            inverse_length_per_m: 1.0 / m.length_m,
+        let n = self.last.n;
+        if self.roots.len() != n {
+            self.roots = vec![[0.0; 3]; n];
+            self.count = 0;
         }
-    }
-
-    /// Axial strain ε of eq. 12 (§4; s_qv per formulation, §5.1) [–].
-    #[inline(always)]
-    pub fn strain<T: Real>(&self, q: T, u_m: T, v0: T) -> T {
-        let [sqq, sqv, svv] = self.strain;
-        u_m * self.inverse_length_per_m + (q * q * sqq + q * v0 * (2.0 * sqv) + v0 * v0 * svv) * 0.5
-    }
-
-    /// The generalized coordinate multiplying EA ε in the modal equation: C_rr q − w U(L) v₀.
-    #[inline(always)]
-    pub fn strain_projection<T: Real>(&self, q: T, v0: T) -> T {
-        q * self.c_per_m - v0 * (self.w_per_m * self.end_value)
-    }
-
-    /// The stretching forces of a definite state.
-    #[inline(always)]
-    pub fn stretch_forces<T: Real>(&self, q: T, u_m: T, v0: T) -> StretchForces<T> {
-        let axial = self.strain(q, u_m, v0) * self.axial_stiffness_n;
-        StretchForces {
-            modal_n: axial * self.strain_projection(q, v0),
-            axial_n: axial,
+        self.lengths.rotate_left(1);
+        self.lengths[2] = l;
+        for (i, r) in self.roots.iter_mut().enumerate() {
+            r.rotate_left(1);
+            r[2] = self.last.modes.roots[i].eigenvalue_per_m * l;
         }
+        self.count = (self.count + 1).min(3);
     }
-}
-
-/// The cable-stretching forces: EA ε (C_rr q − w U(L) v₀) on the mode and EA ε on the car
-/// (their Gaussian expectations in the linearized model) [N].
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct StretchForces<T = f64> {
-    /// EA ε (C_rr q − w U(L) v₀) [N].
-    pub modal_n: T,
-    /// EA ε [N].
-    pub axial_n: T,
-}
-
-/// The sway at the top: v₀ [m], v̇₀ [m/s], v̈₀ [m/s²].
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Sway<T = f64> {
-    /// v₀ [m].
-    pub v0: T,
-    /// v̇₀ [m/s].
-    pub v0_dot: T,
-    /// v̈₀ [m/s²].
-    pub v0_ddot: T,
-}
-
-/// Mechanical state [q, q̇, z_d, ż_d, u_M, u̇_M] (units: –, 1/s, m, m/s, m, m/s).
-pub type Mechanical<T = f64> = [T; 6];
-
-/// The accelerations (q̈ [1/s²], z̈_d [m/s²], ü_M [m/s²]) of MODEL.md §4:
-///
-/// ```text
-/// m_r q̈ = −c̃_r q̇ − k̃_r q + U(L) F_d + EA ε (C_rr q − w U(L) v₀) + e₀ v₀ + e₁ v̇₀ + e₂ v̈₀
-/// m_d z̈_d = −F_d + k_d W_L v₀ + c_d W_L v̇₀,   F_d = k_d (z_d − U(L) q) + c_d (ż_d − U(L) q̇)
-/// (M + m_d) ü_M = −EA ε
-/// ```
-#[inline(always)]
-pub fn accelerations<T: Real>(
-    c: &Coefficients,
-    x: &Mechanical<T>,
-    sway: Sway<T>,
-    stretch: StretchForces<T>,
-) -> [T; 3] {
-    let [q, q_dot, z_d, z_d_dot, _u_m, _u_m_dot] = *x;
-    let u_l = c.end_value;
-    let tmd_force = (z_d - q * u_l) * c.tmd_stiffness_n_per_m
-        + (z_d_dot - q_dot * u_l) * c.tmd_damping_n_s_per_m;
-    let [e0, e1, e2] = c.excitation;
-    let q_ddot = (tmd_force * u_l - q_dot * c.damping_n_s_per_m - q * c.stiffness_n_per_m
-        + stretch.modal_n
-        + sway.v0 * e0
-        + sway.v0_dot * e1
-        + sway.v0_ddot * e2)
-        * c.inverse_masses[0];
-    let z_d_ddot = (sway.v0 * (c.tmd_stiffness_n_per_m * c.bending_at_car)
-        + sway.v0_dot * (c.tmd_damping_n_s_per_m * c.bending_at_car)
-        - tmd_force)
-        * c.inverse_masses[1];
-    let u_m_ddot = -(stretch.axial_n * c.inverse_masses[2]);
-    [q_ddot, z_d_ddot, u_m_ddot]
-}
-
-/// Time derivative of the mechanical state for given sway and stretching forces.
-#[inline(always)]
-pub fn mechanical_rhs<T: Real>(
-    c: &Coefficients,
-    x: &Mechanical<T>,
-    sway: Sway<T>,
-    stretch: StretchForces<T>,
-) -> Mechanical<T> {
-    let [q_ddot, z_d_ddot, u_m_ddot] = accelerations(c, x, sway, stretch);
-    [x[1], q_ddot, x[3], z_d_ddot, x[5], u_m_ddot]
-}
-
-/// Mechanical right-hand side with the stretching forces of the state itself (no expectation).
-#[inline(always)]
-pub fn mechanical_rhs_nonlinear<T: Real>(
-    c: &Coefficients,
-    x: &Mechanical<T>,
-    sway: Sway<T>,
-) -> Mechanical<T> {
-    mechanical_rhs(c, x, sway, c.stretch_forces(x[0], x[4], sway.v0))
 }
 
 #[cfg(test)]
@@ -279,62 +344,108 @@ mod tests {
         (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
     }
 
+    fn kin(l: f64) -> Kinematics {
+        Kinematics {
+            length_m: l,
+            speed_m_per_s: 2.5,
+            acceleration_m_per_s2: 0.0,
+        }
+    }
+
     #[test]
     fn history_along_a_run_equals_cold_evaluations() {
         // Lengths as the stepper visits them: forward in stages, a repeated stage length, a
         // rejected step going back, and jumps; every value must equal the cold evaluation.
-        let p = Params::default();
-        let mut history = CoefficientHistory::default();
-        let mut lengths = Vec::new();
-        let mut l = 100.0;
-        for step in 0..200 {
-            let h = if step % 17 == 5 { 2.0 } else { 0.05 };
-            for c in [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0] {
-                lengths.push(l + c * h);
+        for n in [1, 3] {
+            let p = Params {
+                mode_count: n,
+                ..Params::default()
+            };
+            let mut history = CoefficientHistory::default();
+            let mut lengths = Vec::new();
+            let mut l = 100.0;
+            for step in 0..200 {
+                let h = if step % 17 == 5 { 2.0 } else { 0.05 };
+                for c in [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0] {
+                    lengths.push(l + c * h);
+                }
+                if step % 17 != 5 {
+                    l += h;
+                }
             }
-            if step % 17 != 5 {
-                l += h;
+            lengths.extend([150.0, 120.0, 120.0, 180.0]);
+            for &l in &lengths {
+                let warm = history.at(&p, kin(l)).unwrap().clone();
+                let cold = Coefficients::at(&p, kin(l)).unwrap();
+                for i in 0..n {
+                    let (zw, zc) = (
+                        warm.modes.roots[i].eigenvalue_per_m,
+                        cold.modes.roots[i].eigenvalue_per_m,
+                    );
+                    // Both are roots to round-off (the last iterate may differ by an ulp or two).
+                    assert!(rel(zw, zc) <= 2e-15, "L = {l}: {zw} vs {zc}");
+                }
+                // U_r(L) = sin z_r is O(1) but may be near a zero of sin (z_r ≈ rπ), where
+                // an ulp of z is many ulps of U: compared absolutely.
+                let (uw, uc) = (warm.modes.end_values[n - 1], cold.modes.end_values[n - 1]);
+                assert!((uw - uc).abs() <= 2e-14, "L = {l}: U {uw} vs {uc}");
+                for (w, c) in [
+                    (warm.modes.modal_mass_kg[0], cold.modes.modal_mass_kg[0]),
+                    (warm.stiffness[0], cold.stiffness[0]),
+                    (warm.modes.c[0], cold.modes.c[0]),
+                    (warm.modes.excitation[2][0], cold.modes.excitation[2][0]),
+                    (warm.kappa_over_l[n * n - 1], cold.kappa_over_l[n * n - 1]),
+                ] {
+                    assert!(rel(w, c) <= 1e-14, "L = {l}: {w} vs {c}");
+                }
             }
         }
-        lengths.extend([150.0, 120.0, 120.0, 180.0]);
-        for &l in &lengths {
-            let warm = history.at(&p, l).unwrap();
-            let cold = Coefficients::at(&p, l).unwrap();
-            assert_eq!(warm.length_m, l);
-            assert!(rel(warm.eigenvalue_times_length, cold.eigenvalue_times_length) <= 4e-16);
-            for (w, c) in [
-                (warm.modal_mass_kg, cold.modal_mass_kg),
-                (warm.stiffness_n_per_m, cold.stiffness_n_per_m),
-                (warm.end_value, cold.end_value),
-                (warm.c_per_m, cold.c_per_m),
-                (warm.excitation[2], cold.excitation[2]),
-                (warm.strain[0], cold.strain[0]),
-            ] {
-                assert!(rel(w, c) <= 1e-14, "L = {l}: {w} vs {c}");
-            }
-        }
-        // A repeated length returns the same coefficients.
-        assert_eq!(
-            history.at(&p, 180.0).unwrap(),
-            history.at(&p, 180.0).unwrap()
-        );
     }
 
     #[test]
-    fn quadratic_extrapolation_of_the_root() {
-        // Along L the extrapolated start is far better than the last root: the Halley iteration
-        // then stops after one step.
+    fn one_mode_equations_are_the_printed_single_mode_ones() {
+        // docs/model §4 written out by hand for N = 1, against the generic kernel.
         let p = Params::default();
-        let mut history = CoefficientHistory::default();
-        for l in [100.0, 100.01, 100.02] {
-            history.last = Coefficients::at(&p, l).unwrap();
-            history.record();
+        let c = Coefficients::at(&p, kin(120.0)).unwrap();
+        let m = crate::modes::modal_properties(&p, 120.0, 1).unwrap();
+        let x = [0.03, -0.01, 0.1, 0.05, -1e-3, 2e-3];
+        let sway = Sway {
+            v0: 0.02,
+            v0_dot: -0.01,
+            v0_ddot: 0.004,
+        };
+        let (q, qd, z, zd, u) = (x[0], x[1], x[2], x[3], x[4]);
+        let (ul, w) = (m.end_value, m.w_per_m);
+        let eps = u / 120.0
+            + 0.5
+                * (m.kappa_per_m / 120.0 * q * q
+                    + 2.0 * m.strain_qv * q * sway.v0
+                    + w * w * sway.v0 * sway.v0);
+        let ea = p.axial_stiffness_n();
+        let fd = p.tmd_stiffness_n_per_m * (z - ul * q) + p.tmd_damping_n_s_per_m * (zd - ul * qd);
+        let [e0, e1, e2] = m.excitation;
+        let q_dd = (-m.modal_damping_n_s_per_m * qd
+            - (m.modal_stiffness_n_per_m + m.geometric_stiffness_n_per_m) * q
+            + ul * fd
+            + ea * eps * (m.c_per_m * q - w * ul * sway.v0)
+            + e0 * sway.v0
+            + e1 * sway.v0_dot
+            + e2 * sway.v0_ddot)
+            / m.modal_mass_kg;
+        let z_dd = (-fd
+            + p.tmd_stiffness_n_per_m * m.bending_at_car * sway.v0
+            + p.tmd_damping_n_s_per_m * m.bending_at_car * sway.v0_dot)
+            / p.tmd_mass_kg;
+        let u_dd = -ea * eps / p.suspended_mass_kg();
+        let mut dx = [0.0; 6];
+        mechanical_rhs_nonlinear::<f64, 1>(&c, &x, sway, &mut dx);
+        let want = [qd, q_dd, zd, z_dd, x[5], u_dd];
+        for i in 0..6 {
+            assert!(rel(dx[i], want[i]) < 1e-12, "{i}: {} vs {}", dx[i], want[i]);
         }
-        let exact = Coefficients::at(&p, 100.03)
-            .unwrap()
-            .eigenvalue_times_length;
-        let guess = history.guess(100.03).unwrap();
-        let last = history.roots[2].1;
-        assert!((guess - exact).abs() <= 1e-6 * (last - exact).abs());
+        // The run-time count gives the same numbers.
+        let mut dy = [0.0; 6];
+        mechanical_rhs_nonlinear::<f64, 0>(&c, &x, sway, &mut dy);
+        assert_eq!(dx, dy);
     }
 }

@@ -99,6 +99,18 @@ pub struct Root {
 
 /// [`eigenvalue_near`] returning the [`Root`] with its sine and cosine.
 pub fn root_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) -> Result<Root> {
+    root_near_with_tension(p, length_m, n, guess, p.bottom_tension_n())
+}
+
+/// [`root_near`] for the tension T_Md [N] in eq. 9 (T_Md = (M + m_d)(g − a(t)) along a
+/// trip; (M + m_d)g for the modes of the car at rest, docs/model §10.4).
+pub fn root_near_with_tension(
+    p: &Params,
+    length_m: f64,
+    n: usize,
+    guess: Option<f64>,
+    tension: f64,
+) -> Result<Root> {
     if n == 0 {
         return Err(CablersError::invalid("mode", 0, "must be ≥ 1"));
     }
@@ -109,7 +121,6 @@ pub fn root_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) -> Res
             "must be finite and > 0",
         ));
     }
-    let tension = p.bottom_tension_n();
     let a = p.guide_stiffness_n_per_m * length_m / tension;
     let beta = p.car_mass_kg / (p.mass_per_length_kg_per_m() * length_m);
     let mut lo = (n - 1) as f64 * PI;
@@ -279,12 +290,32 @@ pub fn modal_properties_from_root(
     r: usize,
     root: Root,
 ) -> ModalProperties {
+    modal_closed_forms(
+        p,
+        length_m,
+        r,
+        root,
+        p.speed_m_per_s,
+        p.acceleration_m_per_s2,
+    )
+}
+
+/// The closed forms of docs/model §3 for mode r at length L [m] given its root, with the
+/// speed V [m/s] and acceleration a [m/s²] at that instant (the tension is (M + m_d)(g − a)).
+pub fn modal_closed_forms(
+    p: &Params,
+    length_m: f64,
+    r: usize,
+    root: Root,
+    speed_m_per_s: f64,
+    acceleration_m_per_s2: f64,
+) -> ModalProperties {
     let lam = root.eigenvalue_per_m;
     let l = length_m;
     let m = p.mass_per_length_kg_per_m();
-    let tension = p.bottom_tension_n();
+    let acc = acceleration_m_per_s2;
+    let tension = (p.car_mass_kg + p.tmd_mass_kg) * (p.gravity_m_per_s2 - acc);
     let g = p.gravity_m_per_s2;
-    let acc = p.acceleration_m_per_s2;
     let (sz, cz) = (root.sin_z, root.cos_z);
     let (s2z, c2z) = (2.0 * sz * cz, (cz - sz) * (cz + sz));
     // Reciprocals once (this runs at every right-hand-side stage; divisions are slow).
@@ -312,7 +343,7 @@ pub fn modal_properties_from_root(
     let inv_rpi = 1.0 / (r as f64 * PI);
     let parity = if r.is_multiple_of(2) { 1.0 } else { -1.0 }; // (−1)^r
     let b0 = 2.0 * g * inv_rpi * w * (parity - 1.0);
-    let b1 = 4.0 * p.speed_m_per_s * inv_rpi * w * (parity - 1.0);
+    let b1 = 4.0 * speed_m_per_s * inv_rpi * w * (parity - 1.0);
     let b2 = 2.0 * inv_rpi * (parity * bending - 1.0);
     let (excitation, strain_qv) = match p.formulation {
         Formulation::Paper => ([b0, b1, b2], w * end_value),
@@ -322,7 +353,7 @@ pub fn modal_properties_from_root(
                 -m * g * w * i1
                     - tension * w * end_value
                     - p.tmd_stiffness_n_per_m * bending * end_value,
-                -2.0 * m * p.speed_m_per_s * w * i1 - p.tmd_damping_n_s_per_m * bending * end_value,
+                -2.0 * m * speed_m_per_s * w * i1 - p.tmd_damping_n_s_per_m * bending * end_value,
                 -m * (i1 + w * i2) - p.car_mass_kg * bending * end_value,
             ],
             w * end_value * inv_l,

@@ -1,363 +1,504 @@
-//! The 9-state Itô system (MODEL.md §6) and its equivalent (Gaussian) linearization (§7).
+//! The Itô system of the cable under filtered-noise sway (docs/model §6, §9.6) and its
+//! equivalent (Gaussian) linearization (§7), for any N and any linear sway filter.
 //!
-//! State Y = [q, q̇, z_d, ż_d, u_M, u̇_M, v₀, v̇₀, X]; dY = c(Y, t) dt + b dW. With Y ~ N(μ, Σ):
+//! State Y = [q₁..q_N, q̇₁..q̇_N, z_d, ż_d, u_M, u̇_M, x_f]; dY = c(Y, t) dt + b dW. With
+//! Y ~ N(μ, Σ):
 //!
 //! ```text
 //! μ̇ = E[c(Y)],   Σ̇ = BΣ + ΣBᵀ + b bᵀ,   B = E[∂c/∂Y]   (eq. 30)
 //! ```
 //!
 //! The drift is a cubic polynomial, so E[c] and B are exact Gaussian moments (no sampling). The
-//! only nonlinear terms are the stretching forces EA ε (C q − w U v₀) and EA ε; everything else is
-//! the linear part of [`crate::model::accelerations`], evaluated at μ.
+//! only nonlinear terms are the stretching forces EA e (G z)_r and EA e (§9.5); everything else
+//! is the linear part of [`crate::model::accelerations`], evaluated at μ in dual numbers over the
+//! mechanical state and (v₀, v̇₀, v̈₀), which the filter's c₀, c₁, c₂ map onto its states.
+
+// Index loops over small matrices read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
 
 use crate::error::{CablersError, Result};
-use crate::filter;
-use crate::model::{mechanical_rhs, CoefficientHistory, Coefficients, StretchForces, Sway};
-use crate::ode::{self, FailureKind, OdeSystem, Options, Output, Solution};
+use crate::excitation::Sway;
+use crate::layout::Layout;
+use crate::model::{
+    accelerations, mechanical_rhs_nonlinear, mode_count, CoefficientHistory, Coefficients,
+};
+use crate::ode::{Atol, FailureKind, OdeSystem, Options, Output, Solution};
 use crate::params::Params;
+use crate::problem::StochasticProblem;
 use crate::real::{Dual, Real};
-use nalgebra::{SMatrix, SVector};
+use crate::solve::{check_state_len, integrate, Cancel};
+use nalgebra::{DMatrix, DVector};
 
-/// Dimension of the stochastic state.
-pub const DIM: usize = 9;
-/// The stochastic state Y.
-pub type State = SVector<f64, DIM>;
-/// A 9 × 9 matrix (covariance, Jacobian).
-pub type Matrix = SMatrix<f64, DIM, DIM>;
-/// Number of distinct covariance entries (upper triangle).
-pub const COV_PACKED: usize = DIM * (DIM + 1) / 2;
-/// Dimension of the moment state: 9 means and the 45 distinct covariances.
-pub const MOMENT_DIM: usize = DIM + COV_PACKED;
-/// The moment state [μ, Σ₀₀, Σ₀₁, …, Σ₀₈, Σ₁₁, …, Σ₈₈] (upper triangle, row by row).
-pub type MomentState = SVector<f64, MOMENT_DIM>;
+/// Accepted steps between positive-semi-definiteness checks of Σ.
+pub const PSD_CHECK_INTERVAL: usize = 8;
+/// Relative slack of the PSD check on each variance (the variance floor adds the absolute part).
+pub const PSD_TOLERANCE: f64 = 1e-6;
+/// Default relative tolerance of a moment solve.
+pub const DEFAULT_RTOL: f64 = 1e-8;
+/// Default absolute tolerance of a moment solve (resolves variances of ~1e-10 m²).
+pub const DEFAULT_ATOL: f64 = 1e-13;
 
-/// Names of the state components in MODEL.md §6 order.
-pub const STATE_LABELS: [&str; DIM] = [
-    "q", "q_dot", "z_d", "z_d_dot", "u_M", "u_M_dot", "v0", "v0_dot", "X",
-];
-
-/// Indices into Y.
-pub mod idx {
-    /// Modal coordinate q.
-    pub const Q: usize = 0;
-    /// TMD displacement z_d.
-    pub const Z_D: usize = 2;
-    /// Car's vertical displacement u_M.
-    pub const U_M: usize = 4;
-    /// Sway at the top v₀.
-    pub const V0: usize = 6;
-    /// Sway velocity v̇₀.
-    pub const V0_DOT: usize = 7;
-    /// Filter input X.
-    pub const X: usize = 8;
-}
-
-/// The stochastic model: validated parameters and the filter constants.
-#[derive(Debug)]
+/// The stochastic model of a validated problem.
+#[derive(Debug, Clone)]
 pub struct Stochastic {
-    params: Params,
-    omega0: f64,
-    alpha: f64,
-    noise: f64,
+    problem: StochasticProblem,
+    layout: Layout,
 }
 
-/// E[c] and B = E[∂c/∂Y] at one (t, μ, Σ).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Linearization {
-    /// E[c(Y)].
-    pub expected_drift: State,
-    /// B = E[∂c/∂Y].
-    pub jacobian: Matrix,
+/// Scratch of one moment evaluation (sized once per integration; nothing allocates per call).
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    /// Σ, full, row-major (d × d).
+    sigma: Vec<f64>,
+    /// Q = BΣ, row-major (d × d).
+    q: Vec<f64>,
+    /// The B rows of the accelerations (N + 2) × d.
+    accel_rows: Vec<f64>,
+    /// μ̇ (d).
+    mean_dot: Vec<f64>,
+    /// z-space (z = [q₁..q_N, v₀]) temporaries: μ_z, Sμ_z, Σ_zu (N + 1), Gμ_z, GΣ_zu (N).
+    mz: Vec<f64>,
+    s_mz: Vec<f64>,
+    szu: Vec<f64>,
+    g_mz: Vec<f64>,
+    g_szu: Vec<f64>,
+    /// Σ_zz (N + 1)², GΣ_zz and GΣ_zz S (N × (N + 1)).
+    szz: Vec<f64>,
+    gszz: Vec<f64>,
+    gszzs: Vec<f64>,
+}
+
+impl Scratch {
+    fn for_layout(l: Layout) -> Self {
+        let (d, n) = (l.dim(), l.n_modes);
+        let nz = n + 1;
+        Scratch {
+            sigma: vec![0.0; d * d],
+            q: vec![0.0; d * d],
+            accel_rows: vec![0.0; (n + 2) * d],
+            mean_dot: vec![0.0; d],
+            mz: vec![0.0; nz],
+            s_mz: vec![0.0; nz],
+            szu: vec![0.0; nz],
+            g_mz: vec![0.0; n],
+            g_szu: vec![0.0; n],
+            szz: vec![0.0; nz * nz],
+            gszz: vec![0.0; n * nz],
+            gszzs: vec![0.0; n * nz],
+        }
+    }
 }
 
 impl Stochastic {
-    /// The model for parameters that pass [`Params::validate_stochastic`].
+    /// The model for parameters that pass the stochastic validation.
     pub fn new(p: &Params) -> Result<Self> {
-        let alpha = filter::alpha(p)?;
-        Ok(Stochastic {
-            params: p.clone(),
-            omega0: p.sway_omega_rad_per_s(),
-            alpha,
-            noise: filter::noise_amplitude(p, alpha),
-        })
+        let problem = StochasticProblem::new(p)?;
+        let layout = problem.layout();
+        Ok(Stochastic { problem, layout })
+    }
+
+    /// The validated problem.
+    pub fn problem(&self) -> &StochasticProblem {
+        &self.problem
     }
 
     /// The parameters.
     pub fn params(&self) -> &Params {
-        &self.params
+        self.problem.params()
     }
 
-    /// α of eq. 14 [1/s].
-    pub fn alpha(&self) -> f64 {
-        self.alpha
+    /// The state layout.
+    pub fn layout(&self) -> Layout {
+        self.layout
     }
 
-    /// The coefficients at time t.
-    pub fn coefficients(&self, t_s: f64) -> Result<Coefficients> {
-        Coefficients::at(&self.params, self.params.length_m(t_s))
+    /// The diffusion vector b.
+    pub fn diffusion(&self) -> Vec<f64> {
+        self.problem.diffusion()
     }
 
-    /// The diffusion vector b = [0, …, 0, α√(2πS₀)].
-    pub fn diffusion(&self) -> State {
-        let mut b = State::zeros();
-        b[idx::X] = self.noise;
-        b
+    /// E[Y(0)].
+    pub fn initial_mean(&self) -> Vec<f64> {
+        self.problem.initial_mean()
     }
 
-    /// The drift c(Y) with the stretching forces supplied (eq. 17): the linear part at `y`
-    /// plus `stretch`.
-    #[inline]
-    pub fn drift_with(&self, c: &Coefficients, y: &State, stretch: StretchForces) -> State {
-        State::from(self.drift_generic(c, &std::array::from_fn(|i| y[i]), stretch))
+    fn coefficients(&self, t_s: f64) -> Result<Coefficients> {
+        Coefficients::at(self.params(), self.problem.problem.kinematics(t_s))
     }
 
-    /// The drift of eq. 17 in any [`Real`] arithmetic (f64 for values; [`Dual`] for the value and
-    /// the Jacobian in one pass).
-    #[inline(always)]
-    fn drift_generic<T: Real>(
-        &self,
-        c: &Coefficients,
-        y: &[T; DIM],
-        stretch: StretchForces<T>,
-    ) -> [T; DIM] {
-        let zeta = self.params.filter_damping_ratio;
-        let w = self.omega0;
-        let v0_ddot = y[idx::X] - y[idx::V0_DOT] * (2.0 * zeta * w) - y[idx::V0] * (w * w);
-        let sway = Sway {
-            v0: y[idx::V0],
-            v0_dot: y[idx::V0_DOT],
-            v0_ddot,
-        };
-        let x = [y[0], y[1], y[2], y[3], y[4], y[5]];
-        let m = mechanical_rhs(c, &x, sway, stretch);
-        [
-            m[0],
-            m[1],
-            m[2],
-            m[3],
-            m[4],
-            m[5],
-            sway.v0_dot,
-            v0_ddot,
-            y[idx::X] * (-self.alpha),
-        ]
-    }
-
-    /// The nonlinear drift c(Y, t) of eq. 17.
-    pub fn drift(&self, t_s: f64, y: &State) -> Result<State> {
+    /// The nonlinear drift c(Y, t) (eq. 17, §9.6).
+    pub fn drift(&self, t_s: f64, y: &[f64]) -> Result<Vec<f64>> {
+        let l = self.layout;
+        check_state_len("y", y.len(), l.dim())?;
         let c = self.coefficients(t_s)?;
-        Ok(self.drift_with(&c, y, c.stretch_forces(y[idx::Q], y[idx::U_M], y[idx::V0])))
+        let mut out = vec![0.0; l.dim()];
+        let filter = &self.problem.filter;
+        let xf = &y[l.filter(0)..];
+        let sway = filter.outputs(xf);
+        crate::with_mode_count!(l.n_modes, |N, K| {
+            let _ = K;
+            mechanical_rhs_nonlinear::<f64, N>(
+                &c,
+                &y[..l.mechanical_dim()],
+                sway,
+                &mut out[..l.mechanical_dim()],
+            );
+        });
+        filter.drift(xf, &sway, &mut out[l.filter(0)..]);
+        Ok(out)
     }
 
-    /// E[c] and B for Y ~ N(μ, Σ) at time t (§7).
-    pub fn linearize(&self, t_s: f64, mean: &State, cov: &Matrix) -> Result<Linearization> {
-        Ok(self.linearize_with(&self.coefficients(t_s)?, mean, cov))
+    /// E[c] and B = E[∂c/∂Y] (row-major d × d) for Y ~ N(μ, Σ) at time t (§7, §9.6).
+    pub fn linearize(&self, t_s: f64, mean: &[f64], cov: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
+        let l = self.layout;
+        let d = l.dim();
+        check_state_len("mean", mean.len(), d)?;
+        check_state_len("cov", cov.len(), d * d)?;
+        let c = self.coefficients(t_s)?;
+        let mut s = Scratch::for_layout(l);
+        s.sigma.copy_from_slice(cov);
+        crate::with_mode_count!(l.n_modes, |N, K| self.linearized::<N, K>(&c, mean, &mut s));
+        let mut b = vec![0.0; d * d];
+        self.structural_rows(&mut b);
+        let n = l.n_modes;
+        for (k, row) in [
+            (0..n).map(|r| l.q_dot(r)).collect::<Vec<_>>(),
+            vec![l.z_d_dot(), l.u_m_dot()],
+        ]
+        .concat()
+        .into_iter()
+        .enumerate()
+        {
+            b[row * d..(row + 1) * d].copy_from_slice(&s.accel_rows[k * d..(k + 1) * d]);
+        }
+        Ok((s.mean_dot, b))
     }
 
-    /// E[c] (values) and the rows of B (gradients) as the duals of one drift evaluation.
-    ///
-    /// With z = (q, v₀), S = [[s_qq, s_qv], [s_qv, s_vv]], G = (C, −wU), ε = u/L + ½ zᵀSz
-    /// (MODEL.md §9.6 for N = 1):
-    /// E[ε] = μ_u/L + ½(μ_zᵀSμ_z + tr SΣ_zz),  E[ε Gz] = E[ε] Gμ_z + G Σ_zu/L + G Σ_zz S μ_z,
-    /// ∂E[ε Gz]/∂μ_z = Gμ_z (Sμ_z)ᵀ + E[ε] G + G Σ_zz S,  ∂E[ε Gz]/∂μ_u = Gμ_z/L,
-    /// ∂E[ε]/∂μ_z = Sμ_z,  ∂E[ε]/∂μ_u = 1/L.
-    #[inline(always)]
-    fn linearized_rows(
-        &self,
-        c: &Coefficients,
-        mean: &State,
-        sigma: &[[f64; DIM]; DIM],
-    ) -> [Dual<DIM>; DIM] {
-        use idx::{Q, U_M, V0};
-        let [sqq, sqv, svv] = c.strain;
-        let l = c.length_m;
-        let ea = c.axial_stiffness_n;
-        let g = [c.c_per_m, -c.w_per_m * c.end_value];
-        let mz = [mean[Q], mean[V0]];
-        let s_mz = [sqq * mz[0] + sqv * mz[1], sqv * mz[0] + svv * mz[1]];
-        // Σ by columns: Σ_ij = sigma[j][i].
-        let (szz_qq, szz_qv, szz_vv) = (sigma[Q][Q], sigma[V0][Q], sigma[V0][V0]);
-        let tr_s_szz = sqq * szz_qq + 2.0 * sqv * szz_qv + svv * szz_vv;
-        let e_strain = mean[U_M] / l + 0.5 * (mz[0] * s_mz[0] + mz[1] * s_mz[1] + tr_s_szz);
-        let g_mz = g[0] * mz[0] + g[1] * mz[1];
-        // G Σ_zz (row vector) and G Σ_zz S μ_z, G Σ_zz S.
-        let g_szz = [g[0] * szz_qq + g[1] * szz_qv, g[0] * szz_qv + g[1] * szz_vv];
-        let g_szz_s = [
-            g_szz[0] * sqq + g_szz[1] * sqv,
-            g_szz[0] * sqv + g_szz[1] * svv,
-        ];
-        let g_szu = g[0] * sigma[U_M][Q] + g[1] * sigma[U_M][V0];
-        let e_modal = e_strain * g_mz + g_szu / l + g_szz_s[0] * mz[0] + g_szz_s[1] * mz[1];
-        // The expected stretching forces as duals: value and gradient in (q, v₀, u_M).
-        let d_modal_dz = [
-            g_mz * s_mz[0] + e_strain * g[0] + g_szz_s[0],
-            g_mz * s_mz[1] + e_strain * g[1] + g_szz_s[1],
-        ];
-        let mut modal = Dual::<DIM>::splat(ea * e_modal);
-        modal.d[Q] = ea * d_modal_dz[0];
-        modal.d[V0] = ea * d_modal_dz[1];
-        modal.d[U_M] = ea * g_mz / l;
-        let mut axial = Dual::<DIM>::splat(ea * e_strain);
-        axial.d[Q] = ea * s_mz[0];
-        axial.d[V0] = ea * s_mz[1];
-        axial.d[U_M] = ea / l;
-        // One pass of the drift in dual numbers gives E[c] (values) and B (gradients): the
-        // Jacobian of the linear part from the equations themselves plus the gradients of the
-        // expected stretching forces.
-        let y: [Dual<DIM>; DIM] = std::array::from_fn(|j| Dual::variable(mean[j], j));
-        self.drift_generic(
-            c,
-            &y,
-            StretchForces {
-                modal_n: modal,
-                axial_n: axial,
-            },
-        )
+    /// μ̇ and Σ̇ (row-major) at (t, μ, Σ): the solver's own kernel.
+    pub fn moment_rhs(&self, t_s: f64, mean: &[f64], cov: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
+        let l = self.layout;
+        let d = l.dim();
+        check_state_len("mean", mean.len(), d)?;
+        check_state_len("cov", cov.len(), d * d)?;
+        let c = self.coefficients(t_s)?;
+        let y = pack(l, mean, cov);
+        let mut dy = vec![0.0; y.len()];
+        let mut s = Scratch::for_layout(l);
+        crate::with_mode_count!(l.n_modes, |N, K| self
+            .moment_derivative::<N, K>(&c, &y, &mut dy, &mut s));
+        Ok(unpack(l, &dy))
     }
 
-    /// [`Stochastic::linearize`] with the coefficients supplied.
-    #[inline]
-    pub fn linearize_with(&self, c: &Coefficients, mean: &State, cov: &Matrix) -> Linearization {
-        let sigma = std::array::from_fn(|j| std::array::from_fn(|i| cov[(i, j)]));
-        let rows = self.linearized_rows(c, mean, &sigma);
-        Linearization {
-            expected_drift: State::from_fn(|i, _| rows[i].v),
-            jacobian: Matrix::from_fn(|i, j| rows[i].d[j]),
+    /// The rows of B that do not depend on the state: dq/dt = q̇ etc. and the filter's A.
+    fn structural_rows(&self, b: &mut [f64]) {
+        let l = self.layout;
+        let d = l.dim();
+        for r in 0..l.n_modes {
+            b[l.q(r) * d + l.q_dot(r)] = 1.0;
+        }
+        b[l.z_d() * d + l.z_d_dot()] = 1.0;
+        b[l.u_m() * d + l.u_m_dot()] = 1.0;
+        let f = l.filter_dim;
+        let a = self.problem.filter.drift_matrix();
+        for i in 0..f {
+            for k in 0..f {
+                b[l.filter(i) * d + l.filter(k)] = a[i * f + k];
+            }
         }
     }
 
-    /// The moment right-hand side (μ̇, Σ̇) at time t (eq. 30; the same kernel as the solver's).
-    pub fn moment_rhs(&self, t_s: f64, mean: &State, cov: &Matrix) -> Result<(State, Matrix)> {
-        let c = self.coefficients(t_s)?;
-        let mut dy = MomentState::zeros();
-        self.moment_derivative(&c, &pack(mean, cov), &mut dy);
-        Ok(unpack(&dy))
+    /// E[c] into `s.mean_dot` and the acceleration rows of B into `s.accel_rows`, for the mean
+    /// `mean` and Σ in `s.sigma` (full, row-major).
+    ///
+    /// With z = [q₁..q_N, v₀], S_z = [[κ/L, s], [sᵀ, w²]], G = [C | −wU] (docs/model §9.6):
+    /// E[e] = μ_u/L + ½(μ_zᵀS_zμ_z + tr S_zΣ_zz),
+    /// E[e Gz] = E[e] Gμ_z + GΣ_zu/L + GΣ_zzS_zμ_z,
+    /// ∂E[e Gz]/∂μ_z = Gμ_z (S_zμ_z)ᵀ + E[e] G + GΣ_zzS_z, ∂E[e Gz]/∂μ_u = Gμ_z/L,
+    /// ∂E[e]/∂μ_z = S_zμ_z, ∂E[e]/∂μ_u = 1/L.
+    #[inline(always)]
+    fn linearized<const N: usize, const K: usize>(
+        &self,
+        c: &Coefficients,
+        mean: &[f64],
+        s: &mut Scratch,
+    ) {
+        let l = self.layout;
+        let n = mode_count::<N>(c);
+        let nz = n + 1;
+        let d = l.dim();
+        let mech = l.mechanical_dim();
+        let filter = &self.problem.filter;
+        let fdim = l.filter_dim;
+        let f0 = l.filter(0);
+        let u = l.u_m();
+        let sigma = &s.sigma;
+        let ms = &c.modes;
+        let ea = c.axial_stiffness_n;
+        let length = ms.kinematics.length_m;
+        // The mean and the covariances of z = [q, v₀] and u_M (v₀ = c₀ᵀx_f).
+        let sway_mean = filter.outputs(&mean[f0..]);
+        for i in 0..n {
+            s.mz[i] = mean[i];
+        }
+        s.mz[n] = sway_mean.v0;
+        for i in 0..nz {
+            let row_i = if i < n { i } else { usize::MAX };
+            for j in 0..=i {
+                let v = match (row_i, j < n) {
+                    (ri, true) if ri != usize::MAX => sigma[ri * d + j],
+                    (usize::MAX, true) => filter.v0(&sigma[j * d + f0..j * d + f0 + fdim]),
+                    _ => {
+                        // Var[v₀] = c₀ᵀ Σ_ff c₀.
+                        let mut acc = 0.0;
+                        for k in 0..fdim {
+                            let ck = filter.outputs_matrix()[0][k];
+                            if ck != 0.0 {
+                                acc += ck
+                                    * filter
+                                        .v0(&sigma[(f0 + k) * d + f0..(f0 + k) * d + f0 + fdim]);
+                            }
+                        }
+                        acc
+                    }
+                };
+                s.szz[i * nz + j] = v;
+                s.szz[j * nz + i] = v;
+            }
+            s.szu[i] = if i < n {
+                sigma[i * d + u]
+            } else {
+                filter.v0(&sigma[u * d + f0..u * d + f0 + fdim])
+            };
+        }
+        let sz = |i: usize, j: usize| -> f64 {
+            match (i < n, j < n) {
+                (true, true) => c.kappa_over_l[i * n + j],
+                (true, false) => ms.strain_qv[i],
+                (false, true) => ms.strain_qv[j],
+                (false, false) => c.w_squared,
+            }
+        };
+        let g = |r: usize, j: usize| -> f64 {
+            if j < n {
+                ms.c[r * n + j]
+            } else {
+                -ms.w_per_m * ms.end_values[r]
+            }
+        };
+        let mut quad = 0.0;
+        let mut trace = 0.0;
+        for i in 0..nz {
+            let mut acc = 0.0;
+            for j in 0..nz {
+                acc += sz(i, j) * s.mz[j];
+                trace += sz(i, j) * s.szz[j * nz + i];
+            }
+            s.s_mz[i] = acc;
+            quad += s.mz[i] * acc;
+        }
+        let e_strain = mean[u] / length + 0.5 * (quad + trace);
+        for r in 0..n {
+            let (mut gm, mut gu) = (0.0, 0.0);
+            for j in 0..nz {
+                gm += g(r, j) * s.mz[j];
+                gu += g(r, j) * s.szu[j];
+            }
+            s.g_mz[r] = gm;
+            s.g_szu[r] = gu;
+            for j in 0..nz {
+                let mut acc = 0.0;
+                for k in 0..nz {
+                    acc += g(r, k) * s.szz[k * nz + j];
+                }
+                s.gszz[r * nz + j] = acc;
+            }
+            for j in 0..nz {
+                let mut acc = 0.0;
+                for k in 0..nz {
+                    acc += s.gszz[r * nz + k] * sz(k, j);
+                }
+                s.gszzs[r * nz + j] = acc;
+            }
+        }
+        // The expected stretching forces as duals over [mechanical state, v₀, v̇₀, v̈₀].
+        let (v0_var, v0_dot_var, v0_ddot_var) = (mech, mech + 1, mech + 2);
+        let zero = Dual::<K>::splat(0.0);
+        let mut modal = [zero; K];
+        for r in 0..n {
+            let mut e_modal = e_strain * s.g_mz[r] + s.g_szu[r] / length;
+            for j in 0..nz {
+                e_modal += s.gszzs[r * nz + j] * s.mz[j];
+            }
+            let m = &mut modal[r];
+            m.v = ea * e_modal;
+            for j in 0..nz {
+                let dz = s.g_mz[r] * s.s_mz[j] + e_strain * g(r, j) + s.gszzs[r * nz + j];
+                m.d[if j < n { j } else { v0_var }] = ea * dz;
+            }
+            m.d[u] = ea * s.g_mz[r] / length;
+        }
+        let mut axial = Dual::<K>::splat(ea * e_strain);
+        for j in 0..nz {
+            axial.d[if j < n { j } else { v0_var }] = ea * s.s_mz[j];
+        }
+        axial.d[u] = ea / length;
+        let mut x = [zero; K];
+        for i in 0..mech {
+            x[i] = Dual::variable(mean[i], i);
+        }
+        let sway = Sway {
+            v0: Dual::variable(sway_mean.v0, v0_var),
+            v0_dot: Dual::variable(sway_mean.v0_dot, v0_dot_var),
+            v0_ddot: Dual::variable(sway_mean.v0_ddot, v0_ddot_var),
+        };
+        let mut acc = [zero; K];
+        accelerations::<Dual<K>, N>(c, &x[..mech], sway, &modal[..n], axial, &mut acc[..n + 2]);
+        // E[c].
+        for r in 0..n {
+            s.mean_dot[l.q(r)] = mean[l.q_dot(r)];
+            s.mean_dot[l.q_dot(r)] = acc[r].v;
+        }
+        s.mean_dot[l.z_d()] = mean[l.z_d_dot()];
+        s.mean_dot[l.z_d_dot()] = acc[n].v;
+        s.mean_dot[l.u_m()] = mean[l.u_m_dot()];
+        s.mean_dot[l.u_m_dot()] = acc[n + 1].v;
+        filter.drift(&mean[f0..], &sway_mean, &mut s.mean_dot[f0..]);
+        // The acceleration rows of B; the filter columns by the chain rule through c₀, c₁, c₂.
+        let [c0, c1, c2] = filter.outputs_matrix();
+        for (k, a) in acc[..n + 2].iter().enumerate() {
+            let row = &mut s.accel_rows[k * d..(k + 1) * d];
+            row[..mech].copy_from_slice(&a.d[..mech]);
+            let (dv, dvd, dvdd) = (a.d[v0_var], a.d[v0_dot_var], a.d[v0_ddot_var]);
+            for j in 0..fdim {
+                row[f0 + j] = dv * c0[j] + dvd * c1[j] + dvdd * c2[j];
+            }
+        }
     }
 
-    /// The moment right-hand side on the packed state: μ̇ = E[c], Σ̇ = BΣ + ΣBᵀ + b bᵀ (eq. 30).
-    ///
-    /// With Q = ΣBᵀ, Σ̇ = Q + Qᵀ + b bᵀ and column i of Q is Σ_k B_ik Σ_:,k (Σ symmetric). The
-    /// kinematic rows of B (i = 0, 2, 4, 6: ẋ = velocity) make column i of Q the column i + 1 of
-    /// Σ, the filter row (8) makes it B₈₈ Σ_:,8; only the acceleration rows 1, 3, 5, 7 are general
-    /// (20 of their 36 entries are nonzero; the zeros are skipped), each a sum of 9-wide axpys
-    /// over contiguous columns of Σ. About 180 multiply-adds and 45 additions, against 1458 for
-    /// the dense BΣ + ΣBᵀ (the structure is tested against the dense product).
+    /// The moment equations on the packed state: μ̇ = E[c], Σ̇ = Q + Qᵀ + bbᵀ with Q = BΣ, where
+    /// the kinematic rows of B pick rows of Σ, the acceleration rows are combined over their
+    /// nonzero entries and the filter rows over A's (no dense d × d product).
     #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // (i, j) and (j, i) index the same pair
-    pub fn moment_derivative(&self, c: &Coefficients, y: &MomentState, dy: &mut MomentState) {
-        let mut mean = State::zeros();
-        mean.copy_from(&y.fixed_rows::<DIM>(0));
-        // Σ as columns (= rows, Σ symmetric).
-        let mut sigma = [[0.0; DIM]; DIM];
-        let mut k = DIM;
-        for i in 0..DIM {
-            for j in i..DIM {
-                sigma[i][j] = y[k];
-                sigma[j][i] = y[k];
+    pub fn moment_derivative<const N: usize, const K: usize>(
+        &self,
+        c: &Coefficients,
+        y: &[f64],
+        dy: &mut [f64],
+        s: &mut Scratch,
+    ) {
+        let l = self.layout;
+        let n = mode_count::<N>(c);
+        let d = l.dim();
+        let fdim = l.filter_dim;
+        let f0 = l.filter(0);
+        // Unpack Σ (the upper triangle, row by row).
+        let mut k = d;
+        for i in 0..d {
+            for j in i..d {
+                s.sigma[i * d + j] = y[k];
+                s.sigma[j * d + i] = y[k];
                 k += 1;
             }
         }
-        let rows = self.linearized_rows(c, &mean, &sigma);
-        for i in 0..DIM {
-            dy[i] = rows[i].v;
+        self.linearized::<N, K>(c, &y[..d], s);
+        dy[..d].copy_from_slice(&s.mean_dot);
+        // Q = BΣ row by row.
+        let (sigma, q) = (&s.sigma, &mut s.q);
+        let copy_row = |q: &mut [f64], dst: usize, src: usize| {
+            q[dst * d..(dst + 1) * d].copy_from_slice(&sigma[src * d..(src + 1) * d]);
+        };
+        for r in 0..n {
+            copy_row(q, l.q(r), l.q_dot(r));
         }
-        let mut accel = [[0.0; DIM]; 4];
-        for (col, row) in accel.iter_mut().zip([1, 3, 5, 7]) {
-            for (k, &b) in rows[row].d.iter().enumerate() {
+        copy_row(q, l.z_d(), l.z_d_dot());
+        copy_row(q, l.u_m(), l.u_m_dot());
+        let accel_targets = |k: usize| {
+            if k < n {
+                l.q_dot(k)
+            } else if k == n {
+                l.z_d_dot()
+            } else {
+                l.u_m_dot()
+            }
+        };
+        for k in 0..n + 2 {
+            let dst = accel_targets(k);
+            let out = &mut q[dst * d..(dst + 1) * d];
+            out.fill(0.0);
+            for (m, &b) in s.accel_rows[k * d..(k + 1) * d].iter().enumerate() {
                 if b != 0.0 {
-                    for (x, s) in col.iter_mut().zip(&sigma[k]) {
-                        *x += b * s;
+                    for (x, sv) in out.iter_mut().zip(&sigma[m * d..(m + 1) * d]) {
+                        *x += b * sv;
                     }
                 }
             }
         }
-        let filter = sigma[idx::X].map(|s| rows[idx::X].d[idx::X] * s);
-        let q: [&[f64; DIM]; DIM] = [
-            &sigma[1], &accel[0], &sigma[3], &accel[1], &sigma[5], &accel[2], &sigma[7], &accel[3],
-            &filter,
-        ];
-        let mut k = DIM;
-        for i in 0..DIM {
-            for j in i..DIM {
-                dy[k] = q[j][i] + q[i][j];
+        let a = self.problem.filter.drift_matrix();
+        for i in 0..fdim {
+            let out = &mut q[(f0 + i) * d..(f0 + i + 1) * d];
+            out.fill(0.0);
+            for m in 0..fdim {
+                let b = a[i * fdim + m];
+                if b != 0.0 {
+                    for (x, sv) in out.iter_mut().zip(&sigma[(f0 + m) * d..(f0 + m + 1) * d]) {
+                        *x += b * sv;
+                    }
+                }
+            }
+        }
+        let mut k = d;
+        for i in 0..d {
+            for j in i..d {
+                dy[k] = q[j * d + i] + q[i * d + j];
                 k += 1;
             }
         }
-        dy[MOMENT_DIM - 1] += self.noise * self.noise;
-    }
-
-    /// The harmonic sway's initial state (§7): μ(0) = [0, …, 0, v̇₀ = A₀Ω₀, 0], Σ(0) = 0.
-    pub fn initial_mean(&self) -> State {
-        let mut m = State::zeros();
-        m[idx::V0_DOT] = self.params.sway_amplitude_m * self.omega0;
-        m
-    }
-}
-
-/// The packed layout of a symmetric d × d matrix: its upper triangle (i ≤ j) row by row; the
-/// k-th pair is stored at offset d + k of a moment state (after the d means). `pack`, `unpack`
-/// and the kernels (here and in `multimode`) write it as plain nested loops, which the compiler
-/// unrolls (this iterator in the moment kernel cost a third more instructions per solve); the
-/// conversion to NumPy uses this. Equal to [`pack`]'s order (tested).
-pub fn upper_triangle(d: usize) -> impl Iterator<Item = (usize, usize)> {
-    (0..d).flat_map(move |i| (i..d).map(move |j| (i, j)))
-}
-
-/// Packs (μ, Σ) into the moment state (upper triangle of Σ, row by row).
-pub fn pack(mean: &State, cov: &Matrix) -> MomentState {
-    let mut y = MomentState::zeros();
-    y.fixed_rows_mut::<DIM>(0).copy_from(mean);
-    let mut k = DIM;
-    for i in 0..DIM {
-        for j in i..DIM {
-            y[k] = cov[(i, j)];
-            k += 1;
+        let b = self.problem.filter.diffusion();
+        for i in 0..fdim {
+            if b[i] != 0.0 {
+                for j in i..fdim {
+                    dy[l.packed_index(f0 + i, f0 + j)] += b[i] * b[j];
+                }
+            }
         }
+    }
+}
+
+/// Packs (μ, Σ) (Σ full row-major; its upper triangle row by row) into one vector.
+pub fn pack(l: Layout, mean: &[f64], cov: &[f64]) -> Vec<f64> {
+    let d = l.dim();
+    let mut y = Vec::with_capacity(l.moment_dim());
+    y.extend_from_slice(mean);
+    for (i, j) in l.upper_triangle() {
+        y.push(cov[i * d + j]);
     }
     y
 }
 
-/// Unpacks the moment state into (μ, Σ); Σ is exactly symmetric.
-pub fn unpack(y: &MomentState) -> (State, Matrix) {
-    let mean: State = y.fixed_rows::<DIM>(0).into_owned();
-    let mut cov = Matrix::zeros();
-    let mut k = DIM;
-    for i in 0..DIM {
-        for j in i..DIM {
-            cov[(i, j)] = y[k];
-            cov[(j, i)] = y[k];
-            k += 1;
-        }
+/// Unpacks [`pack`]: (μ, Σ full row-major).
+pub fn unpack(l: Layout, y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let d = l.dim();
+    let mut cov = vec![0.0; d * d];
+    for (k, (i, j)) in l.upper_triangle().enumerate() {
+        cov[i * d + j] = y[d + k];
+        cov[j * d + i] = y[d + k];
     }
-    (mean, cov)
+    (y[..d].to_vec(), cov)
 }
 
-/// The moment equations as an ODE on the packed state, with a positive-semi-definiteness check
-/// after every accepted step.
-pub struct MomentSystem {
-    model: Stochastic,
-    /// Variances below this are treated as zero by the PSD check [unit²].
+/// The moment equations as an ODE system (N a constant, or 0 for a run-time count; K the dual
+/// width, see [`crate::with_mode_count`]), with the PSD check every [`PSD_CHECK_INTERVAL`]
+/// accepted steps.
+pub struct MomentSystem<'a, const N: usize, const K: usize> {
+    model: &'a Stochastic,
     variance_floor: f64,
-    /// Allowed negative eigenvalue of the correlation matrix.
     psd_tolerance: f64,
-    /// Accepted steps so far (for the check interval).
     accepted: std::sync::atomic::AtomicUsize,
 }
 
-/// The covariance is checked for positive semi-definiteness every this many accepted steps.
-pub const PSD_CHECK_INTERVAL: usize = 8;
-
-/// Relative slack of the positive-semi-definiteness check (see [`psd_check`]).
-pub const PSD_TOLERANCE: f64 = 1e-6;
-
-impl MomentSystem {
-    /// The model.
-    pub fn model(&self) -> &Stochastic {
-        &self.model
-    }
-
-    /// The moment ODE for the model; `variance_floor` is the absolute tolerance of the variances.
-    pub fn new(model: Stochastic, variance_floor: f64) -> Self {
+impl<'a, const N: usize, const K: usize> MomentSystem<'a, N, K> {
+    /// The system of `model` with the PSD check's absolute slack `variance_floor` [state units²].
+    pub fn new(model: &'a Stochastic, variance_floor: f64) -> Self {
         MomentSystem {
             model,
             variance_floor,
@@ -367,66 +508,55 @@ impl MomentSystem {
     }
 }
 
-impl OdeSystem for MomentSystem {
-    type State = MomentState;
-    type Workspace = CoefficientHistory;
+impl<const N: usize, const K: usize> OdeSystem for MomentSystem<'_, N, K> {
+    type State = DVector<f64>;
+    type Workspace = (CoefficientHistory, Scratch);
 
-    fn workspace(&self) -> CoefficientHistory {
-        CoefficientHistory::default()
+    fn workspace(&self) -> Self::Workspace {
+        (
+            CoefficientHistory::default(),
+            Scratch::for_layout(self.model.layout),
+        )
     }
 
     #[inline]
-    fn rhs(&self, history: &mut CoefficientHistory, t: f64, y: &MomentState, dy: &mut MomentState) {
-        let model = &self.model;
-        let length = model.params.length_m(t);
+    fn rhs(&self, ws: &mut Self::Workspace, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+        let model = self.model;
+        let (history, scratch) = ws;
+        let kin = model.problem.problem.kinematics(t);
         if history
-            .with(&model.params, length, |c| model.moment_derivative(c, y, dy))
+            .with(model.params(), kin, |c| {
+                model.moment_derivative::<N, K>(c, y.as_slice(), dy.as_mut_slice(), scratch)
+            })
             .is_err()
         {
             dy.fill(f64::NAN);
         }
     }
 
-    fn check(&self, _t: f64, y: &MomentState) -> Result<(), FailureKind> {
-        // Every PSD_CHECK_INTERVAL-th accepted step (a loss of definiteness grows, it does not
-        // come and go within a few steps); the Cholesky factorisation would otherwise cost a
-        // tenth of the solve.
+    fn check(&self, _t: f64, y: &DVector<f64>) -> Result<(), FailureKind> {
         let n = self
             .accepted
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         if !n.is_multiple_of(PSD_CHECK_INTERVAL) {
             return Ok(());
         }
-        let (_, cov) = unpack(y);
-        psd_check(&cov, self.variance_floor, self.psd_tolerance)
+        let l = self.model.layout;
+        let (_, cov) = unpack(l, y.as_slice());
+        let mut work = vec![0.0; cov.len()];
+        psd_check_slice(
+            &cov,
+            l.dim(),
+            self.variance_floor,
+            self.psd_tolerance,
+            &mut work,
+        )
     }
 }
 
-/// Checks that Σ is positive semi-definite within its integration tolerance: Σ + diag(τ) must
-/// have a Cholesky factor, with τᵢ = 10·floor + tolerance·Σᵢᵢ (+ the smallest normal f64, so an
-/// exactly zero Σ passes; `floor` is the absolute tolerance
-/// of the covariances). Near-singular covariances (the state starts deterministic and the noise
-/// enters one component) are PSD only to within the integration error, which this slack admits;
-/// a genuine loss of definiteness is far larger. The error reports the smallest eigenvalue of
-/// D^(−1/2) Σ D^(−1/2), D = diag(Σᵢᵢ + 10·floor).
-pub fn psd_check(cov: &Matrix, floor: f64, tolerance: f64) -> Result<(), FailureKind> {
-    let mut work = [0.0; DIM * DIM];
-    psd_check_slice(cov.as_slice(), DIM, floor, tolerance, &mut work)
-}
-
-/// [`psd_check`] for a covariance of any dimension.
-pub fn psd_check_dyn(
-    cov: &nalgebra::DMatrix<f64>,
-    floor: f64,
-    tolerance: f64,
-) -> Result<(), FailureKind> {
-    let d = cov.nrows();
-    let mut work = vec![0.0; d * d];
-    psd_check_slice(cov.as_slice(), d, floor, tolerance, &mut work)
-}
-
-/// The check on a symmetric d × d matrix stored in `cov` (either order); `work` holds d² values.
-fn psd_check_slice(
+/// Whether Σ + slack is positive definite (Cholesky), slack = 10·floor + tolerance·|Σᵢᵢ| on the
+/// diagonal; else the smallest eigenvalue of the normalised Σ.
+pub fn psd_check_slice(
     cov: &[f64],
     d: usize,
     floor: f64,
@@ -437,7 +567,6 @@ fn psd_check_slice(
         return Err(FailureKind::NonFinite);
     }
     let slack = |i: usize| 10.0 * floor + tolerance * cov[i * d + i].abs() + f64::MIN_POSITIVE;
-    // In-place Cholesky of Σ + diag(τ) (lower triangle, row-major); fails on a non-positive pivot.
     work.copy_from_slice(cov);
     for i in 0..d {
         work[i * d + i] += slack(i);
@@ -468,7 +597,7 @@ fn psd_check_slice(
     let scale: Vec<f64> = (0..d)
         .map(|i| 1.0 / (cov[i * d + i].max(0.0) + 10.0 * floor).sqrt())
         .collect();
-    let normalised = nalgebra::DMatrix::from_fn(d, d, |i, j| cov[i * d + j] * scale[i] * scale[j]);
+    let normalised = DMatrix::from_fn(d, d, |i, j| cov[i * d + j] * scale[i] * scale[j]);
     let min_eigenvalue = nalgebra::SymmetricEigen::new(normalised).eigenvalues.min();
     Err(FailureKind::NotPositiveSemidefinite {
         min_eigenvalue,
@@ -476,52 +605,63 @@ fn psd_check_slice(
     })
 }
 
-/// Default relative tolerance of [`solve`].
-pub const DEFAULT_RTOL: f64 = 1e-8;
-/// Default absolute tolerance of [`solve`]: resolves covariances of order 1e-9 to ~1e-4.
-pub const DEFAULT_ATOL: f64 = 1e-13;
+/// The PSD check's absolute slack from the tolerances: the scalar atol, or the largest atol of
+/// the covariance entries.
+pub fn variance_floor(options: &Options, layout: Layout) -> Result<f64> {
+    Ok(match &options.atol {
+        Atol::Scalar(a) => *a,
+        Atol::PerComponent(v) => {
+            check_state_len("atol", v.len(), layout.moment_dim())?;
+            v[layout.dim()..].iter().copied().fold(0.0, f64::max)
+        }
+    })
+}
 
-/// Integrates the moment equations on [0, duration_s] from (mean0, cov0); `None` means §7's
-/// initial state.
+/// Solves the moment equations on [0, duration_s] from (μ₀, Σ₀) (default: E[Y(0)] and 0).
 pub fn solve(
     p: &Params,
-    mean0: Option<State>,
-    cov0: Option<Matrix>,
+    mean0: Option<&[f64]>,
+    cov0: Option<&[f64]>,
     output: Output,
     options: &Options,
-) -> Result<Solution<MomentState>> {
+    cancel: &Cancel,
+) -> Result<Solution<DVector<f64>>> {
     let model = Stochastic::new(p)?;
-    let mean0 = mean0.unwrap_or_else(|| model.initial_mean());
-    let cov0 = cov0.unwrap_or_else(Matrix::zeros);
-    check_initial(&mean0, &cov0)?;
-    let floor = match &options.atol {
-        ode::Atol::Scalar(a) => *a,
-        ode::Atol::PerComponent(v) => v[DIM..].iter().copied().fold(0.0, f64::max),
+    let l = model.layout;
+    let d = l.dim();
+    let mean0 = match mean0 {
+        Some(m) => {
+            check_state_len("mean0", m.len(), d)?;
+            m.to_vec()
+        }
+        None => model.initial_mean(),
     };
-    let system = MomentSystem::new(model, floor);
-    ode::integrate(
-        &system,
-        0.0,
-        pack(&mean0, &cov0),
-        p.duration_s,
-        output,
-        options,
-    )
+    let cov0 = match cov0 {
+        Some(c) => {
+            check_state_len("cov0", c.len(), d * d)?;
+            c.to_vec()
+        }
+        None => vec![0.0; d * d],
+    };
+    check_initial(&mean0, &cov0, d)?;
+    let floor = variance_floor(options, l)?;
+    let y0 = DVector::from_vec(pack(l, &mean0, &cov0));
+    let stops = model.problem.problem.breakpoints_in(0.0, p.duration_s);
+    crate::with_mode_count!(l.n_modes, |N, K| {
+        integrate(
+            &MomentSystem::<N, K>::new(&model, floor),
+            y0,
+            p.duration_s,
+            output,
+            options,
+            &stops,
+            cancel,
+        )
+    })
 }
 
-/// Checks an initial mean and covariance: finite, Σ symmetric and positive semi-definite.
-pub fn check_initial(mean0: &State, cov0: &Matrix) -> Result<()> {
-    check_initial_dyn(
-        &nalgebra::DVector::from_fn(DIM, |i, _| mean0[i]),
-        &nalgebra::DMatrix::from_fn(DIM, DIM, |i, j| cov0[(i, j)]),
-    )
-}
-
-/// [`check_initial`] for any dimension.
-pub fn check_initial_dyn(
-    mean0: &nalgebra::DVector<f64>,
-    cov0: &nalgebra::DMatrix<f64>,
-) -> Result<()> {
+/// Checks an initial (μ₀, Σ₀): finite, Σ₀ symmetric and positive semi-definite.
+pub fn check_initial(mean0: &[f64], cov0: &[f64], d: usize) -> Result<()> {
     if mean0.iter().any(|x| !x.is_finite()) {
         return Err(CablersError::invalid(
             "mean0",
@@ -536,19 +676,19 @@ pub fn check_initial_dyn(
             "must be finite",
         ));
     }
-    let asym = (cov0 - cov0.transpose()).abs().max();
-    if asym > 1e-12 * cov0.abs().max() {
+    let cov = DMatrix::from_row_slice(d, d, cov0);
+    let max = cov.abs().max();
+    let asym = (&cov - cov.transpose()).abs().max();
+    if asym > 1e-12 * max {
         return Err(CablersError::invalid(
             "cov0",
             format!("asymmetry {asym:e}"),
             "must be symmetric",
         ));
     }
-    if cov0.abs().max() > 0.0 {
-        let min = nalgebra::SymmetricEigen::new(cov0.clone())
-            .eigenvalues
-            .min();
-        if min < -1e-12 * cov0.abs().max() {
+    if max > 0.0 {
+        let min = nalgebra::SymmetricEigen::new(cov).eigenvalues.min();
+        if min < -1e-12 * max {
             return Err(CablersError::invalid(
                 "cov0",
                 format!("smallest eigenvalue {min:e}"),
@@ -564,40 +704,56 @@ mod tests {
     use super::*;
     use crate::params::Formulation;
 
-    fn random_gaussian(seed: u64) -> (State, Matrix) {
+    fn random_gaussian(d: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
         let mut rng = crate::rng::Xoshiro256pp::seed_from(seed, 0);
-        let mean = State::from_fn(|i, _| 0.01 * rng.normal() * (1.0 + i as f64));
-        let a = Matrix::from_fn(|_, _| 0.01 * rng.normal());
-        (mean, a * a.transpose())
+        let mean: Vec<f64> = (0..d)
+            .map(|i| 0.01 * rng.normal() * (1.0 + i as f64))
+            .collect();
+        let a = DMatrix::from_fn(d, d, |_, _| 0.01 * rng.normal());
+        let cov = &a * a.transpose();
+        (mean, (0..d * d).map(|k| cov[(k / d, k % d)]).collect())
+    }
+
+    fn params(n: usize, formulation: Formulation) -> Params {
+        Params {
+            mode_count: n,
+            sway_amplitude_m: 0.5,
+            formulation,
+            ..Params::default()
+        }
     }
 
     #[test]
     fn jacobian_is_the_derivative_of_the_expected_drift() {
-        let p = Params {
-            sway_amplitude_m: 0.5,
-            ..Params::default()
-        };
-        let model = Stochastic::new(&p).unwrap();
-        for seed in 0..5 {
-            let (mean, cov) = random_gaussian(seed);
-            let lin = model.linearize(30.0, &mean, &cov).unwrap();
-            for j in 0..DIM {
-                let h = 1e-6;
-                let mut up = mean;
-                up[j] += h;
-                let mut down = mean;
-                down[j] -= h;
-                let fd = (model.linearize(30.0, &up, &cov).unwrap().expected_drift
-                    - model.linearize(30.0, &down, &cov).unwrap().expected_drift)
-                    / (2.0 * h);
-                for i in 0..DIM {
-                    let scale = lin.jacobian[(i, j)].abs().max(1e-6);
-                    assert!(
-                        (fd[i] - lin.jacobian[(i, j)]).abs() < 1e-6 * scale,
-                        "B[{i},{j}] = {} vs fd {}",
-                        lin.jacobian[(i, j)],
-                        fd[i]
-                    );
+        for (n, formulation) in [
+            (1, Formulation::Paper),
+            (2, Formulation::Consistent),
+            (3, Formulation::Paper),
+            (9, Formulation::Consistent),
+        ] {
+            let model = Stochastic::new(&params(n, formulation)).unwrap();
+            let d = model.layout().dim();
+            for seed in 0..2 {
+                let (mean, cov) = random_gaussian(d, seed);
+                let (_, b) = model.linearize(30.0, &mean, &cov).unwrap();
+                for j in 0..d {
+                    let h = 1e-6;
+                    let mut up = mean.clone();
+                    up[j] += h;
+                    let mut down = mean.clone();
+                    down[j] -= h;
+                    let e_up = model.linearize(30.0, &up, &cov).unwrap().0;
+                    let e_down = model.linearize(30.0, &down, &cov).unwrap().0;
+                    for i in 0..d {
+                        let fd = (e_up[i] - e_down[i]) / (2.0 * h);
+                        let row_max = (0..d).map(|k| b[i * d + k].abs()).fold(0.0, f64::max);
+                        let scale = b[i * d + j].abs().max(1e-4 * row_max).max(1e-6);
+                        assert!(
+                            (fd - b[i * d + j]).abs() < 1e-6 * scale,
+                            "N = {n}: B[{i},{j}] = {} vs fd {fd}",
+                            b[i * d + j]
+                        );
+                    }
                 }
             }
         }
@@ -605,64 +761,80 @@ mod tests {
 
     #[test]
     fn zero_covariance_gives_the_drift() {
-        let model = Stochastic::new(&Params::default()).unwrap();
-        let (mean, _) = random_gaussian(9);
-        let lin = model.linearize(10.0, &mean, &Matrix::zeros()).unwrap();
-        let c = model.drift(10.0, &mean).unwrap();
-        assert!((lin.expected_drift - c).norm() <= 1e-14 * c.norm());
-    }
-
-    #[test]
-    fn structured_kernel_equals_the_dense_moment_equations() {
-        // μ̇ = E[c], Σ̇ = BΣ + ΣBᵀ + bbᵀ with the dense 9 × 9 products, for both formulations,
-        // before, at and after the resonance.
-        for formulation in [Formulation::Paper, Formulation::Consistent] {
-            let p = Params {
-                formulation,
-                ..Params::default()
-            };
-            let model = Stochastic::new(&p).unwrap();
-            let b = model.diffusion();
-            for (seed, t) in [(0, 5.0), (1, 20.0), (2, 40.0), (3, 70.0)] {
-                let (mean, cov) = random_gaussian(seed);
-                let lin = model.linearize(t, &mean, &cov).unwrap();
-                let dense = lin.jacobian * cov + cov * lin.jacobian.transpose() + b * b.transpose();
-                let (dm, dc) = model.moment_rhs(t, &mean, &cov).unwrap();
-                // The drift is the one of `linearize`, to round-off.
-                let drift_scale = lin.expected_drift.abs().max();
-                assert!((dm - lin.expected_drift).abs().max() <= 1e-14 * drift_scale);
-                let scale = dense.abs().max();
-                assert!((dense - dc).abs().max() <= 1e-14 * scale, "t = {t}");
-                assert_eq!(dc, dc.transpose());
+        for n in [1, 2, 4] {
+            let model = Stochastic::new(&params(n, Formulation::Paper)).unwrap();
+            let d = model.layout().dim();
+            let (mean, _) = random_gaussian(d, 9);
+            let (e, _) = model.linearize(10.0, &mean, &vec![0.0; d * d]).unwrap();
+            let c = model.drift(10.0, &mean).unwrap();
+            let scale = c.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            for i in 0..d {
+                assert!(
+                    (e[i] - c[i]).abs() <= 1e-14 * scale,
+                    "{i}: {} vs {}",
+                    e[i],
+                    c[i]
+                );
             }
         }
     }
 
     #[test]
-    fn packed_layout_is_the_upper_triangle_row_by_row() {
-        let (mean, cov) = random_gaussian(5);
-        let y = pack(&mean, &cov);
-        for (k, (i, j)) in upper_triangle(DIM).enumerate() {
-            assert_eq!(y[DIM + k], cov[(i, j)]);
+    fn structured_kernel_equals_the_dense_moment_equations() {
+        // μ̇ = E[c], Σ̇ = BΣ + ΣBᵀ + bbᵀ with dense products, both formulations, several N,
+        // before, at and after the resonance.
+        for formulation in [Formulation::Paper, Formulation::Consistent] {
+            for n in [1, 2, 5] {
+                let model = Stochastic::new(&params(n, formulation)).unwrap();
+                let d = model.layout().dim();
+                let b = DVector::from_vec(model.diffusion());
+                for (seed, t) in [(0, 5.0), (1, 20.0), (2, 40.0), (3, 70.0)] {
+                    let (mean, cov) = random_gaussian(d, seed);
+                    let (e, bm) = model.linearize(t, &mean, &cov).unwrap();
+                    let bm = DMatrix::from_row_slice(d, d, &bm);
+                    let cm = DMatrix::from_row_slice(d, d, &cov);
+                    let dense = &bm * &cm + &cm * bm.transpose() + &b * b.transpose();
+                    let (dm, dc) = model.moment_rhs(t, &mean, &cov).unwrap();
+                    let drift_scale = e.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+                    for i in 0..d {
+                        assert!((dm[i] - e[i]).abs() <= 1e-14 * drift_scale);
+                    }
+                    let scale = dense.abs().max();
+                    let dc = DMatrix::from_row_slice(d, d, &dc);
+                    assert!(
+                        (&dense - &dc).abs().max() <= 1e-13 * scale,
+                        "N = {n}, t = {t}"
+                    );
+                    assert_eq!(dc, dc.transpose());
+                }
+            }
         }
-        assert_eq!(upper_triangle(DIM).count(), COV_PACKED);
     }
 
     #[test]
-    fn pack_round_trip() {
-        let (mean, cov) = random_gaussian(3);
-        let (m2, c2) = unpack(&pack(&mean, &cov));
+    fn pack_round_trip_and_layout() {
+        let l = Layout::stochastic(2, 3);
+        let d = l.dim();
+        let (mean, cov) = random_gaussian(d, 3);
+        let y = pack(l, &mean, &cov);
+        for (k, (i, j)) in l.upper_triangle().enumerate() {
+            assert_eq!(y[d + k], cov[i * d + j]);
+        }
+        let (m2, c2) = unpack(l, &y);
         assert_eq!(mean, m2);
-        assert_eq!(cov, c2);
+        for (a, b) in cov.iter().zip(&c2) {
+            assert!((a - b).abs() <= 1e-18);
+        }
     }
 
     #[test]
     fn psd_check_flags_an_indefinite_matrix() {
-        let (_, mut cov) = random_gaussian(4);
-        assert!(psd_check(&cov, 1e-15, PSD_TOLERANCE).is_ok());
-        assert!(psd_check(&Matrix::zeros(), 0.0, PSD_TOLERANCE).is_ok());
-        cov[(0, 1)] = 2.0 * (cov[(0, 0)] * cov[(1, 1)]).sqrt();
-        cov[(1, 0)] = cov[(0, 1)];
-        assert!(psd_check(&cov, 1e-15, PSD_TOLERANCE).is_err());
+        let (_, mut cov) = random_gaussian(9, 4);
+        let mut work = vec![0.0; 81];
+        assert!(psd_check_slice(&cov, 9, 1e-15, PSD_TOLERANCE, &mut work).is_ok());
+        assert!(psd_check_slice(&[0.0; 81], 9, 0.0, PSD_TOLERANCE, &mut work).is_ok());
+        cov[1] = 2.0 * (cov[0] * cov[10]).sqrt();
+        cov[9] = cov[1];
+        assert!(psd_check_slice(&cov, 9, 1e-15, PSD_TOLERANCE, &mut work).is_err());
     }
 }

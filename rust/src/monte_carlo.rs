@@ -1,84 +1,95 @@
-//! Monte Carlo simulation of the nonlinear SDE (MODEL.md §8), the reference for the linearization.
+//! Monte Carlo simulation of the nonlinear SDE (docs/model §8, §9.6), the reference for the
+//! linearization, for any N and any linear sway filter.
 //!
-//! The filter (v₀, v̇₀, X) is linear, so it is sampled exactly on the half-step grid
-//! ([`filter::ExactStep`]); the six mechanical states are advanced by classical RK4 with the
-//! filter's values at t, t + h/2 and t + h. The length-dependent coefficients are computed once per
-//! half step and shared by all paths. Paths are simulated in fixed chunks, each with its own
-//! random streams, and the chunk statistics are merged in chunk order, so the result is bitwise
-//! the same for any number of threads.
+//! The filter is linear, so it is sampled exactly on the half-step grid
+//! ([`Filter::exact_step`](crate::excitation::Filter::exact_step)); the 2N + 4 mechanical states
+//! are advanced by classical RK4 with the filter's values at t, t + h/2 and t + h, through the
+//! same [`mechanical_rhs_nonlinear`] as every other solver, in [`Lanes`] of 8 paths. The
+//! coefficients are computed once per half step and shared by all paths. Paths are simulated in
+//! fixed chunks, each with its own random streams, and the chunk statistics are merged in chunk
+//! order, so the result is bitwise the same for any number of threads and instruction set.
 
 use crate::error::{CablersError, Result};
-use crate::filter::{self, ExactStep};
-use crate::model::{mechanical_rhs_nonlinear, Coefficients, Mechanical, Sway};
-use crate::moments::{Matrix, State};
+use crate::layout::Layout;
+use crate::model::{mechanical_rhs_nonlinear, Coefficients};
 use crate::parallel;
 use crate::params::Params;
+use crate::problem::StochasticProblem;
 use crate::real::{Lanes, Real};
-use crate::rng::{LaneRngs, Xoshiro256pp};
+use crate::rng::{LaneRngs, NormalScratch, Xoshiro256pp};
+use crate::solve::Cancel;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Paths per chunk (fixed, so that results do not depend on the thread count).
+/// Paths per chunk (the unit of parallel work and of the in-order merge).
 pub const CHUNK_PATHS: usize = 64;
-/// Largest number of RK4 steps of one run (the shared coefficient table has 2·n + 1 entries).
+/// Largest number of RK4 steps (the coefficient table holds 2 per step).
 pub const MAX_STEPS: usize = 10_000_000;
-/// Largest number of output times of one run (each chunk keeps 90 numbers per output time).
+/// Largest number of output times.
 pub const MAX_OUTPUTS: usize = 200_000;
-/// Steps between checks for [`Plan::cancel`] inside a chunk (~20 ms of work).
-pub const CANCEL_CHECK_STEPS: usize = 1024;
-/// Paths advanced in lockstep (structure of arrays) inside a chunk.
+/// Steps between checks of the cancel token inside a chunk.
+pub const CANCEL_CHECK_STEPS: usize = 256;
+/// Paths advanced together (structure of arrays).
 pub const LANES: usize = 8;
 
-/// Everything shared by all paths of one run.
+/// A prepared Monte Carlo run.
 pub struct Plan {
-    params: Params,
+    problem: StochasticProblem,
+    layout: Layout,
     step_s: f64,
     n_steps: usize,
-    /// Coefficients at the half steps t = k h/2, k = 0 ..= 2 n_steps.
     coefficients: Vec<Coefficients>,
-    filter_step: ExactStep,
-    omega0: f64,
-    zeta_f: f64,
-    /// Output times and their step indices.
+    /// The filter's exact half step: Φ and the noise factor L (row-major F × F).
+    transition: Vec<f64>,
+    noise_factor: Vec<f64>,
     output_times: Vec<f64>,
     output_steps: Vec<usize>,
     n_paths: usize,
     seed: u64,
-    /// The instruction set the batches are compiled for (the best this CPU has).
     isa: Isa,
-    /// Set by [`Plan::cancel`].
-    cancelled: AtomicBool,
 }
 
-/// Running statistics of a set of paths at every output time (Chan et al.'s pairwise merge).
-#[derive(Debug, Clone)]
+/// Running statistics (count, mean, M2 = Σ (y − ȳ)(y − ȳ)ᵀ) at each output time; flat
+/// row-major, `mean[k]` of length d and `m2[k]` of d × d.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Moments {
     /// Number of paths.
     pub count: usize,
-    /// Sample means, one per output time.
-    pub mean: Vec<State>,
-    /// Sums of centred outer products, one per output time.
-    pub m2: Vec<Matrix>,
+    /// Means at each output time.
+    pub mean: Vec<Vec<f64>>,
+    /// M2 at each output time.
+    pub m2: Vec<Vec<f64>>,
 }
 
 impl Moments {
-    fn empty(n_out: usize) -> Self {
+    fn empty(n_out: usize, d: usize) -> Self {
         Moments {
             count: 0,
-            mean: vec![State::zeros(); n_out],
-            m2: vec![Matrix::zeros(); n_out],
+            mean: vec![vec![0.0; d]; n_out],
+            m2: vec![vec![0.0; d * d]; n_out],
         }
     }
 
-    /// Merges a batch of paths `ys` at output `k` into the `before` paths already there (the
-    /// caller sets `count` once every batch has been merged at every output).
-    fn add_batch(&mut self, k: usize, ys: &[State], before: usize) {
+    /// Adds a batch `ys` (each of length d) at output k after `before` paths (Chan et al.).
+    fn add_batch(&mut self, k: usize, ys: &[Vec<f64>], before: usize) {
+        let d = self.mean[k].len();
         let nb = ys.len() as f64;
-        let mean_b = ys.iter().sum::<State>() / nb;
-        let mut m2_b = Matrix::zeros();
+        let mut mean_b = vec![0.0; d];
         for y in ys {
-            let d = y - mean_b;
-            m2_b += d * d.transpose();
+            for i in 0..d {
+                mean_b[i] += y[i];
+            }
+        }
+        for m in &mut mean_b {
+            *m /= nb;
+        }
+        let mut m2_b = vec![0.0; d * d];
+        for y in ys {
+            for i in 0..d {
+                let di = y[i] - mean_b[i];
+                for j in 0..d {
+                    m2_b[i * d + j] += di * (y[j] - mean_b[j]);
+                }
+            }
         }
         if before == 0 {
             self.mean[k] = mean_b;
@@ -87,12 +98,18 @@ impl Moments {
         }
         let na = before as f64;
         let n = na + nb;
-        let delta = mean_b - self.mean[k];
-        self.mean[k] += delta * (nb / n);
-        self.m2[k] += m2_b + delta * delta.transpose() * (na * nb / n);
+        let delta: Vec<f64> = (0..d).map(|i| mean_b[i] - self.mean[k][i]).collect();
+        for i in 0..d {
+            self.mean[k][i] += delta[i] * (nb / n);
+        }
+        for i in 0..d {
+            for j in 0..d {
+                self.m2[k][i * d + j] += m2_b[i * d + j] + delta[i] * delta[j] * (na * nb / n);
+            }
+        }
     }
 
-    /// Merges `other` into `self` (order matters for round-off; callers merge in chunk order).
+    /// Merges `other` (paths after these) into `self` (Chan et al.'s pairwise update).
     pub fn merge(&mut self, other: &Moments) {
         if other.count == 0 {
             return;
@@ -104,34 +121,43 @@ impl Moments {
         let (na, nb) = (self.count as f64, other.count as f64);
         let n = na + nb;
         for k in 0..self.mean.len() {
-            let delta = other.mean[k] - self.mean[k];
-            self.mean[k] += delta * (nb / n);
-            self.m2[k] += other.m2[k] + delta * delta.transpose() * (na * nb / n);
+            let d = self.mean[k].len();
+            let delta: Vec<f64> = (0..d).map(|i| other.mean[k][i] - self.mean[k][i]).collect();
+            for i in 0..d {
+                self.mean[k][i] += delta[i] * (nb / n);
+            }
+            for i in 0..d {
+                for j in 0..d {
+                    self.m2[k][i * d + j] +=
+                        other.m2[k][i * d + j] + delta[i] * delta[j] * (na * nb / n);
+                }
+            }
         }
         self.count += other.count;
     }
 }
 
-/// The result of a Monte Carlo run.
-#[derive(Debug, Clone)]
+/// The statistics of a run: at each output time the mean, the covariance (d × d, row-major) and
+/// the standard error of the mean.
+#[derive(Debug, Clone, PartialEq)]
 pub struct McResult {
     /// Output times [s].
     pub t: Vec<f64>,
-    /// Sample mean of Y at each output time.
-    pub mean: Vec<State>,
-    /// Sample covariance (divisor n − 1) of Y at each output time.
-    pub cov: Vec<Matrix>,
-    /// Standard error of each mean component, √(Σᵢᵢ/n).
-    pub mean_stderr: Vec<State>,
+    /// Means.
+    pub mean: Vec<Vec<f64>>,
+    /// Covariances (unbiased).
+    pub cov: Vec<Vec<f64>>,
+    /// Standard errors of the means √(Σᵢᵢ/n).
+    pub mean_stderr: Vec<Vec<f64>>,
     /// Number of paths.
     pub n_paths: usize,
 }
 
 impl Plan {
-    /// Prepares a run of `n_paths` paths with step h = `step_s` [s], reporting at `t_eval` (each a
-    /// multiple of h within 1e-9 relative, sorted, in [0, duration_s]).
+    /// Validates the run and precomputes the coefficients at every half step.
     pub fn new(p: &Params, n_paths: usize, seed: u64, t_eval: &[f64], step_s: f64) -> Result<Self> {
-        p.validate_stochastic()?;
+        let problem = StochasticProblem::new(p)?;
+        let layout = problem.layout();
         if n_paths < 2 {
             return Err(CablersError::invalid("n_paths", n_paths, "must be ≥ 2"));
         }
@@ -183,25 +209,25 @@ impl Plan {
                 format!("gives {n_steps} steps; at most {MAX_STEPS} are allowed (memory)"),
             ));
         }
+        let travel = &problem.problem.travel;
         let coefficients = (0..=2 * n_steps)
             .into_par_iter()
-            .map(|k| Coefficients::at(p, p.length_m(0.5 * step_s * k as f64)))
+            .map(|k| Coefficients::at(p, travel.at(0.5 * step_s * k as f64)))
             .collect::<Result<Vec<_>>>()?;
-        let alpha = filter::alpha(p)?;
+        let (transition, noise_factor) = problem.filter.exact_step(0.5 * step_s);
         Ok(Plan {
-            params: p.clone(),
+            layout,
+            problem,
             step_s,
             n_steps,
             coefficients,
-            filter_step: ExactStep::new(p, alpha, 0.5 * step_s),
-            omega0: p.sway_omega_rad_per_s(),
-            zeta_f: p.filter_damping_ratio,
+            transition,
+            noise_factor,
             output_times: t_eval.to_vec(),
             output_steps,
             n_paths,
             seed,
             isa: Isa::detect(),
-            cancelled: AtomicBool::new(false),
         })
     }
 
@@ -210,61 +236,64 @@ impl Plan {
         &self.output_steps
     }
 
-    /// Number of chunks of [`CHUNK_PATHS`] paths.
+    /// The state layout.
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+
+    /// The state labels (the filter's own last).
+    pub fn labels(&self) -> Vec<String> {
+        self.layout.labels(self.problem.filter.labels())
+    }
+
+    /// Number of chunks.
     pub fn n_chunks(&self) -> usize {
         self.n_paths.div_ceil(CHUNK_PATHS)
     }
 
+    /// Simulates paths first..last into `stats`.
     #[inline(always)]
-    fn sway(&self, f: &[Lanes<LANES>; 3]) -> Sway<Lanes<LANES>> {
-        let w = self.omega0;
-        Sway {
-            v0: f[0],
-            v0_dot: f[1],
-            v0_ddot: f[2] - f[1] * (2.0 * self.zeta_f * w) - f[0] * (w * w),
-        }
-    }
-
-    /// Simulates the paths `first .. last` of one chunk in lockstep: batches of LANES paths as
-    /// structure of arrays, all batches advanced step by step, so each step's coefficients are
-    /// read once for the whole chunk. Merges the paths into `stats` at every output time (batch
-    /// by batch, in order; the spare lanes of the last batch are simulated and dropped, so a
-    /// path's result never depends on its neighbours).
-    #[inline(always)]
-    fn simulate_chunk_generic(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
+    fn simulate_chunk_generic<const N: usize>(
+        &self,
+        first: usize,
+        last: usize,
+        stats: &mut Moments,
+        cancel: &Cancel,
+    ) -> Result<()> {
+        let l = self.layout;
+        let mech = l.mechanical_dim();
+        let fdim = l.filter_dim;
+        let filter = &self.problem.filter;
         let n_out = self.output_times.len();
         let count = last - first;
         let n_batches = count.div_ceil(LANES);
         let valid = |b: usize| (count - b * LANES).min(LANES);
         let mut rngs: Vec<LaneRngs<LANES>> = (0..n_batches)
             .map(|b| {
-                LaneRngs::from_streams(std::array::from_fn(|l| {
-                    Xoshiro256pp::seed_from(self.seed, (first + b * LANES + l) as u64)
+                LaneRngs::from_streams(std::array::from_fn(|lane| {
+                    Xoshiro256pp::seed_from(self.seed, (first + b * LANES + lane) as u64)
                 }))
             })
             .collect();
         let h = self.step_s;
         let zero = Lanes::<LANES>::default();
-        let mut xs: Vec<Mechanical<Lanes<LANES>>> = vec![[zero; 6]; n_batches];
-        // §7: the harmonic sway's initial state v₀ = 0, v̇₀ = A₀Ω₀, X = 0.
-        let f0 = [
-            zero,
-            Lanes::splat(self.params.sway_amplitude_m * self.omega0),
-            zero,
-        ];
-        let mut fs: Vec<[Lanes<LANES>; 3]> = vec![f0; n_batches];
-        let record = |stats: &mut Moments,
-                      k: usize,
-                      xs: &[Mechanical<Lanes<LANES>>],
-                      fs: &[[Lanes<LANES>; 3]]| {
-            for (b, (x, f)) in xs.iter().zip(fs).enumerate() {
-                let ys: [State; LANES] = std::array::from_fn(|l| {
-                    State::from([
-                        x[0].0[l], x[1].0[l], x[2].0[l], x[3].0[l], x[4].0[l], x[5].0[l],
-                        f[0].0[l], f[1].0[l], f[2].0[l],
-                    ])
-                });
-                stats.add_batch(k, &ys[..valid(b)], b * LANES);
+        let mut xs = vec![zero; n_batches * mech];
+        let f_init: Vec<Lanes<LANES>> = filter
+            .initial_mean()
+            .iter()
+            .map(|&v| Lanes::splat(v))
+            .collect();
+        let mut fs: Vec<Lanes<LANES>> = (0..n_batches)
+            .flat_map(|_| f_init.iter().copied())
+            .collect();
+        let record = |stats: &mut Moments, k: usize, xs: &[Lanes<LANES>], fs: &[Lanes<LANES>]| {
+            for b in 0..n_batches {
+                let x = &xs[b * mech..(b + 1) * mech];
+                let f = &fs[b * fdim..(b + 1) * fdim];
+                let ys: Vec<Vec<f64>> = (0..valid(b))
+                    .map(|lane| x.iter().chain(f).map(|v| v.0[lane]).collect())
+                    .collect();
+                stats.add_batch(k, &ys, b * LANES);
             }
         };
         let mut next_out = 0;
@@ -272,79 +301,79 @@ impl Plan {
             record(stats, next_out, &xs, &fs);
             next_out += 1;
         }
-        // One exact filter step over h/2: Φ f + L ξ, with the 3 × 3 factors as plain arrays.
-        let phi = &self.filter_step.transition;
-        let lq = &self.filter_step.noise_factor;
-        let phi: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| phi[(i, j)]));
-        let lq: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| lq[(i, j)]));
-        #[inline(always)]
-        fn row(
-            f: &[Lanes<LANES>; 3],
-            xi: &[Lanes<LANES>; 3],
-            phi: &[f64; 3],
-            lq: &[f64; 3],
-        ) -> Lanes<LANES> {
-            f[0] * phi[0]
-                + f[1] * phi[1]
-                + f[2] * phi[2]
-                + xi[0] * lq[0]
-                + xi[1] * lq[1]
-                + xi[2] * lq[2]
-        }
-        #[inline(always)]
-        fn filter_step(
-            f: &[Lanes<LANES>; 3],
-            xi: &[Lanes<LANES>; 3],
-            phi: &[[f64; 3]; 3],
-            lq: &[[f64; 3]; 3],
-        ) -> [Lanes<LANES>; 3] {
-            [
-                row(f, xi, &phi[0], &lq[0]),
-                row(f, xi, &phi[1], &lq[1]),
-                row(f, xi, &phi[2], &lq[2]),
-            ]
-        }
-        let mut normals = [[0.0; LANES]; 6];
-        let (mut xi1, mut xi2);
-        for n in 0..self.n_steps {
-            if n % CANCEL_CHECK_STEPS == 0 && self.cancelled.load(Ordering::Relaxed) {
+        let (phi, lq) = (&self.transition, &self.noise_factor);
+        // One exact filter step over h/2: Φ f + L ξ.
+        let filter_step = |f: &[Lanes<LANES>], xi: &[[f64; LANES]], out: &mut [Lanes<LANES>]| {
+            for i in 0..fdim {
+                let mut acc = f[0] * phi[i * fdim];
+                for j in 1..fdim {
+                    acc = acc + f[j] * phi[i * fdim + j];
+                }
+                for j in 0..fdim {
+                    acc = acc + Lanes(xi[j]) * lq[i * fdim + j];
+                }
+                out[i] = acc;
+            }
+        };
+        let mut normals = vec![[0.0; LANES]; 2 * fdim];
+        let mut normal_scratch = NormalScratch::<LANES>::new(2 * fdim);
+        let (mut f_half, mut f_next) = (vec![zero; fdim], vec![zero; fdim]);
+        let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+            vec![zero; mech],
+            vec![zero; mech],
+            vec![zero; mech],
+            vec![zero; mech],
+            vec![zero; mech],
+        );
+        let axpy = |out: &mut [Lanes<LANES>], x: &[Lanes<LANES>], a: f64, k: &[Lanes<LANES>]| {
+            for i in 0..out.len() {
+                out[i] = x[i] + k[i] * a;
+            }
+        };
+        for step in 0..self.n_steps {
+            if step % CANCEL_CHECK_STEPS == 0 && cancel.is_cancelled() {
                 return Err(CablersError::Cancelled);
             }
             let (c0, c_half, c1) = (
-                &self.coefficients[2 * n],
-                &self.coefficients[2 * n + 1],
-                &self.coefficients[2 * n + 2],
+                &self.coefficients[2 * step],
+                &self.coefficients[2 * step + 1],
+                &self.coefficients[2 * step + 2],
             );
             for b in 0..n_batches {
-                // The step's 6 normals of every lane: xi1 for the first half step, xi2 for the second.
-                rngs[b].fill_normal(&mut normals);
-                xi1 = std::array::from_fn(|r| Lanes(normals[r]));
-                xi2 = std::array::from_fn(|r| Lanes(normals[3 + r]));
-                let f = &fs[b];
-                let f_half = filter_step(f, &xi1, &phi, &lq);
-                let f_next = filter_step(&f_half, &xi2, &phi, &lq);
-                let (s0, s_half, s1) = (self.sway(f), self.sway(&f_half), self.sway(&f_next));
-                let x = &mut xs[b];
-                let k1 = mechanical_rhs_nonlinear(c0, x, s0);
-                let k2 = mechanical_rhs_nonlinear(c_half, &axpy(x, 0.5 * h, &k1), s_half);
-                let k3 = mechanical_rhs_nonlinear(c_half, &axpy(x, 0.5 * h, &k2), s_half);
-                let k4 = mechanical_rhs_nonlinear(c1, &axpy(x, h, &k3), s1);
-                for i in 0..6 {
+                // The step's 2F normals of every lane: the first F for the first half step.
+                rngs[b].fill_normal_rows(&mut normals, &mut normal_scratch);
+                let f = &mut fs[b * fdim..(b + 1) * fdim];
+                filter_step(f, &normals[..fdim], &mut f_half);
+                filter_step(&f_half, &normals[fdim..], &mut f_next);
+                let (s0, s_half, s1) = (
+                    filter.outputs(f),
+                    filter.outputs(&f_half),
+                    filter.outputs(&f_next),
+                );
+                let x = &mut xs[b * mech..(b + 1) * mech];
+                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c0, x, s0, &mut k1);
+                axpy(&mut tmp, x, 0.5 * h, &k1);
+                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c_half, &tmp, s_half, &mut k2);
+                axpy(&mut tmp, x, 0.5 * h, &k2);
+                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c_half, &tmp, s_half, &mut k3);
+                axpy(&mut tmp, x, h, &k3);
+                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c1, &tmp, s1, &mut k4);
+                for i in 0..mech {
                     x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
                 }
-                fs[b] = f_next;
+                f.copy_from_slice(&f_next);
                 // x·0 is 0 for finite x and NaN otherwise: one vectorised probe per batch.
                 let probe = x.iter().fold(zero, |acc, &v| acc + v * 0.0);
                 if !probe.0[..valid(b)].iter().all(|p| *p == 0.0) {
-                    if let Some(l) = (0..valid(b)).find(|&l| probe.0[l] != 0.0) {
+                    if let Some(lane) = (0..valid(b)).find(|&lane| probe.0[lane] != 0.0) {
                         return Err(CablersError::PathDiverged {
-                            path: first + b * LANES + l,
-                            t_s: (n + 1) as f64 * h,
+                            path: first + b * LANES + lane,
+                            t_s: (step + 1) as f64 * h,
                         });
                     }
                 }
             }
-            while next_out < n_out && self.output_steps[next_out] == n + 1 {
+            while next_out < n_out && self.output_steps[next_out] == step + 1 {
                 record(stats, next_out, &xs, &fs);
                 next_out += 1;
             }
@@ -352,46 +381,70 @@ impl Plan {
         Ok(())
     }
 
-    /// [`Plan::simulate_chunk_generic`] compiled for AVX2 (4-wide f64).
+    fn simulate_chunk_dispatch(
+        &self,
+        first: usize,
+        last: usize,
+        stats: &mut Moments,
+        cancel: &Cancel,
+    ) -> Result<()> {
+        crate::with_mode_count!(self.layout.n_modes, |N, K| {
+            let _ = K;
+            self.simulate_chunk_generic::<N>(first, last, stats, cancel)
+        })
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn simulate_chunk_avx2(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
-        self.simulate_chunk_generic(first, last, stats)
+    fn simulate_chunk_avx2(
+        &self,
+        first: usize,
+        last: usize,
+        stats: &mut Moments,
+        cancel: &Cancel,
+    ) -> Result<()> {
+        self.simulate_chunk_dispatch(first, last, stats, cancel)
     }
 
-    /// [`Plan::simulate_chunk_generic`] compiled for AVX-512 (8-wide f64 and u64: a batch of 8
-    /// paths is one register; vector rotates and i64 → f64 conversions for the generator).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-    fn simulate_chunk_avx512(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
-        self.simulate_chunk_generic(first, last, stats)
+    fn simulate_chunk_avx512(
+        &self,
+        first: usize,
+        last: usize,
+        stats: &mut Moments,
+        cancel: &Cancel,
+    ) -> Result<()> {
+        self.simulate_chunk_dispatch(first, last, stats, cancel)
     }
 
-    /// Simulates one chunk in the build for `self.isa`. The builds differ only in vector width:
-    /// the same IEEE operations in the same order (no fused multiply-adds are introduced), so
-    /// every build gives bitwise the same result (tested).
-    fn simulate_chunk(&self, first: usize, last: usize, stats: &mut Moments) -> Result<()> {
+    fn simulate_chunk(
+        &self,
+        first: usize,
+        last: usize,
+        stats: &mut Moments,
+        cancel: &Cancel,
+    ) -> Result<()> {
         match self.isa {
-            Isa::Baseline => self.simulate_chunk_generic(first, last, stats),
+            Isa::Baseline => self.simulate_chunk_dispatch(first, last, stats, cancel),
             // SAFETY (both): `isa` is `Avx2`/`Avx512` only when `is_x86_feature_detected!` has
             // reported every feature the function enables (`Isa::detect`, `Plan::with_isa`),
             // the precondition of calling it.
             #[cfg(target_arch = "x86_64")]
             #[allow(unsafe_code)]
-            Isa::Avx2 => unsafe { self.simulate_chunk_avx2(first, last, stats) },
+            Isa::Avx2 => unsafe { self.simulate_chunk_avx2(first, last, stats, cancel) },
             #[cfg(target_arch = "x86_64")]
             #[allow(unsafe_code)]
-            Isa::Avx512 => unsafe { self.simulate_chunk_avx512(first, last, stats) },
+            Isa::Avx512 => unsafe { self.simulate_chunk_avx512(first, last, stats, cancel) },
         }
     }
 
-    /// The instruction set the paths are simulated with.
+    /// The instruction set the chunks run with.
     pub fn isa(&self) -> Isa {
         self.isa
     }
 
-    /// This plan with the paths simulated in the build for `isa`, if the CPU supports it
-    /// (otherwise unchanged); for comparing the builds.
+    /// Runs with `isa` instead (if this machine supports it; for tests and benches).
     pub fn with_isa(mut self, isa: Isa) -> Self {
         if isa.is_supported() {
             self.isa = isa;
@@ -399,50 +452,49 @@ impl Plan {
         self
     }
 
-    /// Statistics of chunk `chunk` (paths chunk·64 .. min(n_paths, (chunk+1)·64)).
-    pub fn run_chunk(&self, chunk: usize) -> Result<Moments> {
+    /// The statistics of chunk `chunk` (`cancel` is checked every [`CANCEL_CHECK_STEPS`] steps).
+    pub fn run_chunk(&self, chunk: usize, cancel: &Cancel) -> Result<Moments> {
         let first = chunk * CHUNK_PATHS;
         let last = (first + CHUNK_PATHS).min(self.n_paths);
-        let mut stats = Moments::empty(self.output_times.len());
-        self.simulate_chunk(first, last, &mut stats)?;
+        let mut stats = self.empty_moments();
+        self.simulate_chunk(first, last, &mut stats, cancel)?;
         stats.count = last - first;
         Ok(stats)
     }
 
-    /// Runs chunks `range` on the threads of the current rayon pool and merges them into
-    /// `total` in chunk order. Each thread takes the next chunk as soon as it is free (so the
-    /// load balances whatever the threads' speeds), and finished chunks are merged as soon as
-    /// every earlier one is, so only a few are held at a time. A failing chunk stops the run:
-    /// `total` then holds the chunks before the first failing one, as after a serial run, and
-    /// that chunk's error is returned. [`Plan::cancel`] (from any thread) stops the run within
-    /// about a thousand steps with [`CablersError::Cancelled`].
-    pub fn run_chunks(&self, range: std::ops::Range<usize>, total: &mut Moments) -> Result<()> {
+    /// Runs `range` of chunks on the current rayon pool, merging into `total` in chunk order.
+    /// A failure keeps the chunks before the first failing one; cancelling `cancel` stops it
+    /// (inside chunks too) with [`CablersError::Cancelled`].
+    pub fn run_chunks(
+        &self,
+        range: std::ops::Range<usize>,
+        total: &mut Moments,
+        cancel: &Cancel,
+    ) -> Result<()> {
         parallel::for_each_ordered(
             range,
-            &self.cancelled,
-            |c| self.run_chunk(c),
+            cancel.flag(),
+            |c| self.run_chunk(c, cancel),
             |part| total.merge(&part),
         )
     }
 
-    /// Asks a running [`Plan::run_chunks`] to stop (thread-safe; it returns
-    /// [`CablersError::Cancelled`]). A cancelled plan stays cancelled.
-    pub fn cancel(&self) {
-        self.cancelled.store(true, Ordering::Relaxed);
-    }
-
-    /// Empty statistics for this plan's output times.
+    /// Empty statistics for this plan's outputs.
     pub fn empty_moments(&self) -> Moments {
-        Moments::empty(self.output_times.len())
+        Moments::empty(self.output_times.len(), self.layout.dim())
     }
 
-    /// Turns merged statistics into the result.
+    /// The result of merged statistics.
     pub fn finish(&self, m: Moments) -> McResult {
         let n = m.count as f64;
-        let cov: Vec<Matrix> = m.m2.iter().map(|m2| m2 / (n - 1.0)).collect();
+        let d = self.layout.dim();
+        let cov: Vec<Vec<f64>> =
+            m.m2.iter()
+                .map(|m2| m2.iter().map(|v| v / (n - 1.0)).collect())
+                .collect();
         let mean_stderr = cov
             .iter()
-            .map(|c| State::from_fn(|i, _| (c[(i, i)].max(0.0) / n).sqrt()))
+            .map(|c| (0..d).map(|i| (c[i * d + i].max(0.0) / n).sqrt()).collect())
             .collect();
         McResult {
             t: self.output_times.clone(),
@@ -454,19 +506,19 @@ impl Plan {
     }
 }
 
-/// The instruction sets the Monte Carlo batches are compiled for, chosen at run time.
+/// The instruction sets Monte Carlo is compiled for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Isa {
-    /// The target's baseline (SSE2 on x86-64).
+    /// The target's baseline (x86-64: SSE2).
     Baseline,
-    /// AVX2 and FMA.
+    /// AVX2 + FMA.
     Avx2,
-    /// AVX-512 F/DQ/VL (with AVX2 and FMA).
+    /// AVX-512 F/DQ/VL.
     Avx512,
 }
 
 impl Isa {
-    /// The best instruction set this CPU supports.
+    /// The widest supported on this machine.
     pub fn detect() -> Self {
         [Isa::Avx512, Isa::Avx2]
             .into_iter()
@@ -474,7 +526,7 @@ impl Isa {
             .unwrap_or(Isa::Baseline)
     }
 
-    /// Whether this CPU can run the build for `self`.
+    /// Whether this machine supports it.
     pub fn is_supported(self) -> bool {
         #[cfg(target_arch = "x86_64")]
         {
@@ -498,19 +550,7 @@ impl Isa {
     }
 }
 
-#[inline(always)]
-fn axpy<T: Real>(x: &Mechanical<T>, a: f64, k: &Mechanical<T>) -> Mechanical<T> {
-    [
-        x[0] + k[0] * a,
-        x[1] + k[1] * a,
-        x[2] + k[2] * a,
-        x[3] + k[3] * a,
-        x[4] + k[4] * a,
-        x[5] + k[5] * a,
-    ]
-}
-
-/// A whole run in one call (see [`Plan::new`]); `threads = None` uses rayon's global pool.
+/// Runs a whole Monte Carlo simulation on `threads` threads (`None`: the current pool).
 pub fn run(
     p: &Params,
     n_paths: usize,
@@ -522,7 +562,7 @@ pub fn run(
     let go = || {
         let plan = Plan::new(p, n_paths, seed, t_eval, step_s)?;
         let mut total = plan.empty_moments();
-        plan.run_chunks(0..plan.n_chunks(), &mut total)?;
+        plan.run_chunks(0..plan.n_chunks(), &mut total, &Cancel::default())?;
         Ok(plan.finish(total))
     };
     match threads {
@@ -544,45 +584,53 @@ mod tests {
     #[test]
     fn noise_free_limit_is_the_deterministic_response() {
         // ζ_f = 0 makes α = 0: no noise, and the filter reproduces A₀ sin Ω₀t exactly.
-        let p = Params {
-            filter_damping_ratio: 0.0,
-            duration_s: 40.0,
-            ..Params::default()
-        };
-        let ts: Vec<f64> = (0..=80).map(|i| i as f64 * 0.5).collect();
-        let mc = run(&p, 2, 1, &ts, 5e-3, Some(1)).unwrap();
-        let opts = Options {
-            rtol: 1e-11,
-            atol: Atol::Scalar(1e-13),
-            ..Options::default()
-        };
-        let det = deterministic::solve(&p, Output::Times(ts.clone()), &opts).unwrap();
-        for (k, y) in det.y.iter().enumerate() {
-            for (i, scale) in [(0, 0.06), (2, 0.2), (4, 3.6e-3)] {
-                let err = (mc.mean[k][i] - y[i]).abs();
-                assert!(
-                    err < 2e-6 * scale,
-                    "t = {}: comp {i} {} vs {}",
-                    ts[k],
-                    mc.mean[k][i],
-                    y[i]
-                );
+        for n in [1, 2] {
+            let p = Params {
+                filter_damping_ratio: 0.0,
+                duration_s: 40.0,
+                mode_count: n,
+                ..Params::default()
+            };
+            let ts: Vec<f64> = (0..=80).map(|i| i as f64 * 0.5).collect();
+            let mc = run(&p, 2, 1, &ts, 5e-3, Some(1)).unwrap();
+            let opts = Options {
+                rtol: 1e-11,
+                atol: Atol::Scalar(1e-13),
+                ..Options::default()
+            };
+            let det =
+                deterministic::solve(&p, Output::Times(ts.clone()), &opts, &Cancel::default())
+                    .unwrap();
+            let l = Layout::deterministic(n);
+            for (k, y) in det.y.iter().enumerate() {
+                for (i, scale) in [(l.q(0), 0.06), (l.z_d(), 0.2), (l.u_m(), 3.6e-3)] {
+                    let err = (mc.mean[k][i] - y[i]).abs();
+                    assert!(
+                        err < 2e-6 * scale,
+                        "N = {n}, t = {}: comp {i} {} vs {}",
+                        ts[k],
+                        mc.mean[k][i],
+                        y[i]
+                    );
+                }
+                assert!(mc.cov[k].iter().all(|c| c.abs() < 1e-20));
             }
-            assert!(mc.cov[k].abs().max() < 1e-20);
         }
     }
 
     #[test]
     fn thread_count_does_not_change_the_result() {
-        let p = Params {
-            duration_s: 2.0,
-            ..Params::default()
-        };
-        let ts = [0.5, 1.0, 2.0];
-        let a = run(&p, 200, 7, &ts, 5e-3, Some(1)).unwrap();
-        let b = run(&p, 200, 7, &ts, 5e-3, Some(2)).unwrap();
-        assert_eq!(a.mean, b.mean);
-        assert_eq!(a.cov, b.cov);
+        for n in [1, 3] {
+            let p = Params {
+                duration_s: 2.0,
+                mode_count: n,
+                ..Params::default()
+            };
+            let ts = [0.5, 1.0, 2.0];
+            let a = run(&p, 200, 7, &ts, 5e-3, Some(1)).unwrap();
+            let b = run(&p, 200, 7, &ts, 5e-3, Some(2)).unwrap();
+            assert_eq!(a, b);
+        }
     }
 
     #[test]
@@ -606,7 +654,7 @@ mod tests {
                     .build()
                     .unwrap();
                 let err = pool
-                    .install(|| plan.run_chunks(0..plan.n_chunks(), &mut total))
+                    .install(|| plan.run_chunks(0..plan.n_chunks(), &mut total, &Cancel::default()))
                     .unwrap_err();
                 (err, total)
             })
@@ -618,48 +666,60 @@ mod tests {
             );
             assert_eq!(total.count, 5 * CHUNK_PATHS);
         }
-        assert_eq!(outcomes[0].1.mean, outcomes[1].1.mean);
-        assert_eq!(outcomes[0].1.m2, outcomes[1].1.m2);
+        assert_eq!(outcomes[0].1, outcomes[1].1);
     }
 
     #[test]
     fn a_cancelled_run_stops() {
-        let plan = Plan::new(&Params::default(), 256, 1, &[80.0], 5e-3).unwrap();
-        plan.cancel();
-        let mut total = plan.empty_moments();
-        let err = plan.run_chunks(0..plan.n_chunks(), &mut total).unwrap_err();
-        assert_eq!(err, CablersError::Cancelled);
-        assert_eq!(total.count, 0);
+        for n in [1, 2] {
+            let p = Params {
+                mode_count: n,
+                ..Params::default()
+            };
+            let plan = Plan::new(&p, 256, 1, &[80.0], 5e-3).unwrap();
+            let cancel = Cancel::default();
+            cancel.cancel();
+            let mut total = plan.empty_moments();
+            let err = plan
+                .run_chunks(0..plan.n_chunks(), &mut total, &cancel)
+                .unwrap_err();
+            assert_eq!(err, CablersError::Cancelled);
+            assert_eq!(total.count, 0);
+            // Inside a chunk, too.
+            assert_eq!(
+                plan.run_chunk(0, &cancel).unwrap_err(),
+                CablersError::Cancelled
+            );
+        }
     }
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
         // 100 paths: a full and a partial chunk, a partial batch; a strong sway so that the
         // stretching nonlinearity matters.
-        let p = Params {
-            duration_s: 2.0,
-            sway_amplitude_m: 1.0,
-            ..Params::default()
-        };
-        let ts = [0.5, 1.0, 2.0];
-        let results: Vec<(Isa, McResult)> = [Isa::Baseline, Isa::Avx2, Isa::Avx512]
-            .into_iter()
-            .filter(|isa| isa.is_supported())
-            .map(|isa| {
-                let plan = Plan::new(&p, 100, 3, &ts, 5e-3).unwrap().with_isa(isa);
-                assert_eq!(plan.isa(), isa);
-                let mut total = plan.empty_moments();
-                plan.run_chunks(0..plan.n_chunks(), &mut total).unwrap();
-                (isa, plan.finish(total))
-            })
-            .collect();
-        for (isa, r) in &results[1..] {
-            assert_eq!(r.mean, results[0].1.mean, "{isa:?}");
-            assert_eq!(r.cov, results[0].1.cov, "{isa:?}");
+        for n in [1, 2] {
+            let p = Params {
+                duration_s: 2.0,
+                sway_amplitude_m: 1.0,
+                mode_count: n,
+                ..Params::default()
+            };
+            let ts = [0.5, 1.0, 2.0];
+            let results: Vec<(Isa, McResult)> = [Isa::Baseline, Isa::Avx2, Isa::Avx512]
+                .into_iter()
+                .filter(|isa| isa.is_supported())
+                .map(|isa| {
+                    let plan = Plan::new(&p, 100, 3, &ts, 5e-3).unwrap().with_isa(isa);
+                    assert_eq!(plan.isa(), isa);
+                    let mut total = plan.empty_moments();
+                    plan.run_chunks(0..plan.n_chunks(), &mut total, &Cancel::default())
+                        .unwrap();
+                    (isa, plan.finish(total))
+                })
+                .collect();
+            for (isa, r) in &results[1..] {
+                assert_eq!(r, &results[0].1, "{isa:?}");
+            }
         }
-        eprintln!(
-            "compared {:?}",
-            results.iter().map(|r| r.0).collect::<Vec<_>>()
-        );
     }
 }

@@ -3,6 +3,8 @@
 //! Field names and defaults are exactly those of the Python dataclass `cablers.Params`.
 
 use crate::error::{CablersError, Result};
+use crate::excitation::{DeterministicSway, Filter};
+use crate::travel::{Kinematics, Travel};
 use std::f64::consts::PI;
 
 /// Which printed or corrected form of the equations to use (MODEL.md §5).
@@ -76,6 +78,12 @@ pub struct Params {
     pub noise_intensity_m2_per_s3: f64,
     /// Printed or consistent equations (MODEL.md §5).
     pub formulation: Formulation,
+    /// The travel profile; `None`: L₀ + V t + a t²/2 from the scalar fields (docs/model §11).
+    pub travel: Option<Travel>,
+    /// The deterministic sway; `None`: the harmonic A₀ sin Ω₀t of the scalar fields (§12).
+    pub sway: Option<DeterministicSway>,
+    /// The stochastic sway filter; `None`: the paper's filter of eq. 13–14 (§6, §12).
+    pub sway_filter: Option<Filter>,
 }
 
 impl Default for Params {
@@ -103,6 +111,9 @@ impl Default for Params {
             filter_damping_ratio: 0.001,
             noise_intensity_m2_per_s3: 0.9,
             formulation: Formulation::Paper,
+            travel: None,
+            sway: None,
+            sway_filter: None,
         }
     }
 }
@@ -128,12 +139,40 @@ impl Params {
     pub fn suspended_mass_kg(&self) -> f64 {
         self.car_mass_kg + self.tmd_mass_kg
     }
-    /// Cable length L(t) = L₀ + V t + a t²/2 [m] (§2).
-    #[inline]
+    /// The travel profile: `travel`, or L₀ + V t + a t²/2 from the scalar fields (§11).
+    pub fn travel_profile(&self) -> Travel {
+        self.travel.clone().unwrap_or_else(|| {
+            Travel::constant_acceleration(
+                self.initial_length_m,
+                self.speed_m_per_s,
+                self.acceleration_m_per_s2,
+            )
+        })
+    }
+
+    /// The deterministic sway: `sway`, or the harmonic of the scalar fields (§12).
+    pub fn deterministic_sway(&self) -> DeterministicSway {
+        self.sway
+            .clone()
+            .unwrap_or_else(|| DeterministicSway::harmonic(self))
+    }
+
+    /// The stochastic sway filter: `sway_filter`, or the paper's filter (§6, §12).
+    pub fn filter(&self) -> Result<Filter> {
+        match &self.sway_filter {
+            Some(f) => Ok(f.clone()),
+            None => Filter::paper(self),
+        }
+    }
+
+    /// Cable length L(t) [m] (one-off evaluations; solvers hold the profile).
     pub fn length_m(&self, t_s: f64) -> f64 {
-        self.initial_length_m
-            + self.speed_m_per_s * t_s
-            + 0.5 * self.acceleration_m_per_s2 * t_s * t_s
+        self.travel_profile().length_m(t_s)
+    }
+
+    /// L, V and a at t (one-off evaluations; solvers hold the profile).
+    pub fn kinematics(&self, t_s: f64) -> Kinematics {
+        self.travel_profile().at(t_s)
     }
 
     /// Checks every rule of MODEL.md §1 except the stochastic one (eq. 14).
@@ -216,7 +255,20 @@ impl Params {
                 ),
             ));
         }
-        self.validate_length_history()?;
+        if self.mode_count > crate::layout::Layout::MAX_MODES {
+            return Err(CablersError::invalid(
+                "mode_count",
+                self.mode_count,
+                format!("must be ≤ {}", crate::layout::Layout::MAX_MODES),
+            ));
+        }
+        match &self.travel {
+            None => self.validate_length_history()?,
+            Some(travel) => self.validate_travel(travel)?,
+        }
+        if let Some(sway) = &self.sway {
+            sway.validate(self.duration_s)?;
+        }
         self.validate_derived()
     }
 
@@ -254,7 +306,8 @@ impl Params {
         }
         // The frequency equation's coefficients over the run (L lies in (0, Z₀)).
         let a = self.guide_stiffness_n_per_m * self.building_height_m / tension;
-        let min_length = self.initial_length_m.min(self.length_m(self.duration_s));
+        let travel = self.travel_profile();
+        let ((min_length, _), (max_length, t_max), _, _) = travel.extremes(self.duration_s);
         let beta = self.car_mass_kg / (m * min_length);
         let omega2 = tension / m;
         if !(a.is_finite()
@@ -274,12 +327,15 @@ impl Params {
         }
         // The mode must exist and be stable (k_r + K_rr > 0) along the run; L is monotone
         // between its extremes, so the ends and the turning point of L(t) cover it.
-        let mut lengths = vec![self.initial_length_m, self.length_m(self.duration_s)];
-        if self.acceleration_m_per_s2 != 0.0 {
-            let t_turn = -self.speed_m_per_s / self.acceleration_m_per_s2;
-            if t_turn > 0.0 && t_turn < self.duration_s {
-                lengths.push(self.length_m(t_turn));
-            }
+        let _ = t_max;
+        let mut lengths = vec![
+            self.initial_length_m,
+            travel.length_m(self.duration_s),
+            min_length,
+            max_length,
+        ];
+        if self.travel.is_some() {
+            lengths[0] = travel.length_m(0.0);
         }
         for l in lengths {
             let m = crate::modes::modal_properties(self, l, self.mode).map_err(|e| {
@@ -303,6 +359,43 @@ impl Params {
                         "mode {} must have a finite, positive modal mass and stiffness \
                          (m_r = {:e} kg, k_r + K_rr = {stiffness:e} N/m)",
                         self.mode, m.modal_mass_kg
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// A given travel profile: 0 < L(t) < Z₀ and |a(t)| < g over [0, t_end] (exact extremes of
+    /// the cubic pieces); the error names the value and the time.
+    fn validate_travel(&self, travel: &Travel) -> Result<()> {
+        let ((l_min, t_min), (l_max, t_max), (a_min, ta_min), (a_max, ta_max)) =
+            travel.extremes(self.duration_s);
+        if !(l_min > 0.0) {
+            return Err(CablersError::invalid(
+                "travel",
+                format!("L = {l_min} m at t = {t_min:.6} s"),
+                "the cable length must stay > 0 over the run",
+            ));
+        }
+        if !(l_max < self.building_height_m) {
+            return Err(CablersError::invalid(
+                "travel",
+                format!("L = {l_max} m at t = {t_max:.6} s"),
+                format!(
+                    "the cable length must stay < building_height_m = {} over the run",
+                    self.building_height_m
+                ),
+            ));
+        }
+        let g = self.gravity_m_per_s2;
+        for (a, t) in [(a_min, ta_min), (a_max, ta_max)] {
+            if !(a.abs() < g) {
+                return Err(CablersError::invalid(
+                    "travel",
+                    format!("a = {a} m/s² at t = {t:.6} s"),
+                    format!(
+                        "|a| must stay < gravity_m_per_s2 = {g} (the cable must stay in tension)"
                     ),
                 ));
             }

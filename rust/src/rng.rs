@@ -145,6 +145,25 @@ impl Xoshiro256pp {
     }
 }
 
+/// The ziggurat candidates of [`LaneRngs::fill_normal_rows`], kept between calls.
+#[derive(Debug, Clone)]
+pub struct NormalScratch<const N: usize> {
+    u: Vec<[f64; N]>,
+    layer: Vec<[usize; N]>,
+    slow: Vec<[bool; N]>,
+}
+
+impl<const N: usize> NormalScratch<N> {
+    /// Scratch for up to `rows` rows.
+    pub fn new(rows: usize) -> Self {
+        NormalScratch {
+            u: vec![[0.0; N]; rows],
+            layer: vec![[0; N]; rows],
+            slow: vec![[false; N]; rows],
+        }
+    }
+}
+
 /// N independent xoshiro256++ streams in structure-of-arrays form, so that one draw in every
 /// lane is a handful of vector instructions. Lane l produces exactly the numbers of the scalar
 /// [`Xoshiro256pp`] it was built from (tested): the ziggurat's fast path runs for all lanes at
@@ -212,12 +231,19 @@ impl<const N: usize> LaneRngs<N> {
     /// only on its own stream.
     #[inline(always)]
     pub fn fill_normal<const K: usize>(&mut self, out: &mut [[f64; N]; K]) {
+        let mut scratch = NormalScratch::new(K);
+        self.fill_normal_rows(out, &mut scratch);
+    }
+
+    /// [`LaneRngs::fill_normal`] for any number of rows, with the caller's scratch (sized for
+    /// at least `out.len()` rows; nothing is allocated or cleared per call).
+    #[inline(always)]
+    pub fn fill_normal_rows(&mut self, out: &mut [[f64; N]], scratch: &mut NormalScratch<N>) {
         let zig = self.zig;
-        let mut u = [[0.0; N]; K];
-        let mut layer = [[0usize; N]; K];
-        let mut slow = [[false; N]; K];
+        let rows = out.len();
+        let NormalScratch { u, layer, slow } = scratch;
         let mut any_slow = false;
-        for r in 0..K {
+        for r in 0..rows {
             let bits = self.next_u64();
             for l in 0..N {
                 let (ur, i) = candidate(bits[l]);
@@ -229,7 +255,7 @@ impl<const N: usize> LaneRngs<N> {
             }
         }
         if any_slow {
-            for r in 0..K {
+            for r in 0..rows {
                 for l in 0..N {
                     if slow[r][l] {
                         let mut rng = self.lane(l);

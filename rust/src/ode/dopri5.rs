@@ -119,6 +119,9 @@ pub struct Dopri5<'a, S: OdeSystem> {
     solution: Solution<S::State>,
     finished: bool,
     last_rejected: bool,
+    /// Times inside (t0, t_end) every step must land on (sorted), and the next one ahead.
+    stops: Vec<f64>,
+    next_stop: usize,
 }
 
 impl<'a, S: OdeSystem> Dopri5<'a, S> {
@@ -211,7 +214,21 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
             solution,
             finished: t_end == t0,
             last_rejected: false,
+            stops: Vec::new(),
+            next_stop: 0,
         })
+    }
+
+    /// Makes the steps land exactly on each of `stops` (e.g. where the right-hand side's
+    /// derivatives jump), as `tstops` do in DifferentialEquations.jl; times outside (t0, t_end)
+    /// are ignored.
+    pub fn with_stops(mut self, mut stops: Vec<f64>) -> Self {
+        stops.retain(|&s| s > self.t && s < self.t_end && s.is_finite());
+        stops.sort_by(f64::total_cmp);
+        stops.dedup();
+        self.stops = stops;
+        self.next_stop = 0;
+        self
     }
 
     /// Current time.
@@ -255,8 +272,16 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         }
         let min_step = 10.0 * (next_up(self.t) - self.t);
         let h_abs = self.h_abs.min(self.options.max_step).max(min_step);
-        let t_new = if self.t + h_abs >= self.t_end {
-            self.t_end
+        while self.next_stop < self.stops.len() && self.stops[self.next_stop] <= self.t {
+            self.next_stop += 1;
+        }
+        let limit = self
+            .stops
+            .get(self.next_stop)
+            .copied()
+            .unwrap_or(self.t_end);
+        let t_new = if self.t + h_abs >= limit {
+            limit
         } else {
             self.t + h_abs
         };

@@ -69,7 +69,7 @@ fn count(name: &str, value: i64) -> Result<usize, CablersError> {
 }
 
 impl PyParams {
-    /// The core parameters, with the basic rules of MODEL.md §1 checked.
+    /// The core parameters (converted only; the core validates them once per call).
     pub fn into_params(self) -> Result<Params, CablersError> {
         let p = Params {
             rope_count: count("rope_count", self.rope_count)?,
@@ -94,13 +94,23 @@ impl PyParams {
             filter_damping_ratio: self.filter_damping_ratio,
             noise_intensity_m2_per_s3: self.noise_intensity_m2_per_s3,
             formulation: Formulation::parse(&self.formulation)?,
+            travel: None,
+            sway: None,
+            sway_filter: None,
         };
-        p.validate()?;
         Ok(p)
     }
 }
 
-/// Core errors become `ValueError` (bad input) or `RuntimeError`.
+/// Core errors become `ValueError` (bad input), `KeyboardInterrupt` (cancelled) or
+/// `RuntimeError`.
+impl From<CablersError> for PyErr {
+    fn from(err: CablersError) -> PyErr {
+        to_pyerr(err)
+    }
+}
+
+/// See the `From` impl.
 pub fn to_pyerr(err: CablersError) -> PyErr {
     match err {
         CablersError::InvalidParameter { .. } | CablersError::RootNotBracketed { .. } => {
@@ -132,36 +142,21 @@ pub fn vec1(a: &PyReadonlyArray1<'_, f64>) -> Vec<f64> {
     a.as_array().to_vec()
 }
 
-/// A fixed-size vector from a 1-D array, checking the length.
-pub fn svector<const D: usize>(
-    a: &PyReadonlyArray1<'_, f64>,
-    name: &str,
-) -> Result<nalgebra::SVector<f64, D>, CablersError> {
-    let v = a.as_array();
-    if v.len() != D {
-        return Err(CablersError::invalid(
-            name,
-            format!("shape ({},)", v.len()),
-            format!("must have shape ({D},)"),
-        ));
-    }
-    Ok(nalgebra::SVector::<f64, D>::from_fn(|i, _| v[i]))
-}
-
-/// A fixed-size square matrix from a 2-D array, checking the shape.
-pub fn smatrix<const D: usize>(
+/// A square 2-D array as a row-major Vec, checking that it is d × d.
+pub fn square(
     a: &PyReadonlyArray2<'_, f64>,
     name: &str,
-) -> Result<nalgebra::SMatrix<f64, D, D>, CablersError> {
+    d: usize,
+) -> Result<Vec<f64>, CablersError> {
     let v = a.as_array();
-    if v.shape() != [D, D] {
+    if v.shape() != [d, d] {
         return Err(CablersError::invalid(
             name,
             format!("shape {:?}", v.shape()),
-            format!("must have shape ({D}, {D})"),
+            format!("must have shape ({d}, {d}) for these parameters"),
         ));
     }
-    Ok(nalgebra::SMatrix::<f64, D, D>::from_fn(|i, j| v[[i, j]]))
+    Ok(v.iter().copied().collect())
 }
 
 /// Solver counters as a dict.

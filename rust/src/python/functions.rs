@@ -1,14 +1,17 @@
-//! The `#[pyfunction]`s: convert in, run the core detached from the interpreter, convert out.
+//! The `#[pyfunction]`s: convert in, run the core detached from the interpreter (on a helper
+//! thread while this one watches for Ctrl-C and cancels the core's token), convert out. No
+//! physics and no branching on the mode count.
 
-use super::convert::{smatrix, stats_dict, svector, to_pyerr, vec1, PyAtol, PyParams};
+use super::convert::{square, stats_dict, vec1, PyAtol, PyParams};
 use crate::error::CablersError;
-use crate::model::Coefficients;
+use crate::layout::Layout;
 use crate::modes::{self, TuningFrequency};
-use crate::moments::{self, Stochastic, DIM};
+use crate::moments::Stochastic;
 use crate::monte_carlo as mc;
-use crate::multimode;
-use crate::ode::{Dopri5, OdeState, OdeSystem, Options, Output, Progress, Solution};
-use crate::{deterministic, filter};
+use crate::ode::{OdeState, Options, Output, Solution};
+use crate::problem::{Problem, StochasticProblem};
+use crate::solve::Cancel;
+use crate::{deterministic, filter, galerkin, moments};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyRuntimeError;
@@ -22,64 +25,61 @@ type VectorAndMatrix<'py> = (
     Bound<'py, numpy::PyArray2<f64>>,
 );
 
-/// Step attempts between checks for Ctrl-C (a few milliseconds of work).
-const STEPS_PER_SIGNAL_CHECK: usize = 500;
-
-/// Runs `f` with the GIL released; a panic becomes a `RuntimeError`, never an abort.
-fn detached_raw<T: Send>(
-    py: Python<'_>,
-    f: impl Send + FnOnce() -> Result<T, CablersError>,
-) -> PyResult<Result<T, CablersError>> {
-    py.detach(|| catch_unwind(AssertUnwindSafe(f)))
-        .map_err(|_| {
-            PyRuntimeError::new_err(
-                "internal error in the cablers core (a Rust panic); please report it",
-            )
-        })
-}
+const PANIC_MESSAGE: &str = "internal error in the cablers core (a Rust panic); please report it";
 
 /// Runs `f` with the GIL released; a panic becomes a `RuntimeError`, never an abort.
 fn detached<T: Send>(
     py: Python<'_>,
     f: impl Send + FnOnce() -> Result<T, CablersError>,
 ) -> PyResult<T> {
-    py.detach(|| catch_unwind(AssertUnwindSafe(f)))
-        .map_err(|_| {
-            PyRuntimeError::new_err(
-                "internal error in the cablers core (a Rust panic); please report it",
-            )
-        })?
-        .map_err(to_pyerr)
+    Ok(py
+        .detach(|| catch_unwind(AssertUnwindSafe(f)))
+        .map_err(|_| PyRuntimeError::new_err(PANIC_MESSAGE))??)
 }
 
 fn params(p: PyParams) -> PyResult<crate::Params> {
-    p.into_params().map_err(to_pyerr)
+    Ok(p.into_params()?)
 }
 
-/// Integrates with the GIL released, checking for Ctrl-C every few hundred steps. Also returns
-/// the wall time spent integrating with the GIL released [s] (the core's share of the call).
-fn integrate_interruptible<S: OdeSystem + Sync>(
+/// Runs `work(cancel)` on a helper thread, with the GIL released, while this thread checks for
+/// Ctrl-C every 50 ms; on an interrupt it cancels the token, waits for `work` to return and
+/// raises the `KeyboardInterrupt`. A panic in `work` becomes a `RuntimeError`.
+fn run_interruptible<R: Send>(
     py: Python<'_>,
-    system: &S,
-    y0: S::State,
-    t_end: f64,
-    output: Output,
-    options: Options,
-) -> PyResult<(Solution<S::State>, f64)> {
-    let mut solver = Dopri5::new(system, 0.0, y0, t_end, output, options).map_err(to_pyerr)?;
-    let mut core_s = 0.0;
-    loop {
-        let progress = detached(py, || {
-            let start = std::time::Instant::now();
-            let progress = solver.advance(STEPS_PER_SIGNAL_CHECK);
-            Ok((progress, start.elapsed().as_secs_f64()))
-        })?;
-        core_s += progress.1;
-        if progress.0 == Progress::Finished {
-            return Ok((solver.into_solution(), core_s));
+    work: impl FnOnce(&Cancel) -> R + Send,
+) -> PyResult<R> {
+    let cancel = Cancel::default();
+    let outcome = std::thread::scope(|scope| {
+        let (sender, receiver) = std::sync::mpsc::channel();
+        let token = &cancel;
+        scope.spawn(move || {
+            // The receiver outlives this thread (the scope joins it first).
+            let _ = sender.send(catch_unwind(AssertUnwindSafe(|| work(token))));
+        });
+        // (The receiver is not Sync: it moves into each detached closure and back.)
+        let mut receiver = receiver;
+        loop {
+            let (back, poll) = py.detach(move || {
+                let poll = receiver.recv_timeout(std::time::Duration::from_millis(50));
+                (receiver, poll)
+            });
+            receiver = back;
+            match poll {
+                Ok(result) => return Ok(result),
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if let Err(interrupt) = py.check_signals() {
+                        cancel.cancel();
+                        let _ = py.detach(move || receiver.recv());
+                        return Err(interrupt);
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Ok(Err(Box::new("the worker thread ended") as _));
+                }
+            }
         }
-        py.check_signals()?;
-    }
+    })?;
+    outcome.map_err(|_| PyRuntimeError::new_err(PANIC_MESSAGE))
 }
 
 /// Records the core's wall time [s] in a result dict's stats.
@@ -88,6 +88,19 @@ fn with_core_time<'py>(d: Bound<'py, PyDict>, core_s: f64) -> PyResult<Bound<'py
         stats.set_item("core_time_s", core_s)?;
     }
     Ok(d)
+}
+
+/// Runs a solve interruptibly and times it.
+fn timed_solve<R: Send>(
+    py: Python<'_>,
+    solve: impl FnOnce(&Cancel) -> Result<R, CablersError> + Send,
+) -> PyResult<(R, f64)> {
+    let (result, core_s) = run_interruptible(py, |cancel| {
+        let start = std::time::Instant::now();
+        let r = solve(cancel);
+        (r, start.elapsed().as_secs_f64())
+    })?;
+    Ok((result?, core_s))
 }
 
 fn output(t_eval: Option<PyReadonlyArray1<'_, f64>>) -> Output {
@@ -132,6 +145,46 @@ fn py_none(py: Python<'_>) -> Bound<'_, PyAny> {
     py.None().into_bound(py)
 }
 
+fn array1(py: Python<'_>, v: Vec<f64>) -> Bound<'_, numpy::PyArray1<f64>> {
+    Array1::from(v).into_pyarray(py)
+}
+
+fn array2(py: Python<'_>, v: Vec<f64>, d: usize) -> PyResult<Bound<'_, numpy::PyArray2<f64>>> {
+    let rows = v.len().checked_div(d).unwrap_or(0);
+    Ok(Array2::from_shape_vec((rows, d), v)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+        .into_pyarray(py))
+}
+
+/// The state labels and units of these parameters (stochastic: with the filter's states).
+#[pyfunction]
+fn state_layout(params_: PyParams, stochastic: bool) -> PyResult<(Vec<String>, Vec<String>)> {
+    let p = params(params_)?;
+    if stochastic {
+        let f = p.filter()?;
+        let l = Layout::stochastic(p.mode_count, f.dim());
+        Ok((l.labels(f.labels()), l.units(f.units())))
+    } else {
+        let l = Layout::deterministic(p.mode_count);
+        Ok((l.labels(&[]), l.units(&[])))
+    }
+}
+
+/// The state labels for `mode_count` modes with the paper's filter (stochastic) or none.
+#[pyfunction]
+fn state_labels(mode_count: usize, stochastic: bool) -> PyResult<Vec<String>> {
+    let p = crate::Params {
+        mode_count,
+        ..crate::Params::default()
+    };
+    let f = crate::excitation::Filter::paper(&p)?;
+    Ok(if stochastic {
+        Layout::stochastic(mode_count, f.dim()).labels(f.labels())
+    } else {
+        Layout::deterministic(mode_count).labels(&[])
+    })
+}
+
 /// U_n(L(t)) [–] of the kept modes at each time, (n, mode_count).
 #[pyfunction]
 fn mode_end_values<'py>(
@@ -140,20 +193,20 @@ fn mode_end_values<'py>(
     t_s: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
     let p = params(params_)?;
-    multimode::check_mode_count(&p).map_err(to_pyerr)?;
     let t = vec1(&t_s);
-    for &time in &t {
-        modes::check_length(&p, p.length_m(time)).map_err(to_pyerr)?;
-    }
-    Ok(end_values(&p, &t)?.into_pyarray(py))
+    let n = p.mode_count;
+    let values = detached(py, || Problem::new(&p)?.end_values(&t))?;
+    array2(py, values, n)
 }
 
-/// Validates parameters (MODEL.md §1); with `stochastic`, also eq. 14.
+/// Validates parameters (docs/model §1); with `stochastic`, also the filter's rules.
 #[pyfunction]
 fn validate_params(params_: PyParams, stochastic: bool) -> PyResult<()> {
     let p = params(params_)?;
     if stochastic {
-        p.validate_stochastic().map_err(to_pyerr)?;
+        StochasticProblem::new(&p)?;
+    } else {
+        Problem::new(&p)?;
     }
     Ok(())
 }
@@ -162,7 +215,7 @@ fn validate_params(params_: PyParams, stochastic: bool) -> PyResult<()> {
 #[pyfunction]
 fn eigenvalue(params_: PyParams, length_m: f64, n: usize) -> PyResult<f64> {
     let p = params(params_)?;
-    modes::eigenvalue(&p, length_m, n).map_err(to_pyerr)
+    Ok(modes::eigenvalue(&p, length_m, n)?)
 }
 
 /// F(λ) of eq. 9 [N/m].
@@ -181,13 +234,13 @@ fn modal_properties<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
     let lengths = vec1(&length_m);
-    for &l in &lengths {
-        modes::check_length(&p, l).map_err(to_pyerr)?;
-    }
     let props = detached(py, || {
         lengths
             .iter()
-            .map(|&l| modes::modal_properties(&p, l, p.mode))
+            .map(|&l| {
+                modes::check_length(&p, l)?;
+                modes::modal_properties(&p, l, p.mode)
+            })
             .collect::<Result<Vec<_>, _>>()
     })?;
     let d = PyDict::new(py);
@@ -237,7 +290,7 @@ fn modal_properties<'py>(
     Ok(d)
 }
 
-/// Classic TMD tuning (MODEL.md §5.4) as a dict.
+/// Classic TMD tuning (docs/model §5.4) as a dict.
 #[pyfunction]
 fn tune_tmd<'py>(
     py: Python<'py>,
@@ -247,8 +300,8 @@ fn tune_tmd<'py>(
     frequency: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
-    let f = TuningFrequency::parse(frequency).map_err(to_pyerr)?;
-    let t = modes::tune_tmd(&p, length_m, mass_ratio, f).map_err(to_pyerr)?;
+    let f = TuningFrequency::parse(frequency)?;
+    let t = modes::tune_tmd(&p, length_m, mass_ratio, f)?;
     let d = PyDict::new(py);
     d.set_item("length_m", t.length_m)?;
     d.set_item("mass_ratio", t.mass_ratio)?;
@@ -264,11 +317,11 @@ fn tune_tmd<'py>(
 #[pyfunction]
 fn resonance_length(py: Python<'_>, params_: PyParams, frequency: &str) -> PyResult<f64> {
     let p = params(params_)?;
-    let f = TuningFrequency::parse(frequency).map_err(to_pyerr)?;
+    let f = TuningFrequency::parse(frequency)?;
     detached(py, || modes::resonance_length(&p, f))
 }
 
-/// Right-hand side of the deterministic model (MODEL.md §4) at (t, y).
+/// Right-hand side of the deterministic model (docs/model §4, §9.4) at (t, y).
 #[pyfunction]
 fn deterministic_rhs<'py>(
     py: Python<'py>,
@@ -277,11 +330,9 @@ fn deterministic_rhs<'py>(
     y: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     let p = params(params_)?;
-    let y: deterministic::State = svector(&y, "y").map_err(to_pyerr)?;
-    let system = deterministic::Deterministic::new(&p).map_err(to_pyerr)?;
-    let mut dy = y;
-    system.rhs(&mut system.workspace(), t_s, &y, &mut dy);
-    Ok(dy.iter().copied().collect::<Array1<f64>>().into_pyarray(py))
+    let y = vec1(&y);
+    let dy = detached(py, || deterministic::rhs(&Problem::new(&p)?, t_s, &y))?;
+    Ok(array1(py, dy))
 }
 
 /// Solves the deterministic model; a dict with t_s, state, v0, length_m, stats, failure.
@@ -299,45 +350,19 @@ fn solve_deterministic<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
     let opts = options(rtol, atol, max_steps, first_step, max_step);
-    if p.mode_count > 1 {
-        let system = multimode::MultiDeterministic::new(&p).map_err(to_pyerr)?;
-        let y0 = nalgebra::DVector::zeros(2 * p.mode_count + 4);
-        let (sol, core_s) =
-            integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
-        return with_core_time(DeterministicArrays::new(&p, sol).into_dict(py)?, core_s);
-    }
-    let system = deterministic::Deterministic::new(&p).map_err(to_pyerr)?;
-    let (sol, core_s) = integrate_interruptible(
-        py,
-        &system,
-        deterministic::State::zeros(),
-        p.duration_s,
-        output(t_eval_s),
-        opts,
-    )?;
-    with_core_time(DeterministicArrays::new(&p, sol).into_dict(py)?, core_s)
-}
-
-/// U_n(L(t)) at each output time, (n, N): the mode shapes at the car, for v̄_M = Σ U_n q_n.
-fn end_values(p: &crate::Params, t: &[f64]) -> PyResult<Array2<f64>> {
-    let n_modes = p.mode_count;
-    let mut out = Array2::zeros((t.len(), n_modes));
-    let mut roots: Vec<Option<f64>> = vec![None; n_modes];
-    for (k, &time) in t.iter().enumerate() {
-        let l = p.length_m(time);
-        for (r, root) in roots.iter_mut().enumerate() {
-            let lam = modes::eigenvalue_near(p, l, p.mode + r, *root).map_err(to_pyerr)?;
-            *root = Some(lam * l);
-            out[[k, r]] = (lam * l).sin();
-        }
-    }
-    Ok(out)
+    let out = output(t_eval_s);
+    let (arrays, core_s) = timed_solve(py, |cancel| {
+        let sol = deterministic::solve(&p, out, &opts, cancel)?;
+        DeterministicArrays::new(&p, sol)
+    })?;
+    with_core_time(arrays.into_dict(py)?, core_s)
 }
 
 /// A deterministic solution laid out as the Python result's arrays: t_s (n,), state (n, d),
 /// the sway v₀ (n,) and the length L (n,) at the output times. Built without the GIL (in a
 /// batch, on the worker threads).
 struct DeterministicArrays {
+    labels: Vec<String>,
     t: Vec<f64>,
     state: Array2<f64>,
     v0: Vec<f64>,
@@ -347,33 +372,32 @@ struct DeterministicArrays {
 }
 
 impl DeterministicArrays {
-    fn new<S: OdeState>(p: &crate::Params, sol: Solution<S>) -> Self {
-        let dim = 2 * p.mode_count + 4;
+    fn new<S: OdeState>(p: &crate::Params, sol: Solution<S>) -> Result<Self, CablersError> {
+        let problem = Problem::new(p)?;
+        let dim = problem.layout().dim();
         let mut state = Vec::with_capacity(sol.t.len() * dim);
         for y in &sol.y {
             state.extend_from_slice(&y.as_slice()[..dim]);
         }
-        DeterministicArrays {
+        Ok(DeterministicArrays {
+            labels: problem.layout().labels(&[]),
             state: Array2::from_shape_vec((sol.t.len(), dim), state).expect("n·dim values"),
-            v0: sol
-                .t
-                .iter()
-                .map(|&t| deterministic::harmonic_sway(p, t).v0)
-                .collect(),
-            length_m: sol.t.iter().map(|&t| p.length_m(t)).collect(),
+            v0: sol.t.iter().map(|&t| problem.sway.at(t).v0).collect(),
+            length_m: sol.t.iter().map(|&t| problem.travel.length_m(t)).collect(),
             t: sol.t,
             stats: sol.stats,
             failure: sol.failure,
-        }
+        })
     }
 
     /// The result dict (the arrays move into NumPy without copies).
     fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         let d = PyDict::new(py);
-        d.set_item("t_s", Array1::from(self.t).into_pyarray(py))?;
+        d.set_item("labels", self.labels)?;
+        d.set_item("t_s", array1(py, self.t))?;
         d.set_item("state", self.state.into_pyarray(py))?;
-        d.set_item("v0", Array1::from(self.v0).into_pyarray(py))?;
-        d.set_item("length_m", Array1::from(self.length_m).into_pyarray(py))?;
+        d.set_item("v0", array1(py, self.v0))?;
+        d.set_item("length_m", array1(py, self.length_m))?;
         d.set_item("stats", stats_dict(py, &self.stats)?)?;
         failure_items(&d, &self.failure)?;
         Ok(d)
@@ -384,7 +408,7 @@ impl DeterministicArrays {
 #[pyfunction]
 fn filter_alpha(params_: PyParams) -> PyResult<f64> {
     let p = params(params_)?;
-    filter::alpha(&p).map_err(to_pyerr)
+    Ok(filter::alpha(&p)?)
 }
 
 /// Stationary Var[v₀] of the filter [m²] for a given α.
@@ -395,10 +419,10 @@ fn stationary_v0_variance(params_: PyParams, alpha: f64) -> PyResult<f64> {
 }
 
 fn stochastic(p: PyParams) -> PyResult<Stochastic> {
-    Stochastic::new(&params(p)?).map_err(to_pyerr)
+    Ok(Stochastic::new(&params(p)?)?)
 }
 
-/// The drift c(Y, t) of eq. 17.
+/// The drift c(Y, t) (eq. 17, docs/model §9.6).
 #[pyfunction]
 fn drift<'py>(
     py: Python<'py>,
@@ -407,9 +431,8 @@ fn drift<'py>(
     y: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     let model = stochastic(params_)?;
-    let y: moments::State = svector(&y, "y").map_err(to_pyerr)?;
-    let c = model.drift(t_s, &y).map_err(to_pyerr)?;
-    Ok(c.iter().copied().collect::<Array1<f64>>().into_pyarray(py))
+    let y = vec1(&y);
+    Ok(array1(py, detached(py, || model.drift(t_s, &y))?))
 }
 
 /// The diffusion vector b.
@@ -418,13 +441,7 @@ fn diffusion<'py>(
     py: Python<'py>,
     params_: PyParams,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-    let model = stochastic(params_)?;
-    Ok(model
-        .diffusion()
-        .iter()
-        .copied()
-        .collect::<Array1<f64>>()
-        .into_pyarray(py))
+    Ok(array1(py, stochastic(params_)?.diffusion()))
 }
 
 /// (E[c], B) for Y ~ N(mean, cov) at time t.
@@ -437,17 +454,10 @@ fn linearize<'py>(
     cov: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<VectorAndMatrix<'py>> {
     let model = stochastic(params_)?;
-    let mean: moments::State = svector(&mean, "mean").map_err(to_pyerr)?;
-    let cov: moments::Matrix = smatrix(&cov, "cov").map_err(to_pyerr)?;
-    let lin = model.linearize(t_s, &mean, &cov).map_err(to_pyerr)?;
-    let e = lin
-        .expected_drift
-        .iter()
-        .copied()
-        .collect::<Array1<f64>>()
-        .into_pyarray(py);
-    let b = Array2::from_shape_fn((DIM, DIM), |(i, j)| lin.jacobian[(i, j)]).into_pyarray(py);
-    Ok((e, b))
+    let d = model.layout().dim();
+    let (mean, cov) = (vec1(&mean), square(&cov, "cov", d)?);
+    let (e, b) = detached(py, || model.linearize(t_s, &mean, &cov))?;
+    Ok((array1(py, e), array2(py, b, d)?))
 }
 
 /// (μ̇, Σ̇) of the moment equations at time t.
@@ -459,43 +469,14 @@ fn moment_rhs<'py>(
     mean: PyReadonlyArray1<'py, f64>,
     cov: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<VectorAndMatrix<'py>> {
-    let p = params(params_)?;
-    if p.mode_count > 1 {
-        let model = multimode::MultiStochastic::new(&p).map_err(to_pyerr)?;
-        let d = model.dim();
-        let (m, c) = (mean.as_array(), cov.as_array());
-        if m.len() != d || c.shape() != [d, d] {
-            return Err(to_pyerr(CablersError::invalid(
-                "mean",
-                format!("shapes {:?} and {:?}", m.shape(), c.shape()),
-                format!(
-                    "must be ({d},) and ({d}, {d}) for mode_count = {}",
-                    p.mode_count
-                ),
-            )));
-        }
-        let mean = nalgebra::DVector::from_fn(d, |i, _| m[i]);
-        let cov = nalgebra::DMatrix::from_fn(d, d, |i, j| c[[i, j]]);
-        let (e, b) = model.linearize(t_s, &mean, &cov).map_err(to_pyerr)?;
-        let bs = &b * &cov;
-        let noise = model.diffusion();
-        let dc = &bs + bs.transpose() + &noise * noise.transpose();
-        let e = e.iter().copied().collect::<Array1<f64>>().into_pyarray(py);
-        return Ok((
-            e,
-            Array2::from_shape_fn((d, d), |(i, j)| dc[(i, j)]).into_pyarray(py),
-        ));
-    }
-    let model = Stochastic::new(&p).map_err(to_pyerr)?;
-    let mean: moments::State = svector(&mean, "mean").map_err(to_pyerr)?;
-    let cov: moments::Matrix = smatrix(&cov, "cov").map_err(to_pyerr)?;
-    let (dm, dc) = model.moment_rhs(t_s, &mean, &cov).map_err(to_pyerr)?;
-    let e = dm.iter().copied().collect::<Array1<f64>>().into_pyarray(py);
-    let b = Array2::from_shape_fn((DIM, DIM), |(i, j)| dc[(i, j)]).into_pyarray(py);
-    Ok((e, b))
+    let model = stochastic(params_)?;
+    let d = model.layout().dim();
+    let (mean, cov) = (vec1(&mean), square(&cov, "cov", d)?);
+    let (dm, dc) = detached(py, || model.moment_rhs(t_s, &mean, &cov))?;
+    Ok((array1(py, dm), array2(py, dc, d)?))
 }
 
-/// Length-dependent coefficients at one length (for tests and inspection).
+/// The coefficients at one length (for tests and inspection), at the parameters' V and a.
 #[pyfunction]
 fn coefficients<'py>(
     py: Python<'py>,
@@ -503,18 +484,25 @@ fn coefficients<'py>(
     length_m: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
-    modes::check_length(&p, length_m).map_err(to_pyerr)?;
-    let c = Coefficients::at(&p, length_m).map_err(to_pyerr)?;
+    modes::check_length(&p, length_m)?;
+    let kin = crate::travel::Kinematics {
+        length_m,
+        speed_m_per_s: p.speed_m_per_s,
+        acceleration_m_per_s2: p.acceleration_m_per_s2,
+    };
+    let c = crate::model::Coefficients::at(&p, kin)?;
     let d = PyDict::new(py);
-    d.set_item("modal_mass_kg", c.modal_mass_kg)?;
-    d.set_item("damping_n_s_per_m", c.damping_n_s_per_m)?;
-    d.set_item("stiffness_n_per_m", c.stiffness_n_per_m)?;
-    d.set_item("strain", c.strain.to_vec())?;
-    d.set_item("excitation", c.excitation.to_vec())?;
+    let ms = &c.modes;
+    d.set_item("modal_mass_kg", ms.modal_mass_kg.clone())?;
+    d.set_item("damping_n_s_per_m", ms.modal_damping_n_s_per_m.clone())?;
+    d.set_item("stiffness_n_per_m", c.stiffness.clone())?;
+    d.set_item("strain_qv", ms.strain_qv.clone())?;
+    d.set_item("excitation", ms.excitation.to_vec())?;
     Ok(d)
 }
 
-/// Solves the moment equations; a dict with t_s, mean (n, 9), cov (n, 9, 9), stats, failure.
+/// Solves the moment equations; a dict with t_s, mean (n, d), cov (n, d, d), std, stats,
+/// failure.
 #[pyfunction]
 #[pyo3(signature = (params_, t_eval_s, rtol, atol, mean0, cov0, max_steps, first_step, max_step))]
 #[allow(clippy::too_many_arguments)]
@@ -531,101 +519,24 @@ fn solve_moments<'py>(
     max_step: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
-    if p.mode_count > 1 {
-        let opts = options(rtol, atol, max_steps, first_step, max_step);
-        let floor = variance_floor_dim(&opts, 2 * p.mode_count + 7).map_err(to_pyerr)?;
-        let model = multimode::MultiStochastic::new(&p).map_err(to_pyerr)?;
-        let dim = model.dim();
-        let mean0 = match mean0 {
-            Some(m) => {
-                let v = vec1(&m);
-                if v.len() != dim {
-                    return Err(to_pyerr(CablersError::invalid(
-                        "mean0",
-                        format!("shape ({},)", v.len()),
-                        format!("must have shape ({dim},) for mode_count = {}", p.mode_count),
-                    )));
-                }
-                nalgebra::DVector::from_vec(v)
-            }
-            None => model.initial_mean(),
-        };
-        let cov0 = match cov0 {
-            Some(c) => {
-                let a = c.as_array();
-                if a.shape() != [dim, dim] {
-                    return Err(to_pyerr(CablersError::invalid(
-                        "cov0",
-                        format!("shape {:?}", a.shape()),
-                        format!(
-                            "must have shape ({dim}, {dim}) for mode_count = {}",
-                            p.mode_count
-                        ),
-                    )));
-                }
-                nalgebra::DMatrix::from_fn(dim, dim, |i, j| a[[i, j]])
-            }
-            None => nalgebra::DMatrix::zeros(dim, dim),
-        };
-        moments::check_initial_dyn(&mean0, &cov0).map_err(to_pyerr)?;
-        let system = multimode::MultiMomentSystem::new(model, floor);
-        let y0 = multimode::pack(&mean0, &cov0);
-        let (sol, core_s) =
-            integrate_interruptible(py, &system, y0, p.duration_s, output(t_eval_s), opts)?;
-        return with_core_time(MomentArrays::new(sol, dim).into_dict(py)?, core_s);
-    }
-    let model = Stochastic::new(&p).map_err(to_pyerr)?;
-    let mean0 = match mean0 {
-        Some(m) => svector(&m, "mean0").map_err(to_pyerr)?,
-        None => model.initial_mean(),
-    };
-    let cov0 = match cov0 {
-        Some(c) => smatrix(&c, "cov0").map_err(to_pyerr)?,
-        None => moments::Matrix::zeros(),
-    };
-    moments::check_initial(&mean0, &cov0).map_err(to_pyerr)?;
     let opts = options(rtol, atol, max_steps, first_step, max_step);
-    let floor = variance_floor(&opts).map_err(to_pyerr)?;
-    let t_end = model.params().duration_s;
-    let system = moments::MomentSystem::new(model, floor);
-    let (sol, core_s) = integrate_interruptible(
-        py,
-        &system,
-        moments::pack(&mean0, &cov0),
-        t_end,
-        output(t_eval_s),
-        opts,
-    )?;
-    with_core_time(MomentArrays::new(sol, DIM).into_dict(py)?, core_s)
-}
-
-/// The absolute tolerance of the covariances (the PSD check's floor), checking the atol shape.
-fn variance_floor(opts: &Options) -> Result<f64, CablersError> {
-    variance_floor_dim(opts, DIM)
-}
-
-/// [`variance_floor`] for a stochastic state of dimension `dim`.
-fn variance_floor_dim(opts: &Options, dim: usize) -> Result<f64, CablersError> {
-    let packed = dim + dim * (dim + 1) / 2;
-    match &opts.atol {
-        crate::ode::Atol::Scalar(a) => Ok(*a),
-        crate::ode::Atol::PerComponent(v) => {
-            if v.len() != packed {
-                return Err(CablersError::invalid(
-                    "atol",
-                    format!("array of length {}", v.len()),
-                    format!(
-                        "must be a scalar or have {packed} entries ({dim} means, then the upper \
-                         triangle of the covariance)"
-                    ),
-                ));
-            }
-            Ok(v[dim..].iter().copied().fold(0.0, f64::max))
+    let out = output(t_eval_s);
+    let mean0 = mean0.map(|m| vec1(&m));
+    let cov0 = match cov0 {
+        Some(c) => {
+            let d = StochasticProblem::new(&p)?.layout().dim();
+            Some(square(&c, "cov0", d)?)
         }
-    }
+        None => None,
+    };
+    let (arrays, core_s) = timed_solve(py, |cancel| {
+        let sol = moments::solve(&p, mean0.as_deref(), cov0.as_deref(), out, &opts, cancel)?;
+        MomentArrays::new(&p, sol)
+    })?;
+    with_core_time(arrays.into_dict(py)?, core_s)
 }
 
-/// The matrices of MODEL.md §9.3 for the modes `mode .. mode + mode_count − 1` at one length.
+/// The matrices of docs/model §9.3 for the modes `mode .. mode + mode_count − 1` at one length.
 #[pyfunction]
 fn modal_matrices<'py>(
     py: Python<'py>,
@@ -633,30 +544,39 @@ fn modal_matrices<'py>(
     length_m: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
-    modes::check_length(&p, length_m).map_err(to_pyerr)?;
-    multimode::check_mode_count(&p).map_err(to_pyerr)?;
-    let ms = multimode::ModeSet::new(&p, length_m, None).map_err(to_pyerr)?;
-    let n = ms.modes.len();
-    let d = PyDict::new(py);
-    let mat = |m: &nalgebra::DMatrix<f64>| {
-        Array2::from_shape_fn((n, n), |(i, j)| m[(i, j)]).into_pyarray(py)
+    modes::check_length(&p, length_m)?;
+    if p.mode_count > Layout::MAX_MODES {
+        return Err(CablersError::invalid(
+            "mode_count",
+            p.mode_count,
+            format!("must be ≤ {}", Layout::MAX_MODES),
+        )
+        .into());
+    }
+    let kin = crate::travel::Kinematics {
+        length_m,
+        speed_m_per_s: p.speed_m_per_s,
+        acceleration_m_per_s2: p.acceleration_m_per_s2,
     };
-    let vec =
-        |v: &nalgebra::DVector<f64>| v.iter().copied().collect::<Array1<f64>>().into_pyarray(py);
+    let ms = galerkin::ModeSet::new(&p, kin)?;
+    let n = ms.n;
+    let d = PyDict::new(py);
+    let mat = |m: &[f64]| array2(py, m.to_vec(), n);
+    let vec = |v: &[f64]| array1(py, v.to_vec());
     d.set_item("modes", ms.modes.clone())?;
-    d.set_item("S", mat(&ms.s))?;
-    d.set_item("kappa", mat(&ms.kappa))?;
-    d.set_item("W", mat(&ms.w))?;
-    d.set_item("X", mat(&ms.x))?;
-    d.set_item("H", mat(&ms.h))?;
-    d.set_item("Gamma", mat(&ms.gamma))?;
-    d.set_item("J", mat(&ms.j))?;
-    d.set_item("C", mat(&ms.c))?;
-    d.set_item("K", mat(&ms.geometric_stiffness))?;
-    d.set_item("mass_matrix", mat(&ms.mass_matrix(&p)))?;
+    d.set_item("S", mat(&ms.s)?)?;
+    d.set_item("kappa", mat(&ms.kappa)?)?;
+    d.set_item("W", mat(&ms.w)?)?;
+    d.set_item("X", mat(&ms.x)?)?;
+    d.set_item("H", mat(&ms.h)?)?;
+    d.set_item("Gamma", mat(&ms.gamma)?)?;
+    d.set_item("J", mat(&ms.j)?)?;
+    d.set_item("C", mat(&ms.c)?)?;
+    d.set_item("K", mat(&ms.geometric_stiffness)?)?;
+    d.set_item("mass_matrix", mat(&ms.mass_matrix(&p))?)?;
     d.set_item(
         "string_stiffness_matrix",
-        mat(&ms.string_stiffness_matrix(&p)),
+        mat(&ms.string_stiffness_matrix(&p))?,
     )?;
     d.set_item("eigenvalue_per_m", vec(&ms.eigenvalues_per_m))?;
     d.set_item("end_value", vec(&ms.end_values))?;
@@ -681,6 +601,7 @@ fn modal_matrices<'py>(
 /// cov (n, d, d) and std (n, d) (√max(Σᵢᵢ, 0)), from the packed states [μ, upper triangle of Σ
 /// row by row]. Built without the GIL (in a batch, on the worker threads).
 struct MomentArrays {
+    labels: Vec<String>,
     t: Vec<f64>,
     mean: Array2<f64>,
     cov: Array3<f64>,
@@ -690,14 +611,15 @@ struct MomentArrays {
 }
 
 impl MomentArrays {
-    fn new<S: OdeState>(sol: Solution<S>, dim: usize) -> Self {
+    fn new<S: OdeState>(p: &crate::Params, sol: Solution<S>) -> Result<Self, CablersError> {
+        let filter = p.filter()?;
+        let layout = Layout::stochastic(p.mode_count, filter.dim());
+        let dim = layout.dim();
         let n = sol.t.len();
         // Position of Σ_ij in the packed state, row-major over (i, j).
-        let mut packed = vec![0; dim * dim];
-        for (k, (i, j)) in moments::upper_triangle(dim).enumerate() {
-            packed[i * dim + j] = dim + k;
-            packed[j * dim + i] = dim + k;
-        }
+        let packed: Vec<usize> = (0..dim * dim)
+            .map(|k| layout.packed_index(k / dim, k % dim))
+            .collect();
         let diagonal: Vec<usize> = (0..dim).map(|i| packed[i * dim + i]).collect();
         let mut means = Vec::with_capacity(n * dim);
         let mut covs = Vec::with_capacity(n * dim * dim);
@@ -708,20 +630,22 @@ impl MomentArrays {
             covs.extend(packed.iter().map(|&k| y[k]));
             stds.extend(diagonal.iter().map(|&k| y[k].max(0.0).sqrt()));
         }
-        MomentArrays {
+        Ok(MomentArrays {
+            labels: layout.labels(filter.labels()),
             mean: Array2::from_shape_vec((n, dim), means).expect("n·dim values"),
             cov: Array3::from_shape_vec((n, dim, dim), covs).expect("n·dim² values"),
             std: Array2::from_shape_vec((n, dim), stds).expect("n·dim values"),
             t: sol.t,
             stats: sol.stats,
             failure: sol.failure,
-        }
+        })
     }
 
     /// The result dict (the arrays move into NumPy without copies).
     fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         let d = PyDict::new(py);
-        d.set_item("t_s", Array1::from(self.t).into_pyarray(py))?;
+        d.set_item("labels", self.labels)?;
+        d.set_item("t_s", array1(py, self.t))?;
         d.set_item("mean", self.mean.into_pyarray(py))?;
         d.set_item("cov", self.cov.into_pyarray(py))?;
         d.set_item("std", self.std.into_pyarray(py))?;
@@ -737,13 +661,7 @@ impl MomentArrays {
 /// `fork`, and using it there deadlocks. Building one costs ~0.1 ms.
 fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
     let n = match threads {
-        Some(0) => {
-            return Err(to_pyerr(CablersError::invalid(
-                "threads",
-                0,
-                "must be ≥ 1 or None",
-            )))
-        }
+        Some(0) => return Err(CablersError::invalid("threads", 0, "must be ≥ 1 or None").into()),
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
@@ -753,68 +671,28 @@ fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
-/// Runs `work` on a helper thread, with the GIL released, while this thread checks for Ctrl-C
-/// every 50 ms; on an interrupt it calls `cancel`, waits for `work` to return and raises the
-/// `KeyboardInterrupt`. A panic in `work` becomes a `RuntimeError`.
-fn run_interruptible<R: Send>(
-    py: Python<'_>,
-    work: impl FnOnce() -> R + Send,
-    cancel: impl Fn(),
-) -> PyResult<R> {
-    let outcome = std::thread::scope(|scope| {
-        let (sender, receiver) = std::sync::mpsc::channel();
-        scope.spawn(move || {
-            // The receiver outlives this thread (the scope joins it first).
-            let _ = sender.send(catch_unwind(AssertUnwindSafe(work)));
-        });
-        // (The receiver is not Sync: it moves into each detached closure and back.)
-        let mut receiver = receiver;
-        loop {
-            let (back, poll) = py.detach(move || {
-                let poll = receiver.recv_timeout(std::time::Duration::from_millis(50));
-                (receiver, poll)
-            });
-            receiver = back;
-            match poll {
-                Ok(result) => return Ok(result),
-                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                    if let Err(interrupt) = py.check_signals() {
-                        cancel();
-                        let _ = py.detach(move || receiver.recv());
-                        return Err(interrupt);
-                    }
-                }
-                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                    return Ok(Err(Box::new("the worker thread ended") as _));
-                }
-            }
-        }
-    })?;
-    outcome.map_err(|_| {
-        PyRuntimeError::new_err(
-            "internal error in the cablers core (a Rust panic); please report it",
-        )
-    })
-}
-
-/// Runs `job(i)` for i in 0..n on `threads` threads, each taking the next index as soon as it is
-/// free (configurations of unequal cost balance), with Ctrl-C checked meanwhile (between jobs);
-/// results in index order. An error stops the batch; the error of the lowest failing index is
-/// returned.
+/// Runs `job(i, cancel)` for i in 0..n on `threads` threads, each taking the next index as soon
+/// as it is free (configurations of unequal cost balance), with Ctrl-C checked meanwhile (the
+/// token reaches inside each solve); results in index order. Each result carries its own
+/// failure; an error (bad input) stops the batch with the lowest failing index's error.
 fn run_batch<T: Send>(
     py: Python<'_>,
     threads: Option<usize>,
     n: usize,
-    job: impl Fn(usize) -> Result<T, CablersError> + Sync,
+    job: impl Fn(usize, &Cancel) -> Result<T, CablersError> + Sync,
 ) -> PyResult<Vec<T>> {
-    use std::sync::atomic::{AtomicBool, Ordering};
     let pool = pool(threads)?;
-    let cancelled = AtomicBool::new(false);
     let mut out = Vec::with_capacity(n);
-    let work = || {
-        pool.install(|| crate::parallel::for_each_ordered(0..n, &cancelled, &job, |v| out.push(v)))
-    };
-    run_interruptible(py, work, || cancelled.store(true, Ordering::Relaxed))?.map_err(to_pyerr)?;
+    run_interruptible(py, |cancel| {
+        pool.install(|| {
+            crate::parallel::for_each_ordered(
+                0..n,
+                cancel.flag(),
+                |i| job(i, cancel),
+                |v| out.push(v),
+            )
+        })
+    })??;
     Ok(out)
 }
 
@@ -837,31 +715,19 @@ fn solve_deterministic_batch<'py>(
         .into_iter()
         .map(params)
         .collect::<PyResult<Vec<_>>>()?;
-    for p in &ps {
-        multimode::check_mode_count(p).map_err(to_pyerr)?;
-    }
     let opts = options(rtol, atol, max_steps, first_step, max_step);
     let out = output(t_eval_s);
-    let sols = run_batch(py, threads, ps.len(), |i| {
-        let p = &ps[i];
-        if p.mode_count > 1 {
-            let system = multimode::MultiDeterministic::new(p)?;
-            let y0 = nalgebra::DVector::zeros(2 * p.mode_count + 4);
-            let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
-            Ok(DeterministicArrays::new(p, sol))
-        } else {
-            let system = deterministic::Deterministic::new(p)?;
-            let y0 = deterministic::State::zeros();
-            let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
-            Ok(DeterministicArrays::new(p, sol))
-        }
+    let sols = run_batch(py, threads, ps.len(), |i, cancel| {
+        let sol = deterministic::solve(&ps[i], out.clone(), &opts, cancel)?;
+        DeterministicArrays::new(&ps[i], sol)
     })?;
     sols.into_iter()
         .map(|arrays| arrays.into_dict(py))
         .collect()
 }
 
-/// Moment solves of many configurations in parallel (§7 initial state); a list of dicts.
+/// Moment solves of many configurations in parallel (docs/model §7 initial state); a list of
+/// dicts.
 #[pyfunction]
 #[pyo3(signature = (params_list, t_eval_s, rtol, atol, max_steps, first_step, max_step, threads))]
 #[allow(clippy::too_many_arguments)]
@@ -881,30 +747,10 @@ fn solve_moments_batch<'py>(
         .into_iter()
         .map(params)
         .collect::<PyResult<Vec<_>>>()?;
-    let mut floors = Vec::with_capacity(ps.len());
-    for p in &ps {
-        multimode::check_mode_count(p).map_err(to_pyerr)?;
-        p.validate_stochastic().map_err(to_pyerr)?;
-        floors.push(variance_floor_dim(&opts, 2 * p.mode_count + 7).map_err(to_pyerr)?);
-    }
     let out = output(t_eval_s);
-    let sols = run_batch(py, threads, ps.len(), |i| {
-        let p = &ps[i];
-        if p.mode_count > 1 {
-            let model = multimode::MultiStochastic::new(p)?;
-            let system = multimode::MultiMomentSystem::new(model, floors[i]);
-            let d = system.model().dim();
-            let zero = nalgebra::DMatrix::zeros(d, d);
-            let y0 = multimode::pack(&system.model().initial_mean(), &zero);
-            let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
-            Ok(MomentArrays::new(sol, d))
-        } else {
-            let system = moments::MomentSystem::new(Stochastic::new(p)?, floors[i]);
-            let mean0 = system.model().initial_mean();
-            let y0 = moments::pack(&mean0, &moments::Matrix::zeros());
-            let sol = crate::ode::integrate(&system, 0.0, y0, p.duration_s, out.clone(), &opts)?;
-            Ok(MomentArrays::new(sol, DIM))
-        }
+    let sols = run_batch(py, threads, ps.len(), |i, cancel| {
+        let sol = moments::solve(&ps[i], None, None, out.clone(), &opts, cancel)?;
+        MomentArrays::new(&ps[i], sol)
     })?;
     sols.into_iter()
         .map(|arrays| arrays.into_dict(py))
@@ -926,98 +772,54 @@ fn monte_carlo<'py>(
     let p = params(params_)?;
     let t_eval = vec1(&t_eval_s);
     let pool = pool(threads)?;
-    if p.mode_count > 1 {
-        // The general N-mode path: one detached run (no Ctrl-C checks inside).
-        let run = || multimode::monte_carlo(&p, n_paths, seed, &t_eval, step_s);
-        let result = detached_raw(py, || pool.install(run))?;
-        let (t, mean, cov) = match result {
-            Ok(r) => r,
-            Err(err @ CablersError::PathDiverged { t_s, .. }) => {
-                let d = PyDict::new(py);
-                d.set_item("failure", err.to_string())?;
-                d.set_item("failure_time_s", t_s)?;
-                d.set_item("n_paths", 0)?;
-                return Ok(d);
-            }
-            Err(err) => return Err(to_pyerr(err)),
-        };
-        let dim = 2 * p.mode_count + 7;
-        let n = t.len();
-        let se = Array2::from_shape_fn((n, dim), |(k, i)| {
-            (cov[k][(i, i)].max(0.0) / n_paths as f64).sqrt()
-        });
-        let d = PyDict::new(py);
-        d.set_item("t_s", Array1::from(t).into_pyarray(py))?;
-        d.set_item(
-            "mean",
-            Array2::from_shape_fn((n, dim), |(k, i)| mean[k][i]).into_pyarray(py),
-        )?;
-        let cov_array = Array3::from_shape_fn((n, dim, dim), |(k, i, j)| cov[k][(i, j)]);
-        d.set_item("cov", cov_array.into_pyarray(py))?;
-        d.set_item("mean_stderr", se.into_pyarray(py))?;
-        d.set_item("n_paths", n_paths)?;
-        d.set_item("failure", py_none(py))?;
-        d.set_item("failure_time_s", py_none(py))?;
-        return Ok(d);
-    }
     let plan = detached(py, || {
         pool.install(|| mc::Plan::new(&p, n_paths, seed, &t_eval, step_s))
     })?;
-    // The run goes on a helper thread; this one checks for Ctrl-C meanwhile and cancels it.
+    // The run goes on a helper thread; this one checks for Ctrl-C meanwhile and cancels it
+    // (the plan's own token reaches inside the chunks).
     let mut total = plan.empty_moments();
     let outcome = {
         let (plan, pool, total) = (&plan, &pool, &mut total);
-        run_interruptible(
-            py,
-            move || pool.install(|| plan.run_chunks(0..plan.n_chunks(), total)),
-            || plan.cancel(),
-        )?
+        run_interruptible(py, move |cancel| {
+            pool.install(|| plan.run_chunks(0..plan.n_chunks(), total, cancel))
+        })?
     };
-    let mut failure: Option<(String, f64)> = None;
-    match outcome {
-        Ok(()) => {}
-        Err(err @ CablersError::PathDiverged { t_s, .. }) => {
-            failure = Some((err.to_string(), t_s));
-        }
-        Err(err) => return Err(to_pyerr(err)),
-    }
     let d = PyDict::new(py);
-    match &failure {
-        Some((message, t_s)) => {
-            d.set_item("failure", message)?;
-            d.set_item("failure_time_s", t_s)?;
-        }
-        None => {
+    match outcome {
+        Ok(()) => {
             d.set_item("failure", py_none(py))?;
             d.set_item("failure_time_s", py_none(py))?;
         }
+        Err(err @ CablersError::PathDiverged { t_s, .. }) => {
+            d.set_item("failure", err.to_string())?;
+            d.set_item("failure_time_s", t_s)?;
+        }
+        Err(err) => return Err(err.into()),
     }
     // The paths finished before a divergence are the partial result (none if n < 2).
     if total.count < 2 {
         d.set_item("n_paths", 0)?;
         return Ok(d);
     }
+    let dim = plan.layout().dim();
+    d.set_item("labels", plan.labels())?;
     let result = plan.finish(total);
+    let flat = |v: Vec<Vec<f64>>| v.into_iter().flatten().collect::<Vec<f64>>();
     let n = result.t.len();
-    d.set_item("t_s", Array1::from(result.t.clone()).into_pyarray(py))?;
-    d.set_item(
-        "mean",
-        Array2::from_shape_fn((n, DIM), |(k, i)| result.mean[k][i]).into_pyarray(py),
-    )?;
-    d.set_item(
-        "cov",
-        Array3::from_shape_fn((n, DIM, DIM), |(k, i, j)| result.cov[k][(i, j)]).into_pyarray(py),
-    )?;
-    d.set_item(
-        "mean_stderr",
-        Array2::from_shape_fn((n, DIM), |(k, i)| result.mean_stderr[k][i]).into_pyarray(py),
-    )?;
+    d.set_item("t_s", array1(py, result.t))?;
+    d.set_item("mean", array2(py, flat(result.mean), dim)?)?;
+    let cov = Array3::from_shape_vec((n, dim, dim), flat(result.cov))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    d.set_item("cov", cov.into_pyarray(py))?;
+    d.set_item("mean_stderr", array2(py, flat(result.mean_stderr), dim)?)?;
     d.set_item("n_paths", result.n_paths)?;
     Ok(d)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;
+    m.add_function(wrap_pyfunction!(state_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(state_labels, m)?)?;
     m.add_function(wrap_pyfunction!(eigenvalue, m)?)?;
     m.add_function(wrap_pyfunction!(frequency_function, m)?)?;
     m.add_function(wrap_pyfunction!(modal_properties, m)?)?;

@@ -12,7 +12,13 @@ use pyo3::prelude::*;
 fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     functions::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("STATE_LABELS", crate::moments::STATE_LABELS.to_vec())?;
+    // The paper's single-mode stochastic state (the default layout); other layouts come from
+    // `state_layout(params, stochastic)`.
+    m.add(
+        "STATE_LABELS",
+        crate::layout::Layout::stochastic(1, 3).labels(&["v0".into(), "v0_dot".into(), "X".into()]),
+    )?;
+    m.add("MAX_MODES", crate::layout::Layout::MAX_MODES)?;
     m.add("PARAMS_FIELDS", convert::PARAMS_FIELDS.to_vec())?;
     m.add("DEFAULT_MOMENT_RTOL", crate::moments::DEFAULT_RTOL)?;
     m.add("DEFAULT_MOMENT_ATOL", crate::moments::DEFAULT_ATOL)?;

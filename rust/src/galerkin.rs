@@ -1,0 +1,521 @@
+//! The N kept modes at one length with every Galerkin integral (docs/model §3, §9.2–§9.4), in
+//! flat row-major arrays that are updated in place (no allocation on the hot path).
+//!
+//! Matrices are indexed [r, n] = `r * N + n`: row r = test function, column n = trial function.
+//! Diagonal entries are the single-mode closed forms of §3 ([`modal_closed_forms`]), so that
+//! N = 1 is the single-mode model to the last bit; off-diagonal entries use the r ≠ n forms of
+//! §9.3 with sin and cos of (λ_r ± λ_n)L from the roots' own sines and cosines (no further
+//! trigonometric calls).
+
+// Index loops over small matrices read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
+use crate::error::Result;
+use crate::modes::{modal_closed_forms, root_near_with_tension, sinc, Root};
+use crate::params::{Formulation, Params};
+use crate::travel::Kinematics;
+
+/// The modes `first_mode .. first_mode + N − 1` at one length (docs/model §9.3).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ModeSet {
+    /// Number of modes N.
+    pub n: usize,
+    /// The kinematics these values were computed for.
+    pub kinematics: Kinematics,
+    /// The roots λ_n with sin and cos of λ_n L.
+    pub roots: Vec<Root>,
+    /// Mode numbers.
+    pub modes: Vec<usize>,
+    /// λ_n [1/m].
+    pub eigenvalues_per_m: Vec<f64>,
+    /// U_n(L) [–].
+    pub end_values: Vec<f64>,
+    /// U_n′(L) [1/m].
+    pub end_slopes_per_m: Vec<f64>,
+    /// I₁ = ∫U_n dx [m].
+    pub i1_m: Vec<f64>,
+    /// I₂ = ∫x U_n dx [m²].
+    pub i2_m2: Vec<f64>,
+    /// S_rn = ∫U_r U_n [m].
+    pub s: Vec<f64>,
+    /// κ_rn = ∫U_r′ U_n′ [1/m].
+    pub kappa: Vec<f64>,
+    /// W_rn = ∫U_n′ U_r [–].
+    pub w: Vec<f64>,
+    /// X_rn = ∫x U_r U_n [m²].
+    pub x: Vec<f64>,
+    /// H_rn = ∫x U_n″ U_r [–].
+    pub h: Vec<f64>,
+    /// Γ_rn = ∫U_n″ U_r [1/m].
+    pub gamma: Vec<f64>,
+    /// J_rn = W_rn + H_rn − L Γ_rn [–].
+    pub j: Vec<f64>,
+    /// C_rn = Γ_rn − U_n′(L) U_r(L) [1/m] (= −κ_rn).
+    pub c: Vec<f64>,
+    /// K_rn = m[g W_rn + (g − a)(H_rn − L Γ_rn)] [N/m].
+    pub geometric_stiffness: Vec<f64>,
+    /// m_r = m S_rr + M U_r(L)² [kg].
+    pub modal_mass_kg: Vec<f64>,
+    /// ω_r = λ_r √(T/m) [rad/s].
+    pub omega_rad_per_s: Vec<f64>,
+    /// k_r = m_r ω_r² [N/m].
+    pub modal_stiffness_n_per_m: Vec<f64>,
+    /// ω̃_r = √((k_r + K_rr)/m_r) [rad/s].
+    pub omega_tilde_rad_per_s: Vec<f64>,
+    /// c̃_r = 2 m_r ζ_r ω̃_r [N s/m].
+    pub modal_damping_n_s_per_m: Vec<f64>,
+    /// (e⁰_r, e¹_r, e²_r) of the formulation (docs/model §9.4).
+    pub excitation: [Vec<f64>; 3],
+    /// Strain coefficients s_r of the q_r v₀ term (docs/model §9.5).
+    pub strain_qv: Vec<f64>,
+    /// W_L [–].
+    pub bending_at_car: f64,
+    /// w = (W_L − 1)/L [1/m].
+    pub w_per_m: f64,
+}
+
+/// ∫₀ᴸ cos(cx) dx = sin(cL)/c, given sin(cL) (the limit L at c = 0).
+#[inline]
+fn f_c(c: f64, l: f64, sin_cl: f64) -> f64 {
+    if (c * l).abs() < 1e-4 {
+        l * sinc(c * l)
+    } else {
+        sin_cl / c
+    }
+}
+
+/// ∫₀ᴸ sin(cx) dx = (1 − cos cL)/c, given sin and cos of cL (no cancellation near c = 0).
+#[inline]
+fn f_s(c: f64, l: f64, sin_cl: f64, cos_cl: f64) -> f64 {
+    let cl = c * l;
+    if cl.abs() < 1e-4 {
+        let s = sinc(0.5 * cl);
+        0.5 * c * l * l * s * s
+    } else {
+        // 1 − cos x = sin²x / (1 + cos x) where cos x > 0, else 1 − cos x directly.
+        let one_minus_cos = if cos_cl > 0.0 {
+            sin_cl * sin_cl / (1.0 + cos_cl)
+        } else {
+            1.0 - cos_cl
+        };
+        one_minus_cos / c
+    }
+}
+
+/// ∫₀ᴸ x cos(cx) dx = L sin(cL)/c + (cos cL − 1)/c², given sin and cos of cL.
+#[inline]
+fn f_xc(c: f64, l: f64, sin_cl: f64, cos_cl: f64) -> f64 {
+    let cl = c * l;
+    if cl.abs() < 1e-4 {
+        let s = sinc(0.5 * cl);
+        l * l * (sinc(cl) - 0.5 * s * s)
+    } else {
+        l * sin_cl / c - f_s(c, l, sin_cl, cos_cl) / c
+    }
+}
+
+impl ModeSet {
+    /// The N = `p.mode_count` modes at the kinematics `kin`, the roots searched cold.
+    pub fn new(p: &Params, kin: Kinematics) -> Result<Self> {
+        let mut set = ModeSet::default();
+        set.update(p, kin, |_| None)?;
+        Ok(set)
+    }
+
+    /// Recomputes everything for `kin`, the root search of mode i started from `guess(i)` = λL
+    /// when given (e.g. extrapolated from the last lengths of a run).
+    pub fn update(
+        &mut self,
+        p: &Params,
+        kin: Kinematics,
+        guess: impl Fn(usize) -> Option<f64>,
+    ) -> Result<()> {
+        let n = p.mode_count;
+        if self.n != n {
+            *self = ModeSet {
+                n,
+                ..ModeSet::default()
+            };
+            for v in [
+                &mut self.eigenvalues_per_m,
+                &mut self.end_values,
+                &mut self.end_slopes_per_m,
+                &mut self.i1_m,
+                &mut self.i2_m2,
+                &mut self.modal_mass_kg,
+                &mut self.omega_rad_per_s,
+                &mut self.modal_stiffness_n_per_m,
+                &mut self.omega_tilde_rad_per_s,
+                &mut self.modal_damping_n_s_per_m,
+                &mut self.strain_qv,
+            ] {
+                v.resize(n, 0.0);
+            }
+            for e in &mut self.excitation {
+                e.resize(n, 0.0);
+            }
+            for v in [
+                &mut self.s,
+                &mut self.kappa,
+                &mut self.w,
+                &mut self.x,
+                &mut self.h,
+                &mut self.gamma,
+                &mut self.j,
+                &mut self.c,
+                &mut self.geometric_stiffness,
+            ] {
+                v.resize(n * n, 0.0);
+            }
+            self.roots = vec![
+                Root {
+                    eigenvalue_per_m: f64::NAN,
+                    sin_z: f64::NAN,
+                    cos_z: f64::NAN
+                };
+                n
+            ];
+            self.modes = (p.mode..p.mode + n).collect();
+        }
+        let l = kin.length_m;
+        let tension =
+            (p.car_mass_kg + p.tmd_mass_kg) * (p.gravity_m_per_s2 - kin.acceleration_m_per_s2);
+        for i in 0..n {
+            let root = root_near_with_tension(p, l, self.modes[i], guess(i), tension)?;
+            self.set_root(p, kin, i, root);
+        }
+        self.kinematics = kin;
+        self.fill_off_diagonal(p);
+        Ok(())
+    }
+
+    /// Sets mode i from its root: every single-mode closed form (the diagonal entries).
+    pub(crate) fn set_root(&mut self, p: &Params, kin: Kinematics, i: usize, root: Root) {
+        let n = self.n;
+        let m = modal_closed_forms(
+            p,
+            kin.length_m,
+            self.modes[i],
+            root,
+            kin.speed_m_per_s,
+            kin.acceleration_m_per_s2,
+        );
+        self.roots[i] = root;
+        self.eigenvalues_per_m[i] = m.eigenvalue_per_m;
+        self.end_values[i] = m.end_value;
+        self.end_slopes_per_m[i] = m.end_slope_per_m;
+        self.i1_m[i] = m.i1_m;
+        self.i2_m2[i] = m.i2_m2;
+        let d = i * n + i;
+        self.s[d] = m.shape_integral_m;
+        self.kappa[d] = m.kappa_per_m;
+        self.w[d] = m.w_integral;
+        self.h[d] = m.h_integral;
+        self.gamma[d] = m.gamma_per_m;
+        self.x[d] = -m.h_integral / (m.eigenvalue_per_m * m.eigenvalue_per_m);
+        self.j[d] = m.w_integral + m.h_integral - kin.length_m * m.gamma_per_m;
+        self.c[d] = m.c_per_m;
+        self.geometric_stiffness[d] = m.geometric_stiffness_n_per_m;
+        self.modal_mass_kg[i] = m.modal_mass_kg;
+        self.omega_rad_per_s[i] = m.omega_rad_per_s;
+        self.modal_stiffness_n_per_m[i] = m.modal_stiffness_n_per_m;
+        self.omega_tilde_rad_per_s[i] = m.omega_tilde_rad_per_s;
+        self.modal_damping_n_s_per_m[i] = m.modal_damping_n_s_per_m;
+        for k in 0..3 {
+            self.excitation[k][i] = m.excitation[k];
+        }
+        self.strain_qv[i] = m.strain_qv;
+        self.bending_at_car = m.bending_at_car;
+        self.w_per_m = m.w_per_m;
+    }
+
+    /// The r ≠ n entries from the roots (docs/model §9.3).
+    fn fill_off_diagonal(&mut self, p: &Params) {
+        let n = self.n;
+        if n == 1 {
+            return;
+        }
+        let l = self.kinematics.length_m;
+        let m = p.mass_per_length_kg_per_m();
+        let g = p.gravity_m_per_s2;
+        let a = self.kinematics.acceleration_m_per_s2;
+        for r in 0..n {
+            for c in 0..n {
+                if r == c {
+                    continue;
+                }
+                let (rr, rc) = (self.roots[r], self.roots[c]);
+                let (lr, ln) = (rr.eigenvalue_per_m, rc.eigenvalue_per_m);
+                let (d, sum) = (lr - ln, lr + ln);
+                // sin and cos of (λ_r ∓ λ_n)L from those of λ_r L and λ_n L.
+                let sin_d = rr.sin_z * rc.cos_z - rr.cos_z * rc.sin_z;
+                let cos_d = rr.cos_z * rc.cos_z + rr.sin_z * rc.sin_z;
+                let sin_s = rr.sin_z * rc.cos_z + rr.cos_z * rc.sin_z;
+                let cos_s = rr.cos_z * rc.cos_z - rr.sin_z * rc.sin_z;
+                let k = r * n + c;
+                let fcd = f_c(d, l, sin_d);
+                let fcs = f_c(sum, l, sin_s);
+                self.s[k] = 0.5 * (fcd - fcs);
+                self.kappa[k] = 0.5 * lr * ln * (fcd + fcs);
+                self.w[k] = 0.5 * ln * (f_s(sum, l, sin_s, cos_s) + f_s(d, l, sin_d, cos_d));
+                self.x[k] = 0.5 * (f_xc(d, l, sin_d, cos_d) - f_xc(sum, l, sin_s, cos_s));
+                self.gamma[k] = -ln * ln * self.s[k];
+                self.h[k] = -ln * ln * self.x[k];
+                self.j[k] = self.w[k] + self.h[k] - l * self.gamma[k];
+                self.c[k] = self.gamma[k] - self.end_slopes_per_m[c] * self.end_values[r];
+                self.geometric_stiffness[k] =
+                    m * (g * self.w[k] + (g - a) * (self.h[k] - l * self.gamma[k]));
+            }
+        }
+    }
+
+    /// The Galerkin mass matrix m S + M U Uᵀ [kg], row-major (diagonal for exact roots, §9.2).
+    pub fn mass_matrix(&self, p: &Params) -> Vec<f64> {
+        let n = self.n;
+        (0..n * n)
+            .map(|k| {
+                let (r, c) = (k / n, k % n);
+                p.mass_per_length_kg_per_m() * self.s[k]
+                    + p.car_mass_kg * self.end_values[r] * self.end_values[c]
+            })
+            .collect()
+    }
+
+    /// The string stiffness T κ + k U Uᵀ [N/m], row-major (diagonal for exact roots, §9.2).
+    pub fn string_stiffness_matrix(&self, p: &Params) -> Vec<f64> {
+        let n = self.n;
+        let tension = (p.car_mass_kg + p.tmd_mass_kg)
+            * (p.gravity_m_per_s2 - self.kinematics.acceleration_m_per_s2);
+        (0..n * n)
+            .map(|k| {
+                let (r, c) = (k / n, k % n);
+                tension * self.kappa[k]
+                    + p.guide_stiffness_n_per_m * self.end_values[r] * self.end_values[c]
+            })
+            .collect()
+    }
+
+    /// Which formulation's excitation and strain these hold.
+    pub fn formulation(p: &Params) -> Formulation {
+        p.formulation
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p_n(n: usize) -> Params {
+        Params {
+            mode_count: n,
+            ..Params::default()
+        }
+    }
+
+    fn kin(l: f64) -> Kinematics {
+        Kinematics {
+            length_m: l,
+            speed_m_per_s: 2.5,
+            acceleration_m_per_s2: 0.0,
+        }
+    }
+
+    fn close(a: f64, b: f64, rel: f64) -> bool {
+        (a - b).abs() <= rel * b.abs()
+    }
+
+    /// Simpson's rule on [0, L] with `n` (even) intervals.
+    fn simpson(f: impl Fn(f64) -> f64, l: f64, n: usize) -> (f64, f64) {
+        let h = l / n as f64;
+        let (mut s, mut s_abs) = (0.0, 0.0);
+        for k in 0..=n {
+            let w = if k == 0 || k == n {
+                1.0
+            } else if k % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            let v = f(k as f64 * h);
+            s += w * v;
+            s_abs += w * v.abs();
+        }
+        (s * h / 3.0, s_abs * h / 3.0)
+    }
+
+    #[test]
+    fn closed_forms_against_quadrature_docs_model_9_7() {
+        for &l in &[20.0, 58.66, 161.0, 258.66] {
+            let ms = ModeSet::new(&p_n(5), kin(l)).unwrap();
+            let lam = &ms.eigenvalues_per_m;
+            for r in 0..5 {
+                for c in 0..5 {
+                    let k = r * 5 + c;
+                    let (lr, ln) = (lam[r], lam[c]);
+                    let checks: [(&str, f64, Box<dyn Fn(f64) -> f64>); 4] = [
+                        (
+                            "S",
+                            ms.s[k],
+                            Box::new(move |x| (lr * x).sin() * (ln * x).sin()),
+                        ),
+                        (
+                            "kappa",
+                            ms.kappa[k],
+                            Box::new(move |x| lr * (lr * x).cos() * ln * (ln * x).cos()),
+                        ),
+                        (
+                            "W",
+                            ms.w[k],
+                            Box::new(move |x| ln * (ln * x).cos() * (lr * x).sin()),
+                        ),
+                        (
+                            "X",
+                            ms.x[k],
+                            Box::new(move |x| x * (lr * x).sin() * (ln * x).sin()),
+                        ),
+                    ];
+                    for (name, got, f) in checks {
+                        let (want, scale) = simpson(f, l, 20_000);
+                        assert!(
+                            (got - want).abs() <= 1e-12 * scale,
+                            "{name}[{r},{c}] at L = {l}: {got} vs {want}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn orthogonality_and_identities_docs_model_9_7() {
+        for &l in &[20.0, 58.66, 100.0, 161.0, 230.0, 258.66] {
+            for acc in [0.0, 0.5] {
+                let p = Params {
+                    acceleration_m_per_s2: acc,
+                    ..p_n(6)
+                };
+                let ms = ModeSet::new(
+                    &p,
+                    Kinematics {
+                        acceleration_m_per_s2: acc,
+                        ..kin(l)
+                    },
+                )
+                .unwrap();
+                let mass = ms.mass_matrix(&p);
+                let stiff = ms.string_stiffness_matrix(&p);
+                for r in 0..6 {
+                    let d = r * 6 + r;
+                    assert!(close(mass[d], ms.modal_mass_kg[r], 1e-13));
+                    assert!(close(stiff[d], ms.modal_stiffness_n_per_m[r], 1e-12));
+                    for n in 0..6 {
+                        let k = r * 6 + n;
+                        let kt = n * 6 + r;
+                        if r != n {
+                            let scale_m = (mass[d] * mass[n * 6 + n]).sqrt();
+                            let scale_k = (stiff[d] * stiff[n * 6 + n]).sqrt();
+                            assert!(mass[k].abs() <= 1e-13 * scale_m, "M{r}{n} at {l}");
+                            assert!(stiff[k].abs() <= 1e-12 * scale_k, "K{r}{n} at {l}");
+                        }
+                        let kap = ms.kappa[k].abs().max(ms.kappa[d].abs());
+                        assert!((ms.c[k] + ms.kappa[k]).abs() <= 1e-12 * kap);
+                        let uu = ms.end_values[r] * ms.end_values[n];
+                        assert!((ms.w[k] + ms.w[kt] - uu).abs() <= 1e-12);
+                        let jscale = ms.j[d].abs().max(ms.j[n * 6 + n].abs());
+                        assert!((ms.j[k] - ms.j[kt]).abs() <= 1e-11 * jscale);
+                        let expect = p.mass_per_length_kg_per_m() * acc * (ms.w[k] - ms.w[kt]);
+                        let kscale = ms.geometric_stiffness[d].abs();
+                        assert!(
+                            (ms.geometric_stiffness[k] - ms.geometric_stiffness[kt] - expect).abs()
+                                <= 1e-11 * kscale
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    #[allow(clippy::type_complexity)]
+    fn reference_values_docs_model_9_3() {
+        let p = p_n(4);
+        let table: [(f64, [f64; 4], [f64; 4], [f64; 4], [f64; 4]); 3] = [
+            (
+                58.66,
+                [0.603885, 3.178209, 6.301296, 9.436827],
+                [2269.025, 388.291, 384.754, 384.129],
+                [0.76033, 4.07162, 8.07446, 12.09281],
+                [0.567845, -0.036608, 0.018109, -0.012048],
+            ),
+            (
+                161.0,
+                [1.435404, 3.258689, 6.334833, 9.458414],
+                [7599.523, 1107.825, 1062.408, 1056.853],
+                [0.66268, 1.58272, 3.08461, 4.60710],
+                [0.990848, -0.116829, 0.051624, -0.033630],
+            ),
+            (
+                258.66,
+                [2.123003, 3.401016, 6.372806, 9.480659],
+                [6953.137, 2013.675, 1722.188, 1702.799],
+                [0.62083, 1.05476, 2.00304, 2.98302],
+                [0.851369, -0.256523, 0.089500, -0.055852],
+            ),
+        ];
+        for (l, z, mass, omega, u) in table {
+            let ms = ModeSet::new(&p, kin(l)).unwrap();
+            for r in 0..4 {
+                assert!(
+                    (ms.eigenvalues_per_m[r] * l - z[r]).abs() < 1e-6,
+                    "{l} z{r}"
+                );
+                assert!((ms.modal_mass_kg[r] - mass[r]).abs() <= 5.01e-4, "{l} m{r}");
+                assert!(
+                    (ms.omega_tilde_rad_per_s[r] - omega[r]).abs() < 1e-5,
+                    "{l} w{r}"
+                );
+                assert!((ms.end_values[r] - u[r]).abs() < 1e-6, "{l} u{r}");
+            }
+        }
+        let ms = ModeSet::new(&p, kin(161.0)).unwrap();
+        let k = [
+            [97.589, 126.69, 28.638, 23.894],
+            [126.69, 341.08, 308.20, 0.318],
+            [28.638, 308.20, 1287.4, 818.70],
+            [23.894, 0.318, 818.70, 2869.8],
+        ];
+        for r in 0..4 {
+            for n in 0..4 {
+                let got = ms.geometric_stiffness[r * 4 + n];
+                assert!(
+                    (got - k[r][n]).abs() <= 5e-4 * k[r][n].abs().max(1.0),
+                    "K{r}{n} {got}"
+                );
+            }
+        }
+        assert!(close(ms.kappa[1], 4.620e-3, 1e-3));
+        assert!(close(ms.s[1], 59.898, 1e-4));
+        assert!(close(ms.w[1], -0.76342, 1e-4));
+        assert!(close(ms.w[4], 0.64766, 1e-4));
+        assert!(close(ms.h[1], -2.19988, 1e-4));
+        let pc = Params {
+            formulation: Formulation::Consistent,
+            ..p_n(4)
+        };
+        let mc = ModeSet::new(&pc, kin(161.0)).unwrap();
+        let e = [
+            [291.44, 24.261, 12.506, 10.017],
+            [6.3694, 29.129, -1.0331, 9.9310],
+            [-2942.09, -612.49, -336.37, -221.49],
+        ];
+        for (k, row) in e.iter().enumerate() {
+            for r in 0..4 {
+                assert!(
+                    close(mc.excitation[k][r], row[r], 2e-4),
+                    "e{k}_{r} {}",
+                    mc.excitation[k][r]
+                );
+            }
+        }
+    }
+}

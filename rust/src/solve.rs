@@ -1,0 +1,66 @@
+//! What every solver shares: the cancel token, the integration loop that honours it and steps
+//! onto the breakpoints, and argument checks.
+
+use crate::error::{CablersError, Result};
+use crate::ode::{Dopri5, OdeSystem, Options, Output, Progress, Solution};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Step attempts between checks of the cancel token (well under a millisecond of work).
+pub const STEPS_PER_CANCEL_CHECK: usize = 64;
+
+/// A cancel token: set from any thread (e.g. on Ctrl-C), checked inside every solve, batch and
+/// Monte Carlo run, which then stop with [`CablersError::Cancelled`].
+#[derive(Debug, Default)]
+pub struct Cancel(AtomicBool);
+
+impl Cancel {
+    /// Asks every run holding this token to stop.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether [`Cancel::cancel`] was called.
+    #[inline]
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    /// The flag itself (for [`crate::parallel::for_each_ordered`]).
+    pub fn flag(&self) -> &AtomicBool {
+        &self.0
+    }
+}
+
+/// Integrates `system` from (0, y0) to t_end, landing on every time of `stops`, checking
+/// `cancel` every [`STEPS_PER_CANCEL_CHECK`] step attempts. The solution carries its own
+/// failure (if any); cancelling returns [`CablersError::Cancelled`].
+pub fn integrate<S: OdeSystem>(
+    system: &S,
+    y0: S::State,
+    t_end: f64,
+    output: Output,
+    options: &Options,
+    stops: &[f64],
+    cancel: &Cancel,
+) -> Result<Solution<S::State>> {
+    let mut solver =
+        Dopri5::new(system, 0.0, y0, t_end, output, options.clone())?.with_stops(stops.to_vec());
+    while let Progress::Paused = solver.advance(STEPS_PER_CANCEL_CHECK) {
+        if cancel.is_cancelled() {
+            return Err(CablersError::Cancelled);
+        }
+    }
+    Ok(solver.into_solution())
+}
+
+/// Checks that a state argument has the layout's length.
+pub fn check_state_len(name: &str, len: usize, dim: usize) -> Result<()> {
+    if len != dim {
+        return Err(CablersError::invalid(
+            name,
+            format!("length {len}"),
+            format!("must have one entry per state component ({dim} for these parameters)"),
+        ));
+    }
+    Ok(())
+}
