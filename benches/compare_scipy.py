@@ -178,7 +178,7 @@ def case_moments(duration_s: float, repeats: int) -> dict[str, Any]:
 
 
 def case_moments_n4(duration_s: float, repeats: int) -> dict[str, Any]:
-    """Four Galerkin modes (MODEL.md §9) against the NumPy N-mode transcription."""
+    """Four Galerkin modes (docs/model §9) against the NumPy N-mode transcription."""
     import reference_multimode
 
     params = cablers.Params(duration_s=duration_s, mode_count=4)

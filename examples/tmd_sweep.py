@@ -1,10 +1,10 @@
 """A 50 × 50 TMD design sweep under the stochastic sway, with the optimum marked.
 
-For each formulation ("paper": the printed equations; "consistent": MODEL.md §5) this sweeps the
+For each formulation ("paper": the printed equations; "consistent": docs/model §5) this sweeps the
 TMD stiffness k_d over 50–400 N/m and damping c_d over 5–200 N s/m around the paper's values,
 evaluates the peak over the run (0–80 s, through resonance) of the standard deviation of the
 modal coordinate q by equivalent linearization, and runs ``cablers.optimize_tmd`` in the same box.
-The heat maps mark the optimum, the classic tuning (MODEL.md §5.4, at L = 161 m, μ = 0.05) and
+The heat maps mark the optimum, the classic tuning (docs/model §5.4, at L = 161 m, μ = 0.05) and
 the printed TMD (382.85 kg, 150.20 N/m, 61.04 N s/m). Times and numbers are printed.
 
     python examples/tmd_sweep.py                  # writes docs/tmd_sweep.png

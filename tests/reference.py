@@ -1,20 +1,20 @@
 """Independent NumPy/SciPy reference implementation of the cablers model.
 
-Written from ``shared/MODEL.md`` (sections 1-8) only, to test the Rust implementation.
+Written from ``docs/model`` (sections 1-8) only, to test the Rust implementation.
 Everything is SI.  Every function takes ``p``: any object that has the attributes named in
 :data:`DEFAULTS` (a :class:`types.SimpleNamespace` from :func:`P`, or the package's frozen
-``Params`` dataclass).  Only the single-mode model (MODEL.md sections 3-8, ``mode_count`` = 1)
+``Params`` dataclass).  Only the single-mode model (docs/model sections 3-8, ``mode_count`` = 1)
 is implemented; the mode kept is ``p.mode``.
 
-State orders (MODEL.md sections 4 and 6):
+State orders (docs/model sections 4 and 6):
 
 * deterministic: ``[q, qdot, z_d, z_d_dot, u_M, u_M_dot]``;
 * stochastic: ``[q, qdot, z_d, z_d_dot, u_M, u_M_dot, v0, v0_dot, X]``.
 
 Two independent routes to the drift are kept on purpose: :func:`drift` evaluates the
-equations of MODEL.md section 6 directly, while :func:`expected_drift` and
+equations of docs/model section 6 directly, while :func:`expected_drift` and
 :func:`expected_jacobian` expand the drift into monomials (:func:`drift_monomials`) and apply
-the exact Gaussian moment formulas of MODEL.md section 7.  :func:`linear_system_matrix` builds
+the exact Gaussian moment formulas of docs/model section 7.  :func:`linear_system_matrix` builds
 the linear part row by row, independently of both.
 """
 
@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 
-#: Parameter names and defaults, MODEL.md section 1 (in the table's order).
+#: Parameter names and defaults, docs/model section 1 (in the table's order).
 DEFAULTS: dict[str, float | int | str] = {
     "rope_count": 6,
     "rope_mass_per_length_kg_per_m": 2.18,
@@ -61,7 +61,7 @@ DEFAULTS: dict[str, float | int | str] = {
     "formulation": "paper",
 }
 
-#: Labels of the stochastic state, MODEL.md section 6 (eq. 16).
+#: Labels of the stochastic state, docs/model section 6 (eq. 16).
 STATE_LABELS: tuple[str, ...] = (
     "q",
     "qdot",
@@ -80,12 +80,12 @@ NSTATE = 9
 
 
 # --------------------------------------------------------------------------------------------
-# Parameters and derived quantities (MODEL.md sections 1-2)
+# Parameters and derived quantities (docs/model sections 1-2)
 # --------------------------------------------------------------------------------------------
 
 
 def P(**overrides: Any) -> types.SimpleNamespace:
-    """Parameter object from :data:`DEFAULTS` with ``overrides`` (MODEL.md section 1).
+    """Parameter object from :data:`DEFAULTS` with ``overrides`` (docs/model section 1).
 
     Unknown names raise ``TypeError`` so that a misspelt override cannot pass silently.
     """
@@ -107,7 +107,7 @@ def _from_key(key: tuple[Any, ...]) -> types.SimpleNamespace:
 
 
 def length(p: Any, t: ArrayLike) -> Any:
-    """Free cable length L(t) = L0 + V t + a t^2/2 (MODEL.md section 2)."""
+    """Free cable length L(t) = L0 + V t + a t^2/2 (docs/model section 2)."""
     t = np.asarray(t, dtype=float)
     out = (
         float(p.initial_length_m)
@@ -118,40 +118,40 @@ def length(p: Any, t: ArrayLike) -> Any:
 
 
 def omega0(p: Any) -> float:
-    """Sway circular frequency Omega0 = 2 pi f0 (MODEL.md section 1)."""
+    """Sway circular frequency Omega0 = 2 pi f0 (docs/model section 1)."""
     return 2.0 * math.pi * float(p.sway_frequency_hz)
 
 
 def tension(p: Any) -> float:
-    """Bottom tension T_Md = (M + m_d)(g - a) (eq. 9, MODEL.md section 2)."""
+    """Bottom tension T_Md = (M + m_d)(g - a) (eq. 9, docs/model section 2)."""
     return (float(p.car_mass_kg) + float(p.tmd_mass_kg)) * (
         float(p.gravity_m_per_s2) - float(p.acceleration_m_per_s2)
     )
 
 
 def mass_per_length(p: Any) -> float:
-    """Mass per length of the rope set, m = n_r m1 (MODEL.md section 1)."""
+    """Mass per length of the rope set, m = n_r m1 (docs/model section 1)."""
     return float(p.rope_count) * float(p.rope_mass_per_length_kg_per_m)
 
 
 def axial_stiffness(p: Any) -> float:
-    """Axial stiffness of the rope set, EA = n_r EA1 (MODEL.md section 1)."""
+    """Axial stiffness of the rope set, EA = n_r EA1 (docs/model section 1)."""
     return float(p.rope_count) * float(p.rope_axial_stiffness_n)
 
 
 def bending_at_car(p: Any, L: float) -> float:
-    """W_L = W((Z0 - L)/Z0) with W(eta) = 3 eta^2 - 2 eta^3 (MODEL.md section 2)."""
+    """W_L = W((Z0 - L)/Z0) with W(eta) = 3 eta^2 - 2 eta^3 (docs/model section 2)."""
     eta = (float(p.building_height_m) - L) / float(p.building_height_m)
     return 3.0 * eta**2 - 2.0 * eta**3
 
 
 def w(p: Any, L: float) -> float:
-    """Slope of the base shape, w = (W_L - 1)/L (MODEL.md section 2)."""
+    """Slope of the base shape, w = (W_L - 1)/L (docs/model section 2)."""
     return (bending_at_car(p, L) - 1.0) / L
 
 
 # --------------------------------------------------------------------------------------------
-# Modes (MODEL.md section 3)
+# Modes (docs/model section 3)
 # --------------------------------------------------------------------------------------------
 
 
@@ -165,7 +165,7 @@ def frequency_function(p: Any, L: float, lam: float) -> float:
 
 
 def eigenvalue(p: Any, L: float, n: int = 1) -> float:
-    """n-th positive root lam_n of the frequency equation (MODEL.md section 3).
+    """n-th positive root lam_n of the frequency equation (docs/model section 3).
 
     The root is bracketed in ((n-1) pi/L, n pi/L), where F changes sign
     (F(n pi/L) = (-1)^n T_Md n pi/L).  For n = 1 the lower end is a root of F (F(0) = 0) but
@@ -197,7 +197,7 @@ def eigenvalue(p: Any, L: float, n: int = 1) -> float:
 def modal_quadrature(
     p: Any, L: float, r: int | None = None, with_abs: bool = False
 ) -> dict[str, Any]:
-    """Mode integrals from their definitions by adaptive quadrature (MODEL.md section 3).
+    """Mode integrals from their definitions by adaptive quadrature (docs/model section 3).
 
     U = sin(lam x), x in [0, L].  Keys: S = int U^2, kappa = int U'^2, Gamma = int U'' U,
     W = int U' U, H = int x U'' U, I1 = int U, I2 = int x U (quad with epsabs = 0,
@@ -344,7 +344,7 @@ def _modal_closed_cached(key: tuple[Any, ...], L: float, r: int) -> tuple[tuple[
 
 
 def modal_closed(p: Any, L: float, r: int | None = None) -> dict[str, float]:
-    """Mode integrals and modal coefficients from the closed forms (MODEL.md sections 3-5).
+    """Mode integrals and modal coefficients from the closed forms (docs/model sections 3-5).
 
     ``r`` defaults to ``p.mode``.  Keys: lam, z = lam L, S, kappa, Gamma, W, H, I1, I2, U_L,
     dU_L, C = Gamma - U'(L) U(L), modal_mass m_r, omega w_r, modal_stiffness k_r, K (K_rr),
@@ -357,12 +357,12 @@ def modal_closed(p: Any, L: float, r: int | None = None) -> dict[str, float]:
 
 
 # --------------------------------------------------------------------------------------------
-# Deterministic model (MODEL.md sections 4-5)
+# Deterministic model (docs/model sections 4-5)
 # --------------------------------------------------------------------------------------------
 
 
 def _mechanical_rhs(p: Any, c: dict[str, float], y: Any, v0: Any, v0d: Any, v0dd: Any) -> list[Any]:
-    """Right side of the six mechanical equations (MODEL.md section 4), vectorisable.
+    """Right side of the six mechanical equations (docs/model section 4), vectorisable.
 
     ``y`` has six rows [q, qdot, z_d, z_d_dot, u_M, u_M_dot] (scalars or arrays); the base
     motion enters through v0, v0_dot, v0_ddot.
@@ -390,7 +390,7 @@ def _mechanical_rhs(p: Any, c: dict[str, float], y: Any, v0: Any, v0d: Any, v0dd
 
 
 def deterministic_rhs(p: Any, t: float, y: ArrayLike) -> FloatArray:
-    """Time derivative of [q, qdot, z_d, z_d_dot, u_M, u_M_dot] (MODEL.md sections 4-5).
+    """Time derivative of [q, qdot, z_d, z_d_dot, u_M, u_M_dot] (docs/model sections 4-5).
 
     Harmonic sway v0 = A0 sin(Omega0 t); coefficients evaluated at L(t) (slow time).
     """
@@ -426,12 +426,12 @@ def solve_deterministic_scipy(
 
 
 # --------------------------------------------------------------------------------------------
-# Stochastic model (MODEL.md section 6)
+# Stochastic model (docs/model section 6)
 # --------------------------------------------------------------------------------------------
 
 
 def filter_alpha(p: Any) -> float:
-    """Filter parameter alpha of eq. 14 (MODEL.md section 6).
+    """Filter parameter alpha of eq. 14 (docs/model section 6).
 
     alpha = Omega0 (-zeta_f + sqrt(zeta_f^2 + zeta_f Omega0^3 A0^2 / (pi S0 - zeta_f Omega0^3 A0^2))).
     """
@@ -447,7 +447,7 @@ def filter_alpha(p: Any) -> float:
 
 
 def stationary_v0_variance(p: Any, alpha: float) -> float:
-    """Stationary Var[v0] of the filter with parameter ``alpha`` (MODEL.md section 6).
+    """Stationary Var[v0] of the filter with parameter ``alpha`` (docs/model section 6).
 
     pi S0 alpha (alpha + 2 zeta_f Omega0) / (2 zeta_f Omega0^3 (Omega0^2 + 2 zeta_f Omega0 alpha
     + alpha^2)); it equals A0^2/2 when alpha = filter_alpha(p).
@@ -478,14 +478,14 @@ def filter_matrices(p: Any) -> tuple[FloatArray, FloatArray]:
 
 
 def diffusion(p: Any) -> FloatArray:
-    """Diffusion vector b = [0, ..., 0, alpha sqrt(2 pi S0)] (MODEL.md section 6)."""
+    """Diffusion vector b = [0, ..., 0, alpha sqrt(2 pi S0)] (docs/model section 6)."""
     b = np.zeros(NSTATE)
     b[IX] = filter_alpha(p) * math.sqrt(2.0 * math.pi * float(p.noise_intensity_m2_per_s3))
     return b
 
 
 def drift(p: Any, t: float, Y: ArrayLike) -> FloatArray:
-    """Drift c(Y, t) of MODEL.md section 6 (eq. 17), evaluated directly from the equations.
+    """Drift c(Y, t) of docs/model section 6 (eq. 17), evaluated directly from the equations.
 
     ``Y`` has shape (9,) or (9, n) (n samples); the result has the same shape.
     """
@@ -501,7 +501,7 @@ def drift(p: Any, t: float, Y: ArrayLike) -> FloatArray:
 
 
 # --------------------------------------------------------------------------------------------
-# Monomial expansion and Gaussian closure (MODEL.md section 7)
+# Monomial expansion and Gaussian closure (docs/model section 7)
 # --------------------------------------------------------------------------------------------
 
 Poly = dict[tuple[int, ...], float]
@@ -531,7 +531,7 @@ def _var(i: int) -> Poly:
 
 
 def drift_monomials(p: Any, t: float) -> list[Poly]:
-    """Drift of MODEL.md section 6 as 9 polynomials {sorted index tuple: coefficient}.
+    """Drift of docs/model section 6 as 9 polynomials {sorted index tuple: coefficient}.
 
     Built symbolically from the equations of sections 4-6; every monomial has degree 1 to 3.
     """
@@ -575,7 +575,7 @@ def drift_monomials(p: Any, t: float) -> list[Poly]:
 
 
 def _gauss_moment(mono: Sequence[int], mean: FloatArray, cov: FloatArray) -> float:
-    """E[prod Y_i] for jointly Gaussian Y, degree 0-3 (MODEL.md section 7)."""
+    """E[prod Y_i] for jointly Gaussian Y, degree 0-3 (docs/model section 7)."""
     d = len(mono)
     if d == 0:
         return 1.0
@@ -596,7 +596,7 @@ def _gauss_moment(mono: Sequence[int], mean: FloatArray, cov: FloatArray) -> flo
 
 
 def expected_drift(p: Any, t: float, mean: ArrayLike, cov: ArrayLike) -> FloatArray:
-    """E[c(Y)] for Y ~ N(mean, cov) via the monomial expansion (MODEL.md section 7)."""
+    """E[c(Y)] for Y ~ N(mean, cov) via the monomial expansion (docs/model section 7)."""
     mean = np.asarray(mean, dtype=float)
     cov = np.asarray(cov, dtype=float)
     out = np.zeros(NSTATE)
@@ -606,7 +606,7 @@ def expected_drift(p: Any, t: float, mean: ArrayLike, cov: ArrayLike) -> FloatAr
 
 
 def expected_jacobian(p: Any, t: float, mean: ArrayLike, cov: ArrayLike) -> FloatArray:
-    """B = E[dc/dY] for Y ~ N(mean, cov) (MODEL.md section 7, eq. 30).
+    """B = E[dc/dY] for Y ~ N(mean, cov) (docs/model section 7, eq. 30).
 
     Each monomial is differentiated symbolically (remove one occurrence of the variable, times
     its multiplicity) and the resulting monomial's Gaussian moment is taken.
@@ -625,7 +625,7 @@ def expected_jacobian(p: Any, t: float, mean: ArrayLike, cov: ArrayLike) -> Floa
 
 
 def moment_rhs(p: Any, t: float, mean: ArrayLike, cov: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """Moment equations dmean = E[c], dcov = B cov + cov B^T + b b^T (MODEL.md section 7)."""
+    """Moment equations dmean = E[c], dcov = B cov + cov B^T + b b^T (docs/model section 7)."""
     mean = np.asarray(mean, dtype=float)
     cov = np.asarray(cov, dtype=float)
     b = diffusion(p)
@@ -636,7 +636,7 @@ def moment_rhs(p: Any, t: float, mean: ArrayLike, cov: ArrayLike) -> tuple[Float
 
 
 def moment_initial_state(p: Any) -> tuple[FloatArray, FloatArray]:
-    """mean0 = [0, 0, 0, 0, 0, 0, 0, A0 Omega0, 0] and cov0 = 0 (MODEL.md section 7)."""
+    """mean0 = [0, 0, 0, 0, 0, 0, 0, A0 Omega0, 0] and cov0 = 0 (docs/model section 7)."""
     mean0 = np.zeros(NSTATE)
     mean0[IVD] = float(p.sway_amplitude_m) * omega0(p)
     return mean0, np.zeros((NSTATE, NSTATE))
@@ -666,7 +666,7 @@ def solve_moments_scipy(
     rtol: float = 1e-8,
     atol: float = 1e-12,
 ) -> tuple[Any, FloatArray, FloatArray]:
-    """Integrate the EL moment equations on [0, duration_s] (MODEL.md section 7).
+    """Integrate the EL moment equations on [0, duration_s] (docs/model section 7).
 
     Returns (solve_ivp result, mean (n, 9), cov (n, 9, 9)).
     """
@@ -695,7 +695,7 @@ def solve_moments_scipy(
 
 
 def linear_system_matrix(p: Any, L: float) -> FloatArray:
-    """Linear part A of the drift at length L, built row by row (MODEL.md sections 4, 6).
+    """Linear part A of the drift at length L, built row by row (docs/model sections 4, 6).
 
     c(Y) = A Y + (quadratic and cubic EA terms).  The only EA term in A is
     -EA u_M / (L (M + m_d)) in the u_M_ddot row; for EA = 0 the drift is exactly A Y.
@@ -744,7 +744,7 @@ def linear_system_matrix(p: Any, L: float) -> FloatArray:
 
 
 # --------------------------------------------------------------------------------------------
-# Monte Carlo (MODEL.md section 8)
+# Monte Carlo (docs/model section 8)
 # --------------------------------------------------------------------------------------------
 
 
@@ -781,7 +781,7 @@ def monte_carlo_numpy(
     t_eval: ArrayLike,
     step_s: float = 5e-3,
 ) -> tuple[FloatArray, FloatArray]:
-    """Monte Carlo of the nonlinear SDE (MODEL.md section 8), vectorised over paths.
+    """Monte Carlo of the nonlinear SDE (docs/model section 8), vectorised over paths.
 
     The filter (v0, v0_dot, X) is sampled exactly on the half-step grid (matrix exponential,
     Van Loan covariance); the six mechanical states are advanced by classical RK4 with step h

@@ -1,5 +1,5 @@
-"""A plain NumPy N-mode moment right-hand side (MODEL.md §9.3–§9.6), for tests and the SciPy
-baseline of `benches/compare_scipy.py`. Written from MODEL.md; the roots come from
+"""A plain NumPy N-mode moment right-hand side (docs/model §9.3–§9.6), for tests and the SciPy
+baseline of `benches/compare_scipy.py`. Written from docs/model; the roots come from
 `reference.eigenvalue` (brentq), the integrals from the sinc forms of §9.3, the Gaussian
 expectations from the compact forms of §9.6."""
 

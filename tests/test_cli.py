@@ -218,7 +218,7 @@ def test_summary_keys_and_numbers(summary: dict[str, Any]) -> None:
     assert 0.055 < -ext["q"]["min"] < 0.062 and 0.055 < ext["q"]["max"] < 0.062
     assert 0.19 < -ext["z_d"]["min"] < 0.22
     assert -3.7e-3 < ext["u_M"]["min"] < -3.5e-3 and 0.3e-3 < ext["u_M"]["max"] < 0.45e-3
-    # Fig. 3 maxima over t >= 1 s (MODEL.md §7: about 1.4, 1.1, 4.7 % and 44, 39, 90 %)
+    # Fig. 3 maxima over t >= 1 s (docs/model §7: about 1.4, 1.1, 4.7 % and 44, 39, 90 %)
     f3 = summary["fig3_max_percent"]
     assert f3["from_t_s"] == plot.FIG3_START_S
     assert set(f3["by_zeta"]) == set(ZETAS)
@@ -235,7 +235,7 @@ def test_summary_keys_and_numbers(summary: dict[str, Any]) -> None:
         assert 2e-6 < f4[z]["q"]["value"] < 1e-5
         assert 5e-5 < f4[z]["z_d"]["value"] < 2e-4
         assert 2e-4 < f4[z]["v0"]["value"] < 4e-4
-    # modal table against MODEL.md §3; resonance; TMD tuning (MODEL.md §5.4)
+    # modal table against docs/model §3; resonance; TMD tuning (docs/model §5.4)
     rows = summary["modal_table"]
     assert [r["length_m"] for r in rows] == [58.66, 161.0]
     assert all(r["reference_max_relative_difference"] < 1e-8 for r in rows)

@@ -1,4 +1,4 @@
-"""Deterministic response (MODEL.md §4, §5) against a NumPy transcription and SciPy."""
+"""Deterministic response (docs/model §4, §5) against a NumPy transcription and SciPy."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def test_paper_ranges_model_md_section_4() -> None:
     sol = cablers.solve_deterministic(cablers.Params())
     assert 0.05 < sol.q.max() < 0.07 and -0.07 < sol.q.min() < -0.05
     assert 0.19 < sol.z_d.max() < 0.23 and -0.23 < sol.z_d.min() < -0.19
-    assert sol.u_M.min() == pytest.approx(-3.5995e-3, rel=1e-3)  # MODEL.md §9.8, N = 1
+    assert sol.u_M.min() == pytest.approx(-3.5995e-3, rel=1e-3)  # docs/model §9.8, N = 1
     assert 0.0 < sol.u_M.max() < 0.5e-3
     # Builds up towards resonance (~L = 150-167 m, t ≈ 36-43 s) and decays after it.
     early = np.abs(sol.q[sol.t_s < 10]).max()
@@ -59,7 +59,7 @@ def test_consistent_formulation_is_much_larger_model_md_section_9_8() -> None:
 
 
 def test_no_tmd_limit() -> None:
-    """With k_d = c_d = 0 the printed model barely responds (MODEL.md §4), and z_d stays 0."""
+    """With k_d = c_d = 0 the printed model barely responds (docs/model §4), and z_d stays 0."""
     p = cablers.Params(tmd_stiffness_n_per_m=0.0, tmd_damping_n_s_per_m=0.0)
     sol = cablers.solve_deterministic(p)
     assert np.abs(sol.q).max() < 1e-3

@@ -1,4 +1,4 @@
-"""Mode shapes and Galerkin integrals (MODEL.md §3) against quadrature, scans and references."""
+"""Mode shapes and Galerkin integrals (docs/model §3) against quadrature, scans and references."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Equivalent linearization (MODEL.md §6–§7) against independent computations."""
+"""Equivalent linearization (docs/model §6–§7) against independent computations."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Monte Carlo of the nonlinear SDE (MODEL.md §8) and the linearization checked against it."""
+"""Monte Carlo of the nonlinear SDE (docs/model §8) and the linearization checked against it."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def test_linearization_agrees_with_monte_carlo(amplitude: float) -> None:
     """Means within 3 standard errors; Var of q, z_d, v₀ within 5 % (20 000 paths, 0–80 s).
 
     A₀ = 0.3 m triples the sway: the stretching nonlinearity is ~9× stronger, and the closure
-    error in Var[u_M] grows (it is reported, not bounded: MODEL.md §8).
+    error in Var[u_M] grows (it is reported, not bounded: docs/model §8).
     """
     z, rel = _compare(cablers.Params(sway_amplitude_m=amplitude), 20_000, 11)
     assert z.max() < 3.0, z

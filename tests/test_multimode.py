@@ -1,4 +1,4 @@
-"""The N-mode model (MODEL.md §9) against quadrature, identities, N = 1 and Monte Carlo."""
+"""The N-mode model (docs/model §9) against quadrature, identities, N = 1 and Monte Carlo."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def _quad(f, length: float) -> tuple[float, float]:  # type: ignore[no-untyped-d
 
 
 def _integrands(lr: float, ln: float, length: float) -> dict[str, Any]:
-    """The definitions of MODEL.md §9.3 for U_r = sin(λ_r x) (test) and U_n (trial)."""
+    """The definitions of docs/model §9.3 for U_r = sin(λ_r x) (test) and U_n (trial)."""
     return {
         "S": lambda x: np.sin(lr * x) * np.sin(ln * x),
         "kappa": lambda x: lr * np.cos(lr * x) * ln * np.cos(ln * x),

@@ -1,4 +1,4 @@
-"""Params: fields, defaults, immutability and validation (MODEL.md §1)."""
+"""Params: fields, defaults, immutability and validation (docs/model §1)."""
 
 from __future__ import annotations
 

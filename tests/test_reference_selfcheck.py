@@ -1,4 +1,4 @@
-"""Self-checks of the independent reference (tests/reference.py) against MODEL.md's numbers.
+"""Self-checks of the independent reference (tests/reference.py) against docs/model's numbers.
 
 Run from outside the repository so that no other conftest is picked up:
 ``/work/venv/bin/python -m pytest /work/main/tests/test_reference_selfcheck.py -q``.
@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import reference as ref
 
 # --------------------------------------------------------------------------------------------
-# MODEL.md section 3: reference table (first mode, defaults)
+# docs/model section 3: reference table (first mode, defaults)
 # --------------------------------------------------------------------------------------------
 
 TABLE: dict[float, dict[str, float]] = {
@@ -75,7 +75,7 @@ def _F_vec(p: Any, L: float, lam: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("n", [1, 2, 3])
 def test_one_root_per_bracket_fine_scan(n: int) -> None:
-    """MODEL.md section 3: the bracket ((n-1) pi/L, n pi/L) holds exactly one root."""
+    """docs/model section 3: the bracket ((n-1) pi/L, n pi/L) holds exactly one root."""
     p = ref.P()
     for L in np.linspace(50.0, 262.0, 15):
         lo, hi = (n - 1) * math.pi / L, n * math.pi / L
@@ -91,7 +91,7 @@ def test_one_root_per_bracket_fine_scan(n: int) -> None:
 
 @pytest.mark.parametrize("r", [1, 2])
 def test_closed_forms_against_quadrature(r: int) -> None:
-    """MODEL.md section 3 closed forms vs quad of the definitions, 20 lengths in [50, 260]."""
+    """docs/model section 3 closed forms vs quad of the definitions, 20 lengths in [50, 260]."""
     p = ref.P()
     for L in np.linspace(50.0, 260.0, 20):
         c = ref.modal_closed(p, L, r)
@@ -116,7 +116,7 @@ def test_C_equals_minus_kappa() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# MODEL.md section 5 item 4: TMD tuning recipe and resonance lengths
+# docs/model section 5.4: TMD tuning recipe and resonance lengths
 # --------------------------------------------------------------------------------------------
 
 
@@ -162,7 +162,7 @@ def test_resonance_lengths() -> None:
 
 
 def test_consistent_excitation_at_161m() -> None:
-    """MODEL.md section 9.4 (mode 1) / section 5 item 2."""
+    """docs/model section 9.4 (mode 1) / section 5.2."""
     c = ref.modal_closed(ref.P(formulation="consistent"), 161.0)
     assert c["e0"] == pytest.approx(291.44, abs=0.0051)
     assert c["e1"] == pytest.approx(6.3694, abs=0.000051)
@@ -174,7 +174,7 @@ def test_consistent_excitation_at_161m() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# MODEL.md section 6: filter
+# docs/model section 6: filter
 # --------------------------------------------------------------------------------------------
 
 
@@ -222,7 +222,7 @@ def test_filter_transition_van_loan() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# MODEL.md section 7: monomial expansion, Gaussian closure
+# docs/model section 7: monomial expansion, Gaussian closure
 # --------------------------------------------------------------------------------------------
 
 SCALES = np.array([0.5, 0.3, 1.0, 0.5, 0.02, 0.1, 0.3, 0.2, 0.05])
@@ -364,7 +364,7 @@ def test_drift_matches_deterministic_rhs_on_harmonic_sway() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# MODEL.md section 4 (and 9.8): deterministic response
+# docs/model section 4 (and 9.8): deterministic response
 # --------------------------------------------------------------------------------------------
 
 
@@ -384,7 +384,7 @@ def test_deterministic_paper_ranges(det_paper: Any) -> None:
     lo, hi = _extremes(det_paper, 80.0)
     assert 0.05 < max(-lo[0], hi[0]) < 0.07  # q within about +-0.06
     assert 0.18 < max(-lo[2], hi[2]) < 0.24  # z_d within about +-0.21 m
-    assert lo[4] == pytest.approx(-3.5995e-3, rel=1e-3)  # MODEL.md 9.8, N = 1
+    assert lo[4] == pytest.approx(-3.5995e-3, rel=1e-3)  # docs/model §9.8, N = 1
     assert lo[4] == pytest.approx(-3.6e-3, rel=0.03)
     assert hi[4] == pytest.approx(0.4e-3, rel=0.2)
 
@@ -397,7 +397,7 @@ def test_deterministic_paper_without_tmd_barely_responds() -> None:
 
 
 def test_deterministic_consistent_is_larger() -> None:
-    """MODEL.md 9.8: consistent, N = 1: |q1| ~ 0.47, |z_d| ~ 1.5 m over 0-80 s."""
+    """docs/model §9.8: consistent, N = 1: |q1| ~ 0.47, |z_d| ~ 1.5 m over 0-80 s."""
     p = ref.P(formulation="consistent")
     sol = ref.solve_deterministic_scipy(p, dense_output=True, rtol=1e-10, atol=1e-13)
     lo, hi = _extremes(sol, 80.0)
@@ -436,7 +436,7 @@ def test_mc_against_el(EA1: float, A0: float) -> None:
     """Short run (10 s) with zeta_f = 0.05, MC (8000 paths) against EL.
 
     EA = 0: EL is exact (linear system).  Default EA with the default A0 = 0.1: the
-    nonlinearity is weak and EL agrees within the MC error (MODEL.md section 8).  (With
+    nonlinearity is weak and EL agrees within the MC error (docs/model section 8).  (With
     A0 = 1 and the default EA, Var[q] of EL is ~15 % below MC at 10 s: a real closure error.)
     """
     p = ref.P(
@@ -466,7 +466,7 @@ def test_mc_against_el(EA1: float, A0: float) -> None:
 def test_fig3_percentage_difference(
     det_paper: Any, zeta_f: float, expected: tuple[float, ...]
 ) -> None:
-    """MODEL.md section 7: max of 100 |E[x] - x_det| / max_{s<=t} |x_det(s)| over 0-80 s.
+    """docs/model section 7: max of 100 |E[x] - x_det| / max_{s<=t} |x_det(s)| over 0-80 s.
 
     For q the measure is dominated by the first instants (E[v0_ddot](0) = -2 zeta_f Omega0^2 A0
     while the harmonic v0_ddot(0) = 0, and max|q_det| is still ~1e-10 m), so t < 1 s is left
@@ -484,7 +484,7 @@ def test_fig3_percentage_difference(
 
 
 def test_accepts_frozen_dataclass() -> None:
-    """Functions take any object with the MODEL.md section 1 attributes."""
+    """Functions take any object with the docs/model section 1 attributes."""
     import dataclasses
 
     Params = dataclasses.make_dataclass(

@@ -2,7 +2,7 @@
 
 A Rust core (mode shapes, equations of motion, Dormand–Prince RK45 stepper, equivalent
 linearization, Monte Carlo) behind a typed Python API. SI units throughout. The model is that of
-Weber, Kaczmarczyk & Iwankiewicz, Meccanica (2020); see ``docs/model.md``.
+Weber, Kaczmarczyk & Iwankiewicz, Meccanica (2020); see ``docs/model/`` (the numbered model pages) and the documentation site.
 """
 
 from cablers import _core

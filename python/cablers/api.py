@@ -104,7 +104,7 @@ def _stats(d: dict[str, Any]) -> SolverStats:
 
 
 def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
-    """Modal properties of mode ``params.mode`` at one or many cable lengths (MODEL.md §3).
+    """Modal properties of mode ``params.mode`` at one or many cable lengths (docs/model §3).
 
     Parameters
     ----------
@@ -139,7 +139,7 @@ def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
 
 
 def modal_matrices(params: Params, length_m: float) -> ModalMatrices:
-    """The N-mode Galerkin matrices of MODEL.md §9.3 (S, κ, W, X, H, Γ, J, C, K) and the mass and
+    """The N-mode Galerkin matrices of docs/model §9.3 (S, κ, W, X, H, Γ, J, C, K) and the mass and
     string-stiffness matrices at length L [m], for modes ``mode .. mode + mode_count − 1``."""
     _check_params(params)
     raw = _core.modal_matrices(params, _real("length_m", length_m))
@@ -159,7 +159,7 @@ def tune_tmd(
     mass_ratio: float = 0.05,
     frequency: Frequency = "omega_tilde",
 ) -> TmdTuning:
-    """Classic TMD tuning (MODEL.md §5.4) to mode ``params.mode`` at length L [m].
+    """Classic TMD tuning (docs/model §5.4) to mode ``params.mode`` at length L [m].
 
     μ = m_d U(L)²/m_r, ζ_d = √(3μ/(8(1+μ)³)), m_d = μ m_r/U(L)², k_d = m_d (ω/(1+μ))²,
     c_d = 2 m_d ζ_d ω/(1+μ), with ω = ω̃_r (``"omega_tilde"``) or ω_r (``"omega"``). The modal
@@ -193,7 +193,7 @@ def solve_deterministic(
     first_step: float | None = None,
     max_step: float = math.inf,
 ) -> DeterministicSolution:
-    """Deterministic nonlinear response to harmonic sway v₀ = A₀ sin(Ω₀t) (MODEL.md §4, §5).
+    """Deterministic nonlinear response to harmonic sway v₀ = A₀ sin(Ω₀t) (docs/model §4, §5).
 
     Integrated from the zero state over [0, ``params.duration_s``] by the Rust Dormand–Prince
     5(4) stepper (SciPy's ``RK45`` controller constants); the GIL is released and Ctrl-C works.
@@ -327,7 +327,7 @@ def solve_moments_batch(
     max_step: float = math.inf,
     threads: int | None = None,
 ) -> list[MomentSolution]:
-    """:func:`solve_moments` for many configurations (each from MODEL.md §7's initial state),
+    """:func:`solve_moments` for many configurations (each from docs/model §7's initial state),
     solved in parallel in Rust; see :func:`solve_deterministic_batch` for threads and errors.
     """
     items = _params_list(params_list)
@@ -346,7 +346,7 @@ def solve_moments_batch(
 
 
 def deterministic_rhs(params: Params, t_s: float, y: ArrayLike) -> FloatArray:
-    """The right-hand side of MODEL.md §4 at time t [s] and state y (6,)."""
+    """The right-hand side of docs/model §4 at time t [s] and state y (6,)."""
     _check_params(params)
     return np.asarray(_core.deterministic_rhs(params, _real("t_s", t_s), _float_array("y", y, 1)))
 
@@ -382,7 +382,7 @@ def diffusion(params: Params) -> FloatArray:
 def linearize(
     params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
-    """E[c(Y)] (9,) and B = E[∂c/∂Y] (9, 9) for Y ~ N(mean, cov) at time t (MODEL.md §7)."""
+    """E[c(Y)] (9,) and B = E[∂c/∂Y] (9, 9) for Y ~ N(mean, cov) at time t (docs/model §7)."""
     _check_params(params)
     e, b = _core.linearize(
         params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)
@@ -414,7 +414,7 @@ def solve_moments(
     first_step: float | None = None,
     max_step: float = math.inf,
 ) -> MomentSolution:
-    """Mean and covariance of the response by equivalent (Gaussian) linearization (MODEL.md §7).
+    """Mean and covariance of the response by equivalent (Gaussian) linearization (docs/model §7).
 
     Integrates μ̇ = E[c(Y)], Σ̇ = BΣ + ΣBᵀ + bbᵀ (9 means, 45 distinct covariances, so Σ stays
     exactly symmetric) by the Rust Dormand–Prince 5(4) stepper, with ζ_f and S₀ from ``params``.
@@ -427,7 +427,7 @@ def solve_moments(
     rtol : relative tolerance, default 1e-8.
     atol : absolute tolerance, a scalar or 54 values (9 means, then the upper triangle of Σ row by
         row); default 1e-13, which resolves covariances of order 1e-9 to about 1e-4 relative.
-    mean0, cov0 : initial mean (9,) and covariance (9, 9); default MODEL.md §7:
+    mean0, cov0 : initial mean (9,) and covariance (9, 9); default docs/model §7:
         μ(0) = [0, 0, 0, 0, 0, 0, 0, A₀Ω₀, 0], Σ(0) = 0.
 
     Returns
@@ -464,7 +464,7 @@ def monte_carlo(
     *,
     threads: int | None = None,
 ) -> MonteCarloResult:
-    """Monte Carlo simulation of the nonlinear SDE (MODEL.md §8).
+    """Monte Carlo simulation of the nonlinear SDE (docs/model §8).
 
     The filter (v₀, v̇₀, X) is sampled exactly on the half-step grid (matrix exponential and Van
     Loan covariance); the mechanical states are advanced by classical RK4 with step ``step_s``.

@@ -1,4 +1,4 @@
-"""Convergence of the response in the number of Galerkin modes N (MODEL.md §9.8)."""
+"""Convergence of the response in the number of Galerkin modes N (docs/model §9.8)."""
 
 from __future__ import annotations
 
@@ -115,14 +115,14 @@ class ConvergenceResult:
             bottom.set_xlabel("number of modes N")
             bottom.grid(alpha=0.3)
         axes[0, 0].legend(fontsize="small")
-        fig.suptitle("Convergence in the number of Galerkin modes (MODEL.md §9.8)")
+        fig.suptitle("Convergence in the number of Galerkin modes (docs/model §9.8)")
         return fig
 
 
 def convergence(params: Params, max_modes: int = 6, **solver_options: Any) -> ConvergenceResult:
     """Solve the deterministic and the moment equations for N = 1 … ``max_modes`` modes (in
     parallel, through the batch API) and collect the extremes of q₁, z_d, u_M and
-    v̄_M = Σ U_n(L) q_n and their peak variances (MODEL.md §9.8)."""
+    v̄_M = Σ U_n(L) q_n and their peak variances (docs/model §9.8)."""
     if isinstance(max_modes, bool) or not isinstance(max_modes, int) or max_modes < 1:
         raise ValueError(f"invalid `max_modes` = {max_modes!r}: must be an int ≥ 1")
     configs = [dataclasses.replace(params, mode_count=n) for n in range(1, max_modes + 1)]

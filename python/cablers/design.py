@@ -9,14 +9,14 @@
   (or a :class:`SweepResult` with NumPy arrays).
 - :func:`optimize_tmd` chooses k_d, c_d (and optionally m_d under a mass budget) that minimise such
   a measure, with SciPy's optimisers in log coordinates and several starts, and compares the
-  optimum with the classic tuning of MODEL.md §5.4 (:func:`~cablers.tune_tmd`) and with the
+  optimum with the classic tuning of docs/model §5.4 (:func:`~cablers.tune_tmd`) and with the
   paper's printed TMD.
 - :func:`sweep_figure` and :func:`convergence_figure` draw the results (matplotlib ``Figure``
   objects, no ``pyplot``); :func:`load_study`, :func:`run_sweep_study` and
   :func:`run_optimize_study` are the ``cablers sweep`` / ``cablers optimize`` commands.
 
 A note on the printed model (``formulation="paper"``): there the sway reaches the cable almost
-only through the TMD's base term (MODEL.md §4), so a weaker TMD excites the cable less and the
+only through the TMD's base term (docs/model §4), so a weaker TMD excites the cable less and the
 optimum of k_d, c_d lies on the lower bounds. :attr:`TmdOptimum.at_bounds` reports this. With
 ``formulation="consistent"`` the optimum is an interior point near the classic tuning.
 """
@@ -811,7 +811,7 @@ class TmdOptimum:
     optimum : their optimal values (field → value).
     objective : the objective at the optimum.
     quantity, component, units : the objective (a peak measure of :func:`sweep`).
-    classic_tuning : :func:`~cablers.tune_tmd` at ``classic_length_m`` (MODEL.md §5.4).
+    classic_tuning : :func:`~cablers.tune_tmd` at ``classic_length_m`` (docs/model §5.4).
     classic_params : ``params`` with the classic tuning's m_d, k_d, c_d.
     classic_objective : the objective of the classic tuning.
     printed_objective : the objective with the paper's printed TMD (the defaults 382.85 kg,
@@ -1257,7 +1257,7 @@ def optimize_tmd(
         start is run and ``n_starts`` is ignored.
     n_starts : number of local optimisations from the screened points.
     method : ``"Nelder-Mead"`` (default), ``"Powell"`` or ``"L-BFGS-B"``, all with bounds.
-    classic_length_m, classic_mass_ratio : the classic tuning of MODEL.md §5.4 compared with
+    classic_length_m, classic_mass_ratio : the classic tuning of docs/model §5.4 compared with
         (:func:`~cablers.tune_tmd`; the paper's 161 m and μ = 0.05).
     t_eval_s, output_step_s, rtol, atol, threads : as for :func:`sweep`.
     max_evaluations : limit on the evaluations of each local optimisation.

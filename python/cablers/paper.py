@@ -68,7 +68,7 @@ PRINTED_TMD: dict[str, float] = {
     "damping_n_s_per_m": 61.04,
 }
 
-#: MODEL.md §3: independent reference values of the first mode with the defaults.
+#: docs/model §3: independent reference values of the first mode with the defaults.
 REFERENCE_MODAL: dict[float, dict[str, float]] = {
     58.66: {
         "lambda_per_m": 0.010294671102,
@@ -100,7 +100,7 @@ REFERENCE_MODAL: dict[float, dict[str, float]] = {
     },
 }
 
-#: MODEL.md §7: the maxima of Fig. 3 [%] that the paper's figure shows (about).
+#: docs/model §7: the maxima of Fig. 3 [%] that the paper's figure shows (about).
 REFERENCE_FIG3: dict[float, dict[str, float]] = {
     0.001: {"q": 1.4, "z_d": 1.1, "u_M": 4.7},
     0.05: {"q": 44.0, "z_d": 39.0, "u_M": 90.0},
@@ -708,7 +708,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
     refs = [r.get("reference_max_relative_difference") for r in rows]
     if any(v is not None for v in refs):
         add(
-            "| max rel. diff. to MODEL.md §3 | – | "
+            "| max rel. diff. to docs/model §3 | – | "
             + " | ".join("–" if v is None else f"{v:.1e}" for v in refs)
             + " |"
         )
@@ -731,7 +731,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
         add(f"## TMD tuning at L = {_g(tun['length_m'])} m (μ = {_g(tun['mass_ratio'])})")
         add("")
         add(
-            f"Classic recipe (MODEL.md §5.4) against the TMD {ref}; "
+            f"Classic recipe (docs/model §5.4) against the TMD {ref}; "
             f"ζ_d = {tun['omega_tilde']['damping_ratio']:.5f}."
         )
         add("")
@@ -792,7 +792,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
         if paper:
             add("")
             add(
-                "MODEL.md §7 (read from the paper's Fig. 3): about "
+                "docs/model §7 (read from the paper's Fig. 3): about "
                 + "; ".join(
                     f"ζ_f = {z:g}: {v['q']:g}, {v['z_d']:g}, {v['u_M']:g} %"
                     for z, v in REFERENCE_FIG3.items()
@@ -823,7 +823,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
             add("")
             add(
                 "The paper's Fig. 4 peaks at about 5e-6 (q), 1e-4 m² (z_d) and 2.6–3.3e-4 m² (v0 at "
-                "80 s); S₀ is not printed and S₀ = 0.9 m²/s³ fits Fig. 4c (MODEL.md §6), so Var[q] "
+                "80 s); S₀ is not printed and S₀ = 0.9 m²/s³ fits Fig. 4c (docs/model §6), so Var[q] "
                 "and Var[z_d] come out about 1.35× higher. The legend '0.050' of Fig. 4b is read "
                 "as 0.005."
             )

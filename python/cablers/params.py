@@ -1,4 +1,4 @@
-"""Model parameters (MODEL.md §1): one frozen dataclass, validated in the Rust core."""
+"""Model parameters (docs/model §1): one frozen dataclass, validated in the Rust core."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ class Params:
     """Parameters of the hoist cable, car, tuned mass damper, sway and run. SI units throughout.
 
     The defaults are those of the paper (Weber, Kaczmarczyk & Iwankiewicz, Meccanica 2020, §5).
-    Constructing an instance validates it (MODEL.md §1) and raises ``ValueError`` naming the field,
+    Constructing an instance validates it (docs/model §1) and raises ``ValueError`` naming the field,
     its value and the rule; the stochastic rule π S₀ > ζ_f Ω₀³ A₀² (eq. 14) is checked by the
     stochastic functions.
 
@@ -64,7 +64,7 @@ class Params:
     noise_intensity_m2_per_s3 : float
         Intensity S₀ of the white noise driving the filter [m²/s³] (eq. 13).
     formulation : {"paper", "consistent"}
-        The printed equations (reproduce the paper) or the consistent ones (MODEL.md §5).
+        The printed equations (reproduce the paper) or the consistent ones (docs/model §5).
     """
 
     rope_count: int = 6
@@ -116,7 +116,7 @@ class Params:
         return dataclasses.replace(self, **changes)
 
     def length_m(self, t_s: float) -> float:
-        """Cable length L(t) = L₀ + V t + a t²/2 [m] (MODEL.md §2)."""
+        """Cable length L(t) = L₀ + V t + a t²/2 [m] (docs/model §2)."""
         return (
             self.initial_length_m
             + self.speed_m_per_s * t_s

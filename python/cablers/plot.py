@@ -122,7 +122,7 @@ def _check_same_grid(t_ref: FloatArray, t: FloatArray, what: str) -> None:
 def percentage_difference(
     det: DeterministicSolution, moments: MomentSolution, label: str
 ) -> FloatArray:
-    """100·|E[x](t) − x_det(t)| / max_{s≤t}|x_det(s)| [%] for x = ``label`` (MODEL.md §7).
+    """100·|E[x](t) − x_det(t)| / max_{s≤t}|x_det(s)| [%] for x = ``label`` (docs/model §7).
 
     The running maximum of the deterministic response is the scale (a pointwise ratio diverges at
     the zero crossings); where it is still zero the result is NaN. Both solutions must be on the

@@ -15,7 +15,7 @@ from cablers import _core
 
 FloatArray = NDArray[np.float64]
 
-#: Names of the stochastic state components, MODEL.md §6 order.
+#: Names of the stochastic state components, docs/model §6 order.
 STATE_LABELS: tuple[str, ...] = tuple(_core.STATE_LABELS)
 #: Names of the deterministic state components.
 DETERMINISTIC_LABELS: tuple[str, ...] = STATE_LABELS[:6]
@@ -25,7 +25,7 @@ STATE_UNITS: tuple[str, ...] = ("-", "1/s", "m", "m/s", "m", "m/s", "m", "m/s", 
 
 
 def state_labels(mode_count: int = 1, stochastic: bool = True) -> tuple[str, ...]:
-    """Names of the state components for N = ``mode_count`` modes (MODEL.md §9.6 order).
+    """Names of the state components for N = ``mode_count`` modes (docs/model §9.6 order).
 
     N = 1 gives :data:`STATE_LABELS` (deterministic: its first six); N > 1 numbers the modal
     coordinates: q1..qN, q1_dot..qN_dot, then z_d, z_d_dot, u_M, u_M_dot[, v0, v0_dot, X].
@@ -77,7 +77,7 @@ class SolverStats:
 
 @dataclass(frozen=True, slots=True)
 class TmdTuning:
-    """A TMD designed by the classic recipe (MODEL.md §5.4)."""
+    """A TMD designed by the classic recipe (docs/model §5.4)."""
 
     length_m: float
     mass_ratio: float
@@ -90,7 +90,7 @@ class TmdTuning:
 
 @dataclass(frozen=True)
 class ModalProperties:
-    """Modal properties of mode ``params.mode`` at each requested length (MODEL.md §3).
+    """Modal properties of mode ``params.mode`` at each requested length (docs/model §3).
 
     Every attribute has the shape of the requested lengths (a float for a scalar length).
     """
@@ -230,7 +230,7 @@ class _Gaussian(_Modal):
 
 @dataclass(frozen=True)
 class DeterministicSolution(_Modal):
-    """Deterministic response to harmonic sway (MODEL.md §4).
+    """Deterministic response to harmonic sway (docs/model §4).
 
     Attributes
     ----------
@@ -295,7 +295,7 @@ class DeterministicSolution(_Modal):
 
 @dataclass(frozen=True)
 class MomentSolution(_Gaussian):
-    """Mean and covariance of the 9-state response by equivalent linearization (MODEL.md §7).
+    """Mean and covariance of the 9-state response by equivalent linearization (docs/model §7).
 
     Attributes
     ----------
@@ -328,7 +328,7 @@ class MomentSolution(_Gaussian):
 
 @dataclass(frozen=True)
 class MonteCarloResult(_Gaussian):
-    """Sample statistics of the nonlinear SDE (MODEL.md §8).
+    """Sample statistics of the nonlinear SDE (docs/model §8).
 
     Attributes
     ----------
@@ -362,7 +362,7 @@ class MonteCarloResult(_Gaussian):
 
 @dataclass(frozen=True)
 class ModalMatrices:
-    """The N-mode Galerkin matrices at one length (MODEL.md §9.3); row r = test function,
+    """The N-mode Galerkin matrices at one length (docs/model §9.3); row r = test function,
     column n = trial function. Units: S [m], κ, Γ, C [1/m], W, H, J [-], X [m²], K and the
     string-stiffness matrix [N/m], the mass matrix m S + M U Uᵀ [kg] (diagonal, §9.2)."""
 
