@@ -104,16 +104,30 @@ def _stats(d: dict[str, Any]) -> SolverStats:
 
 
 def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
-    """Modal properties of mode ``params.mode`` at one or many cable lengths (docs/model §3).
+    """Modal properties of the kept modes at one or many cable lengths (docs/model §3).
 
     Parameters
     ----------
-    params : the model parameters.
-    length_m : cable length(s) L [m], each in (0, building_height_m).
+    params : Params
+        The model parameters; ``mode`` and ``mode_count`` choose the modes
+        r = mode … mode + mode_count − 1.
+    length_m : float or array_like of float
+        Cable length(s) L [m], each in (0, ``building_height_m``); any shape.
 
     Returns
     -------
-    ModalProperties whose attributes have the shape of ``length_m`` (floats for a scalar).
+    ModalProperties
+        Every attribute (λ_r [1/m], m_r [kg], ω_r and ω̃_r [rad/s], k_r and K_rr [N/m], c̃_r
+        [N s/m], the integrals of docs/model §3, U_r(L), W_L, w, b⁰..b², e₀..e₂, s_qv) has the
+        shape of ``length_m`` (a float for a scalar length) for one mode, and that shape plus a
+        last axis of length ``mode_count`` for several; ``length_m`` keeps the input's shape.
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or ``length_m`` is not real.
+    ValueError
+        A length is not finite or not in (0, ``building_height_m``).
     """
     _check_params(params)
     lengths = np.asarray(length_m, dtype=np.float64)
@@ -139,8 +153,30 @@ def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
 
 
 def modal_matrices(params: Params, length_m: float) -> ModalMatrices:
-    """The N-mode Galerkin matrices of docs/model §9.3 (S, κ, W, X, H, Γ, J, C, K) and the mass and
-    string-stiffness matrices at length L [m], for modes ``mode .. mode + mode_count − 1``."""
+    """The N-mode Galerkin matrices at one cable length (docs/model §9.2, §9.3).
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters; the modes are ``mode`` … ``mode + mode_count − 1``.
+    length_m : float
+        Cable length L [m], in (0, ``building_height_m``).
+
+    Returns
+    -------
+    ModalMatrices
+        The N × N integral matrices S, κ, W, X, H, Γ, J, C and the geometric stiffness K (row r =
+        test function, column n = trial function), the mass matrix m S + M U Uᵀ [kg] and the
+        string-stiffness matrix T_Md κ + k U Uᵀ [N/m] (both diagonal), and the per-mode vectors
+        (λ_r, U_r(L), U_r′(L), I₁, I₂, m_r, k_r, ω_r, ω̃_r, c̃_r, e⁰..e², s_r).
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or ``length_m`` is not a real number.
+    ValueError
+        ``length_m`` is not finite or not in (0, ``building_height_m``).
+    """
     _check_params(params)
     raw = _core.modal_matrices(params, _real("length_m", length_m))
     raw["modes"] = tuple(raw["modes"])
@@ -148,7 +184,32 @@ def modal_matrices(params: Params, length_m: float) -> ModalMatrices:
 
 
 def eigenvalue(params: Params, length_m: float, n: int = 1) -> float:
-    """λ_n [1/m], the n-th positive root of the frequency equation (eq. 9) at length L [m]."""
+    """λ_n, the n-th positive root of the frequency equation (eq. 9, docs/model §3).
+
+    The root is bracketed in ((n − 1)π/L, nπ/L) and refined to round-off.
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters (M, m, k and the tension T_Md enter the frequency equation).
+    length_m : float
+        Cable length L [m], > 0.
+    n : int, default 1
+        The root's number, ≥ 1 (the mode number).
+
+    Returns
+    -------
+    float
+        λ_n [1/m]; the mode shape is U_n(x) = sin(λ_n x).
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, ``length_m`` is not a real number or ``n``
+        not an int.
+    ValueError
+        ``n`` < 1, or ``length_m`` is not finite and positive.
+    """
     _check_params(params)
     return float(_core.eigenvalue(params, _real("length_m", length_m), _int("n", n, 1)))
 
@@ -159,11 +220,37 @@ def tune_tmd(
     mass_ratio: float = 0.05,
     frequency: Frequency = "omega_tilde",
 ) -> TmdTuning:
-    """Classic TMD tuning (docs/model §5.4) to mode ``params.mode`` at length L [m].
+    """Classic TMD tuning to mode ``params.mode`` at cable length L (docs/model §5.4).
 
     μ = m_d U(L)²/m_r, ζ_d = √(3μ/(8(1+μ)³)), m_d = μ m_r/U(L)², k_d = m_d (ω/(1+μ))²,
     c_d = 2 m_d ζ_d ω/(1+μ), with ω = ω̃_r (``"omega_tilde"``) or ω_r (``"omega"``). The modal
     properties are those of ``params`` as given (no iteration on m_d inside T_Md).
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters (the TMD fields only enter through T_Md).
+    length_m : float
+        Cable length L [m] the TMD is tuned at, in (0, ``building_height_m``).
+    mass_ratio : float, default 0.05
+        Modal mass ratio μ [-], > 0.
+    frequency : {"omega_tilde", "omega"}, default "omega_tilde"
+        Tune to ω̃_r (with the geometric stiffness) or to ω_r.
+
+    Returns
+    -------
+    TmdTuning
+        ``mass_kg`` [kg], ``stiffness_n_per_m`` [N/m], ``damping_n_s_per_m`` [N s/m],
+        ``damping_ratio`` ζ_d [-], ``target_omega_rad_per_s`` [rad/s], ``length_m`` and
+        ``mass_ratio``.
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or a number is not real.
+    ValueError
+        ``length_m`` or ``mass_ratio`` is out of range, or ``frequency`` is not one of the two
+        names.
     """
     _check_params(params)
     raw = _core.tune_tmd(
@@ -173,7 +260,28 @@ def tune_tmd(
 
 
 def resonance_length(params: Params, frequency: Frequency = "omega_tilde") -> float:
-    """The shortest cable length L [m] at which ω̃_r (or ω_r) equals the sway frequency Ω₀."""
+    """The shortest cable length at which ω̃_r (or ω_r) equals the sway frequency Ω₀ (docs/model §3).
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters; the mode is ``params.mode``, Ω₀ = 2π ``sway_frequency_hz``.
+    frequency : {"omega_tilde", "omega"}, default "omega_tilde"
+        Compare Ω₀ with ω̃_r (with the geometric stiffness) or with ω_r.
+
+    Returns
+    -------
+    float
+        The resonance length L [m] in (0, ``building_height_m``).
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`.
+    ValueError
+        No length in (0, ``building_height_m``) puts the mode in resonance, or ``frequency`` is
+        not one of the two names.
+    """
     _check_params(params)
     return float(_core.resonance_length(params, frequency))
 
@@ -193,28 +301,50 @@ def solve_deterministic(
     first_step: float | None = None,
     max_step: float = math.inf,
 ) -> DeterministicSolution:
-    """Deterministic nonlinear response to harmonic sway v₀ = A₀ sin(Ω₀t) (docs/model §4, §5).
+    """Deterministic nonlinear response to the harmonic sway v₀ = A₀ sin(Ω₀t) (docs/model §4, §5).
 
     Integrated from the zero state over [0, ``params.duration_s``] by the Rust Dormand–Prince
     5(4) stepper (SciPy's ``RK45`` controller constants); the GIL is released and Ctrl-C works.
+    ``params.formulation`` chooses the printed (§4) or the consistent (§5) equations,
+    ``params.mode_count`` the number of modes N (§9).
 
     Parameters
     ----------
-    params : the model parameters (``formulation`` chooses §4 or §5).
-    t_eval_s : output times [s], sorted, in [0, duration_s]; ``None`` reports every accepted step.
-    rtol, atol : relative and absolute tolerances (atol: a scalar or 6 values).
-    max_steps : limit on step attempts.
-    first_step, max_step : initial step (``None``: automatic) and largest step [s].
+    params : Params
+        The model parameters.
+    t_eval_s : array_like of float, optional
+        Output times [s], sorted, in [0, ``duration_s``]; ``None`` (default) reports every
+        accepted step.
+    rtol : float, default 1e-8
+        Relative tolerance [-].
+    atol : float or array_like of float, default 1e-10
+        Absolute tolerance, a scalar or one value per state component (2N + 4), in the units of
+        the components.
+    max_steps : int, default 1_000_000
+        Limit on the number of step attempts, ≥ 1.
+    first_step : float, optional
+        Initial step [s]; ``None`` (default) chooses it automatically.
+    max_step : float, default inf
+        Largest step [s].
 
     Returns
     -------
-    DeterministicSolution with ``t_s`` (n,), ``state`` (n, 6) = [q, q̇, z_d, ż_d, u_M, u̇_M],
-    ``v0`` (n,), ``length_m`` (n,) and ``stats``.
+    DeterministicSolution
+        ``t_s`` (n,) [s]; ``state`` (n, 2N + 4) = [q₁..q_N, q̇₁..q̇_N, z_d, ż_d, u_M, u̇_M] in [-],
+        [1/s], [m], [m/s], [m], [m/s] (for N = 1 [q, q̇, z_d, ż_d, u_M, u̇_M]); ``v0`` (n,) [m];
+        ``length_m`` (n,) [m]; ``labels``; ``stats``.
 
     Raises
     ------
-    ValueError : invalid parameters or arguments.
-    IntegrationError : the solve stopped early; ``.partial`` holds the solution so far.
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or an argument has the wrong type.
+    ValueError
+        An argument is out of range (the message names it).
+    IntegrationError
+        The solve stopped early (step-size underflow, ``max_steps``, a non-finite state);
+        ``.partial`` holds the solution up to ``.time_s``.
+    KeyboardInterrupt
+        Ctrl-C during the solve.
     """
     _check_params(params)
     raw = _core.solve_deterministic(
@@ -296,10 +426,46 @@ def solve_deterministic_batch(
 ) -> list[DeterministicSolution]:
     """:func:`solve_deterministic` for many configurations, solved in parallel in Rust.
 
-    ``threads`` workers (default: all cores) share the configurations; the GIL is released and
-    Ctrl-C is checked between blocks. Returns the solutions in the order of ``params_list``.
-    Raises ``IntegrationError`` naming the first failed configuration; its ``partial`` is the
-    list of all solutions (the failed ones up to their failure).
+    ``threads`` workers share the configurations dynamically; the GIL is released and Ctrl-C is
+    checked every 50 ms.
+
+    Parameters
+    ----------
+    params_list : sequence of Params
+        The configurations; they may differ in any field, ``mode_count`` included.
+    t_eval_s : array_like of float, optional
+        Output times [s], sorted, in [0, ``duration_s``] of every configuration; ``None``
+        (default) reports every accepted step of each solve.
+    rtol : float, default 1e-8
+        Relative tolerance [-].
+    atol : float or array_like of float, default 1e-10
+        Absolute tolerance, a scalar or one value per state component.
+    max_steps : int, default 1_000_000
+        Limit on the step attempts of each solve, ≥ 1.
+    first_step : float, optional
+        Initial step [s]; ``None`` (default): automatic.
+    max_step : float, default inf
+        Largest step [s].
+    threads : int, optional
+        Number of worker threads, ≥ 1; ``None`` (default): all cores.
+
+    Returns
+    -------
+    list of DeterministicSolution
+        The solutions, in the order of ``params_list``.
+
+    Raises
+    ------
+    TypeError
+        ``params_list`` is not a sequence of :class:`~cablers.Params`, or an argument has the
+        wrong type.
+    ValueError
+        An argument is out of range for some configuration.
+    IntegrationError
+        A solve failed; the message names the first failed configuration, and ``.partial`` is
+        the list of all solutions (the failed ones up to their failure).
+    KeyboardInterrupt
+        Ctrl-C during the batch.
     """
     items = _params_list(params_list)
     t_eval = _batch_times(items, t_eval_s)
@@ -327,8 +493,49 @@ def solve_moments_batch(
     max_step: float = math.inf,
     threads: int | None = None,
 ) -> list[MomentSolution]:
-    """:func:`solve_moments` for many configurations (each from docs/model §7's initial state),
-    solved in parallel in Rust; see :func:`solve_deterministic_batch` for threads and errors.
+    """:func:`solve_moments` for many configurations, solved in parallel in Rust.
+
+    Each solve starts from the initial state of docs/model §7 (§9.6 for N > 1). Threads, Ctrl-C
+    and errors as in :func:`solve_deterministic_batch`.
+
+    Parameters
+    ----------
+    params_list : sequence of Params
+        The configurations; each must satisfy π S₀ > ζ_f Ω₀³ A₀² (eq. 14).
+    t_eval_s : array_like of float, optional
+        Output times [s], sorted, in [0, ``duration_s``] of every configuration; ``None``
+        (default) reports every accepted step of each solve.
+    rtol : float, default DEFAULT_MOMENT_RTOL
+        Relative tolerance [-] (1e-8).
+    atol : float or array_like of float, optional
+        Absolute tolerance, a scalar or one value per unknown (means, then the upper triangle of
+        Σ row by row); ``None`` (default): :data:`DEFAULT_MOMENT_ATOL` (1e-13).
+    max_steps : int, default 1_000_000
+        Limit on the step attempts of each solve, ≥ 1.
+    first_step : float, optional
+        Initial step [s]; ``None`` (default): automatic.
+    max_step : float, default inf
+        Largest step [s].
+    threads : int, optional
+        Number of worker threads, ≥ 1; ``None`` (default): all cores.
+
+    Returns
+    -------
+    list of MomentSolution
+        The solutions, in the order of ``params_list``.
+
+    Raises
+    ------
+    TypeError
+        ``params_list`` is not a sequence of :class:`~cablers.Params`, or an argument has the
+        wrong type.
+    ValueError
+        An argument is out of range, or a configuration violates eq. 14.
+    IntegrationError
+        A solve failed (including a covariance that lost positive semi-definiteness); the
+        message names the first failed configuration, ``.partial`` is the list of all solutions.
+    KeyboardInterrupt
+        Ctrl-C during the batch.
     """
     items = _params_list(params_list)
     t_eval = _batch_times(items, t_eval_s)
@@ -346,35 +553,142 @@ def solve_moments_batch(
 
 
 def deterministic_rhs(params: Params, t_s: float, y: ArrayLike) -> FloatArray:
-    """The right-hand side of docs/model §4 at time t [s] and state y (6,)."""
+    """The right-hand side of the single-mode deterministic equations (docs/model §4, §5).
+
+    Evaluated for mode ``params.mode`` with the coefficients at L(t); ``mode_count`` is not used.
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters.
+    t_s : float
+        Time t [s]; the harmonic sway and L(t) are taken at it.
+    y : array_like of float, shape (6,)
+        The state [q, q̇, z_d, ż_d, u_M, u̇_M] in [-], [1/s], [m], [m/s], [m], [m/s].
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        dy/dt, in the units of ``y`` per second.
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or ``t_s`` or ``y`` is not real.
+    ValueError
+        ``y`` does not have shape (6,) or is not finite.
+    """
     _check_params(params)
     return np.asarray(_core.deterministic_rhs(params, _real("t_s", t_s), _float_array("y", y, 1)))
 
 
 def filter_alpha(params: Params) -> float:
-    """α [1/s] of eq. 14: the filter pole that makes the stationary Var[v₀] equal A₀²/2.
+    """The filter pole α of eq. 14 (docs/model §6).
 
-    Raises ``ValueError`` if π S₀ ≤ ζ_f Ω₀³ A₀², naming the smallest admissible S₀.
+    α makes the stationary variance of the filtered-noise sway v₀ equal A₀²/2, the mean square
+    of the harmonic sway.
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters (Ω₀, ζ_f, A₀ and S₀ enter).
+
+    Returns
+    -------
+    float
+        α [1/s], > 0.
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`.
+    ValueError
+        π S₀ ≤ ζ_f Ω₀³ A₀²; the message gives the smallest admissible S₀.
     """
     _check_params(params)
     return float(_core.filter_alpha(params))
 
 
 def stationary_v0_variance(params: Params, alpha: float | None = None) -> float:
-    """Stationary Var[v₀] [m²] of the filtered-noise sway for α (default: eq. 14's)."""
+    """The stationary variance of the filtered-noise sway v₀ for a filter pole α (docs/model §6).
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters (Ω₀, ζ_f and S₀ enter).
+    alpha : float, optional
+        The pole α [1/s]; ``None`` (default) uses :func:`filter_alpha`, for which the result is
+        A₀²/2.
+
+    Returns
+    -------
+    float
+        The stationary variance of v₀ [m²].
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or ``alpha`` is not a real number.
+    ValueError
+        ``alpha`` is ``None`` and π S₀ ≤ ζ_f Ω₀³ A₀² (see :func:`filter_alpha`).
+    """
     _check_params(params)
     a = filter_alpha(params) if alpha is None else _real("alpha", alpha)
     return float(_core.stationary_v0_variance(params, a))
 
 
 def drift(params: Params, t_s: float, y: ArrayLike) -> FloatArray:
-    """The drift c(Y, t) of the 9-state Itô system (eq. 17)."""
+    """The drift c(Y, t) of the single-mode 9-state Itô system (eq. 17, docs/model §6).
+
+    Evaluated for mode ``params.mode``; ``mode_count`` is not used.
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters.
+    t_s : float
+        Time t [s]; L(t) is taken at it.
+    y : array_like of float, shape (9,)
+        The state Y = [q, q̇, z_d, ż_d, u_M, u̇_M, v₀, v̇₀, X] in [-], [1/s], [m], [m/s], [m],
+        [m/s], [m], [m/s], [m/s²].
+
+    Returns
+    -------
+    ndarray, shape (9,)
+        c(Y, t), in the units of ``y`` per second.
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or ``t_s`` or ``y`` is not real.
+    ValueError
+        ``y`` does not have shape (9,) or is not finite, or π S₀ ≤ ζ_f Ω₀³ A₀² (eq. 14).
+    """
     _check_params(params)
     return np.asarray(_core.drift(params, _real("t_s", t_s), _float_array("y", y, 1)))
 
 
 def diffusion(params: Params) -> FloatArray:
-    """The diffusion vector b = [0, …, 0, α√(2πS₀)] of the Itô system."""
+    """The diffusion vector b = (0, …, 0, α√(2πS₀)) of the single-mode Itô system (docs/model §6).
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters.
+
+    Returns
+    -------
+    ndarray, shape (9,)
+        b; its only nonzero entry, in the X row, has the unit m/s^2.5 (X [m/s²] per √s of
+        the Wiener process).
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`.
+    ValueError
+        π S₀ ≤ ζ_f Ω₀³ A₀² (eq. 14).
+    """
     _check_params(params)
     return np.asarray(_core.diffusion(params))
 
@@ -382,7 +696,36 @@ def diffusion(params: Params) -> FloatArray:
 def linearize(
     params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
-    """E[c(Y)] (9,) and B = E[∂c/∂Y] (9, 9) for Y ~ N(mean, cov) at time t (docs/model §7)."""
+    """The expected drift E[c(Y)] and B = E[∂c/∂Y] for a Gaussian state (docs/model §7).
+
+    Exact Gaussian moments of the single-mode drift (mode ``params.mode``; ``mode_count`` is not
+    used), for Y ~ N(``mean``, ``cov``) at time t.
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters.
+    t_s : float
+        Time t [s]; L(t) is taken at it.
+    mean : array_like of float, shape (9,)
+        The mean μ of Y = [q, q̇, z_d, ż_d, u_M, u̇_M, v₀, v̇₀, X], in the units of the state.
+    cov : array_like of float, shape (9, 9)
+        The covariance Σ of Y, in the products of those units.
+
+    Returns
+    -------
+    expected_drift : ndarray, shape (9,)
+        E[c(Y)], in the units of the state per second.
+    jacobian : ndarray, shape (9, 9)
+        B = E[∂c/∂Y]; entry (i, j) has the unit of Y_i per second over the unit of Y_j.
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or an argument is not real.
+    ValueError
+        ``mean`` or ``cov`` has the wrong shape or is not finite, or π S₀ ≤ ζ_f Ω₀³ A₀² (eq. 14).
+    """
     _check_params(params)
     e, b = _core.linearize(
         params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)
@@ -393,8 +736,35 @@ def linearize(
 def moment_rhs(
     params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
-    """(μ̇, Σ̇) = (E[c], BΣ + ΣBᵀ + bbᵀ) at time t (eq. 30; §9.6 for mode_count N > 1, with
-    mean (2N + 7,) and cov (2N + 7, 2N + 7))."""
+    """The right-hand side of the moment equations, (μ̇, Σ̇) = (E[c], BΣ + ΣBᵀ + bbᵀ) (eq. 30).
+
+    For any ``mode_count`` N (docs/model §7; §9.6 for N > 1), at time t.
+
+    Parameters
+    ----------
+    params : Params
+        The model parameters.
+    t_s : float
+        Time t [s]; L(t) is taken at it.
+    mean : array_like of float, shape (2N + 7,)
+        The mean μ of the stochastic state (order of :func:`state_labels`).
+    cov : array_like of float, shape (2N + 7, 2N + 7)
+        The covariance Σ of the state.
+
+    Returns
+    -------
+    mean_rate : ndarray, shape (2N + 7,)
+        μ̇, in the units of the state per second.
+    cov_rate : ndarray, shape (2N + 7, 2N + 7)
+        Σ̇, in the units of Σ per second (symmetric).
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or an argument is not real.
+    ValueError
+        ``mean`` or ``cov`` has the wrong shape or is not finite, or π S₀ ≤ ζ_f Ω₀³ A₀² (eq. 14).
+    """
     _check_params(params)
     dm, dc = _core.moment_rhs(
         params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)
@@ -416,29 +786,56 @@ def solve_moments(
 ) -> MomentSolution:
     """Mean and covariance of the response by equivalent (Gaussian) linearization (docs/model §7).
 
-    Integrates μ̇ = E[c(Y)], Σ̇ = BΣ + ΣBᵀ + bbᵀ (9 means, 45 distinct covariances, so Σ stays
-    exactly symmetric) by the Rust Dormand–Prince 5(4) stepper, with ζ_f and S₀ from ``params``.
-    After each accepted step Σ is checked for positive semi-definiteness.
+    Integrates μ̇ = E[c(Y)], Σ̇ = BΣ + ΣBᵀ + bbᵀ (the means and the distinct covariances, so Σ
+    stays exactly symmetric) by the Rust Dormand–Prince 5(4) stepper, with ζ_f and S₀ from
+    ``params``; ``mode_count`` N > 1 solves the N-mode system of §9.6. Σ is checked for positive
+    semi-definiteness along the solve. The GIL is released and Ctrl-C works.
 
     Parameters
     ----------
-    params : the model parameters; must satisfy π S₀ > ζ_f Ω₀³ A₀² (eq. 14).
-    t_eval_s : output times [s], sorted, in [0, duration_s]; ``None`` reports every accepted step.
-    rtol : relative tolerance, default 1e-8.
-    atol : absolute tolerance, a scalar or 54 values (9 means, then the upper triangle of Σ row by
-        row); default 1e-13, which resolves covariances of order 1e-9 to about 1e-4 relative.
-    mean0, cov0 : initial mean (9,) and covariance (9, 9); default docs/model §7:
-        μ(0) = [0, 0, 0, 0, 0, 0, 0, A₀Ω₀, 0], Σ(0) = 0.
+    params : Params
+        The model parameters; must satisfy π S₀ > ζ_f Ω₀³ A₀² (eq. 14).
+    t_eval_s : array_like of float, optional
+        Output times [s], sorted, in [0, ``duration_s``]; ``None`` (default) reports every
+        accepted step.
+    rtol : float, default DEFAULT_MOMENT_RTOL
+        Relative tolerance [-] (1e-8).
+    atol : float or array_like of float, optional
+        Absolute tolerance, a scalar or one value per unknown: the d = 2N + 7 means, then the upper
+        triangle of Σ row by row (d(d + 3)/2 values, 54 for N = 1); ``None`` (default):
+        :data:`DEFAULT_MOMENT_ATOL` (1e-13), which resolves covariances of order 1e-9 to about
+        1e-4 relative.
+    mean0 : array_like of float, shape (d,), optional
+        Initial mean; ``None`` (default): μ(0) = [0, …, 0, v₀ = 0, v̇₀ = A₀Ω₀, X = 0] (§7).
+    cov0 : array_like of float, shape (d, d), optional
+        Initial covariance; ``None`` (default): Σ(0) = 0.
+    max_steps : int, default 1_000_000
+        Limit on the number of step attempts, ≥ 1.
+    first_step : float, optional
+        Initial step [s]; ``None`` (default): automatic.
+    max_step : float, default inf
+        Largest step [s].
 
     Returns
     -------
-    MomentSolution with ``t_s``, ``mean`` (n, 9), ``cov`` (n, 9, 9), ``std`` (n, 9), ``labels``
-    and ``stats``.
+    MomentSolution
+        ``t_s`` (n,) [s], ``mean`` (n, d), ``cov`` (n, d, d), ``std`` (n, d) in the units of the
+        state (order and names in ``labels``: [q, q̇, z_d, ż_d, u_M, u̇_M, v₀, v̇₀, X] for N = 1),
+        and ``stats``.
 
     Raises
     ------
-    ValueError : invalid parameters or arguments.
-    IntegrationError : the solve stopped early (``.partial`` holds the solution so far).
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or an argument has the wrong type.
+    ValueError
+        An argument is out of range, or π S₀ ≤ ζ_f Ω₀³ A₀² (the message gives the smallest
+        admissible S₀).
+    IntegrationError
+        The solve stopped early (step-size underflow, ``max_steps``, a non-finite state, or a
+        covariance no longer positive semi-definite within :data:`PSD_TOLERANCE`); ``.partial``
+        holds the solution up to ``.time_s``.
+    KeyboardInterrupt
+        Ctrl-C during the solve.
     """
     _check_params(params)
     raw = _core.solve_moments(
@@ -464,33 +861,49 @@ def monte_carlo(
     *,
     threads: int | None = None,
 ) -> MonteCarloResult:
-    """Monte Carlo simulation of the nonlinear SDE (docs/model §8).
+    """Monte Carlo simulation of the nonlinear SDE (docs/model §8; §9.6 for N > 1).
 
     The filter (v₀, v̇₀, X) is sampled exactly on the half-step grid (matrix exponential and Van
     Loan covariance); the mechanical states are advanced by classical RK4 with step ``step_s``.
     Paths run in parallel in Rust with the GIL released; each path has its own random stream and
     the statistics are merged in a fixed order, so a given ``seed`` gives bitwise the same result
-    for any ``threads``.
+    for any ``threads``. Ctrl-C is checked every 50 ms.
 
     Parameters
     ----------
-    params : the model parameters (as for :func:`solve_moments`).
-    n_paths : number of sample paths (≥ 2).
-    seed : seed of the random streams (0 ≤ seed < 2⁶⁴).
-    t_eval_s : output times [s], multiples of ``step_s`` in [0, duration_s]; default every 0.1 s.
-    step_s : RK4 step h [s].
-    threads : number of worker threads (default: all cores).
+    params : Params
+        The model parameters (as for :func:`solve_moments`).
+    n_paths : int
+        Number of sample paths, ≥ 2.
+    seed : int
+        Seed of the random streams, 0 ≤ seed < 2⁶⁴.
+    t_eval_s : array_like of float, optional
+        Output times [s], sorted, multiples of ``step_s`` in [0, ``duration_s``]; ``None``
+        (default): every 0.1 s (the nearest multiple of ``step_s``).
+    step_s : float, default 5e-3
+        RK4 step h [s], in (0, ``duration_s``].
+    threads : int, optional
+        Number of worker threads, ≥ 1; ``None`` (default): all cores.
 
     Returns
     -------
-    MonteCarloResult with ``mean``, ``cov`` (divisor n − 1), ``mean_stderr`` (n, 9), ``std``,
-    ``n_paths``.
+    MonteCarloResult
+        ``t_s`` (n,) [s], the sample ``mean`` (n, d), ``cov`` (n, d, d, divisor n_paths − 1),
+        ``mean_stderr`` (n, d) and ``std`` (n, d) in the units of the state, ``n_paths`` and
+        ``labels``.
 
     Raises
     ------
-    ValueError : invalid parameters or arguments.
-    IntegrationError : a path became non-finite (the step is too large for the dynamics);
-        ``.partial`` holds the statistics of the paths completed before it (or ``None``).
+    TypeError
+        ``params`` is not a :class:`~cablers.Params`, or an argument has the wrong type.
+    ValueError
+        An argument is out of range (e.g. a time that is not a multiple of ``step_s``, too many
+        steps), or π S₀ ≤ ζ_f Ω₀³ A₀².
+    IntegrationError
+        A path became non-finite (the step is too large for the dynamics); ``.partial`` holds
+        the statistics of the paths completed before it (or ``None``).
+    KeyboardInterrupt
+        Ctrl-C during the run.
     """
     _check_params(params)
     n = _int("n_paths", n_paths, 2)

@@ -56,7 +56,8 @@ class Params:
     mode : int
         The mode r kept (≥ 1).
     mode_count : int
-        Number of modes N (the solvers implement N = 1, the paper's model).
+        Number of modes N kept, ``mode`` … ``mode`` + N − 1 (docs/model §9); 1 is the paper's
+        model.
     duration_s : float
         End of the run t_end [s].
     filter_damping_ratio : float

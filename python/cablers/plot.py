@@ -122,7 +122,7 @@ def _check_same_grid(t_ref: FloatArray, t: FloatArray, what: str) -> None:
 def percentage_difference(
     det: DeterministicSolution, moments: MomentSolution, label: str
 ) -> FloatArray:
-    """100·|E[x](t) − x_det(t)| / max_{s≤t}|x_det(s)| [%] for x = ``label`` (docs/model §7).
+    """``100·|E[x](t) − x_det(t)| / max_{s≤t}|x_det(s)|`` [%] for x = ``label`` (docs/model §7).
 
     The running maximum of the deterministic response is the scale (a pointwise ratio diverges at
     the zero crossings); where it is still zero the result is NaN. Both solutions must be on the
@@ -179,7 +179,7 @@ def fig3(
 ) -> Figure:
     """Fig. 3: percentage difference between E[x] and x_det for (a) q, (b) z_d, (c) u_M.
 
-    100·|E[x](t) − x_det(t)| / max_{s≤t}|x_det(s)|, one curve per ζ_f, drawn from ``start_s``
+    ``100·|E[x](t) − x_det(t)| / max_{s≤t}|x_det(s)|``, one curve per ζ_f, drawn from ``start_s``
     on (see :data:`FIG3_START_S`). The moment solutions must be on the deterministic time grid.
     ``log`` draws the percentages on a logarithmic axis.
     """
@@ -212,7 +212,8 @@ def fig3(
 
 
 def fig4(moments_by_zeta: Mapping[float, MomentSolution]) -> Figure:
-    """Fig. 4: variances (a) Var[q_r], (b) Var[z_d] [m²], (c) Var[v₀] [m²], one curve per ζ_f."""
+    """Fig. 4: variances (a) ``Var[q_r]``, (b) ``Var[z_d]`` [m²], (c) ``Var[v₀]`` [m²], one curve per
+    ζ_f."""
     if not moments_by_zeta:
         raise ValueError("fig4 needs at least one moment solution")
     zetas = _sorted_zetas(moments_by_zeta)
