@@ -1,0 +1,76 @@
+"""Generate the parts of the documentation that come from running cablers (not committed).
+
+Writes into ``docs/generated/`` (git-ignored): the ``--help`` text of every ``cablers``
+subcommand, the default run file (``cablers params``), and the gallery figures of
+``cablers paper`` and ``cablers convergence``. ``make docs`` runs it before ``mkdocs build``;
+it needs an importable ``cablers`` (``make build-dev`` or ``make install``).
+
+    python docs/generate.py [--out docs/generated]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+COMMANDS = ("paper", "run", "params", "convergence", "sweep", "optimize")
+#: The figures of `cablers paper` that the gallery shows (fig2.png is committed in docs/).
+PAPER_FIGURES = ("fig2", "fig3", "fig4", "modal", "mc")
+
+
+def _cablers(*args: str) -> str:
+    env = dict(os.environ, COLUMNS="100", MPLBACKEND="Agg")
+    done = subprocess.run(
+        [sys.executable, "-m", "cablers", *args],
+        check=True,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    return done.stdout
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "generated")
+    args = parser.parse_args()
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        import cablers
+    except ImportError as exc:
+        print(
+            f"docs/generate.py: cannot import cablers ({exc}); run `make build-dev` first",
+            file=sys.stderr,
+        )
+        return 1
+    t0 = time.perf_counter()
+    (out / "help.txt").write_text("$ cablers --help\n" + _cablers("--help"))
+    for command in COMMANDS:
+        (out / f"help-{command}.txt").write_text(
+            f"$ cablers {command} --help\n" + _cablers(command, "--help")
+        )
+    (out / "params.toml").write_text(_cablers("params"))
+    (out / "version.txt").write_text(cablers.__version__ + "\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        paper_dir = Path(tmp) / "paper"
+        _cablers("paper", "--quiet", "--out", str(paper_dir))
+        for stem in PAPER_FIGURES:
+            shutil.copyfile(paper_dir / f"{stem}.png", out / f"{stem}.png")
+        conv_dir = Path(tmp) / "convergence"
+        table = _cablers("convergence", "--max-modes", "4", "--out", str(conv_dir))
+        # drop the first line, which names the temporary directory
+        (out / "convergence.txt").write_text(table.split("\n", 2)[2])
+        shutil.copyfile(conv_dir / "convergence.png", out / "convergence.png")
+    print(f"docs/generate.py: wrote {out} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
