@@ -16,6 +16,15 @@ install: $(PY)  ## Build the release wheel and install it with the test tools in
 	rm -f python/cablers/*.so
 	$(PIP) install -q '.[test,dev]'
 
+.PHONY: build-dev
+build-dev: $(PY)  ## Debug build (maturin develop) installed in editable mode with the test and dev tools
+	$(PIP) install -q 'maturin>=1.9.4,<2'
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --profile dev --extras test,dev
+
+.PHONY: test-fast
+test-fast: $(PY)  ## pytest without the tests marked slow, on what is installed in .venv (after build-dev)
+	$(PY) -m pytest -q -m "not slow"
+
 .PHONY: test
 test: install  ## The whole test suite: Rust core tests, then pytest on the installed package
 	cargo test --release
@@ -39,3 +48,10 @@ bench: install  ## Criterion benches of the Rust core, then the SciPy comparison
 .PHONY: paper
 paper: install  ## Reproduce the paper's figures into ./cablers-paper
 	$(VENV)/bin/cablers paper
+
+.PHONY: docs
+docs: $(PY)  ## Build the documentation site into site/ (mkdocs --strict); needs cablers in .venv
+	$(PY) -c 'import tomllib; print("\n".join(tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["docs"]))' > $(VENV)/docs-requirements.txt
+	$(PIP) install -q -r $(VENV)/docs-requirements.txt
+	$(PY) docs/generate.py
+	$(PY) -m mkdocs build --strict
