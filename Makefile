@@ -54,4 +54,4 @@ docs: $(PY)  ## Build the documentation site into site/ (mkdocs --strict); needs
 	$(PY) -c 'import tomllib; print("\n".join(tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["docs"]))' > $(VENV)/docs-requirements.txt
 	$(PIP) install -q -r $(VENV)/docs-requirements.txt
 	$(PY) docs/generate.py
-	$(PY) -m mkdocs build --strict
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict
