@@ -64,6 +64,7 @@ plugins:
             separate_signature: true
             signature_crossrefs: true
             merge_init_into_class: true
+            show_overloads: false
             members_order: source
             filters: ["!^_"]
             heading_level: 2
