@@ -22,6 +22,7 @@ def _compare(p: cablers.Params, n_paths: int, seed: int) -> tuple[np.ndarray, di
     return z.max(axis=0), rel
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("amplitude", [0.1, 0.3])
 def test_linearization_agrees_with_monte_carlo(amplitude: float) -> None:
     """Means within 3 standard errors; Var of q, z_d, v₀ within 5 % (20 000 paths, 0–80 s).

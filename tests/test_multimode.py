@@ -115,6 +115,7 @@ def test_deterministic_convergence_model_md_section_9_8(formulation: str) -> Non
     assert abs(extremes[4] / extremes[6] - 1).max() < 2e-4
 
 
+@pytest.mark.slow
 def test_el_matches_monte_carlo_with_two_modes() -> None:
     p = cablers.Params(mode_count=2, duration_s=60.0)
     t = np.arange(0.0, 60.01, 4.0)

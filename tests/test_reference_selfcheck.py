@@ -431,6 +431,7 @@ def test_mc_rejects_off_grid_times() -> None:
         ref.monte_carlo_numpy(ref.P(), 2, 0, [0.0, 0.0123], step_s=5e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("EA1", "A0"), [(0.0, 1.0), (22.889e6, 0.1)])
 def test_mc_against_el(EA1: float, A0: float) -> None:
     """Short run (10 s) with zeta_f = 0.05, MC (8000 paths) against EL.
@@ -460,6 +461,7 @@ def test_mc_against_el(EA1: float, A0: float) -> None:
         assert np.linalg.eigvalsh(el_cov[k]).min() >= -1e-12 * np.abs(el_cov[k]).max()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("zeta_f", "expected"), [(0.001, (1.4, 1.1, 4.7)), (0.05, (44.0, 39.0, 90.0))]
 )
