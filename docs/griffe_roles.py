@@ -12,6 +12,7 @@
   ``name`` plus an indented description, and ``Type`` plus a description, so that the reference
   shows them in the right columns. Entries whose text after `` : `` reads as a type
   (``float or array_like of float``, ``Params``, ``{"paper", "consistent"}``) are left alone.
+  reST's ``text::`` before a literal block becomes ``text:``.
 
 Loaded by ``mkdocs.yml`` (the ``extensions:`` option of the Python handler).
 """
@@ -121,7 +122,8 @@ def _rewrite(obj: griffe.Object) -> None:
     _comment_docstring(obj)
     doc = obj.docstring
     if doc is not None:
-        doc.value = _normalise_sections(doc.value)
+        # reST's "text::" before an indented literal block reads "text:" in Markdown
+        doc.value = re.sub(r"(\S)::\n\n", r"\1:\n\n", _normalise_sections(doc.value))
     if doc is not None and ":" in doc.value:
 
         def replace(match: re.Match[str]) -> str:
