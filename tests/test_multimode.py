@@ -1,4 +1,4 @@
-"""The N-mode model (MODEL.md §9) against quadrature, identities, N = 1 and Monte Carlo."""
+"""The N-mode model (docs/model §9) against quadrature, identities, N = 1 and Monte Carlo."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def _quad(f, length: float) -> tuple[float, float]:  # type: ignore[no-untyped-d
 
 
 def _integrands(lr: float, ln: float, length: float) -> dict[str, Any]:
-    """The definitions of MODEL.md §9.3 for U_r = sin(λ_r x) (test) and U_n (trial)."""
+    """The definitions of docs/model §9.3 for U_r = sin(λ_r x) (test) and U_n (trial)."""
     return {
         "S": lambda x: np.sin(lr * x) * np.sin(ln * x),
         "kappa": lambda x: lr * np.cos(lr * x) * ln * np.cos(ln * x),
@@ -115,6 +115,7 @@ def test_deterministic_convergence_model_md_section_9_8(formulation: str) -> Non
     assert abs(extremes[4] / extremes[6] - 1).max() < 2e-4
 
 
+@pytest.mark.slow
 def test_el_matches_monte_carlo_with_two_modes() -> None:
     p = cablers.Params(mode_count=2, duration_s=60.0)
     t = np.arange(0.0, 60.01, 4.0)

@@ -1,4 +1,4 @@
-"""Model parameters (MODEL.md §1): one frozen dataclass, validated in the Rust core."""
+"""Model parameters (docs/model §1): one frozen dataclass, validated in the Rust core."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ class Params:
     """Parameters of the hoist cable, car, tuned mass damper, sway and run. SI units throughout.
 
     The defaults are those of the paper (Weber, Kaczmarczyk & Iwankiewicz, Meccanica 2020, §5).
-    Constructing an instance validates it (MODEL.md §1) and raises ``ValueError`` naming the field,
+    Constructing an instance validates it (docs/model §1) and raises ``ValueError`` naming the field,
     its value and the rule; the stochastic rule π S₀ > ζ_f Ω₀³ A₀² (eq. 14) is checked by the
     stochastic functions.
 
@@ -56,7 +56,8 @@ class Params:
     mode : int
         The mode r kept (≥ 1).
     mode_count : int
-        Number of modes N (the solvers implement N = 1, the paper's model).
+        Number of modes N kept, ``mode`` … ``mode`` + N − 1 (docs/model §9); 1 is the paper's
+        model.
     duration_s : float
         End of the run t_end [s].
     filter_damping_ratio : float
@@ -64,7 +65,7 @@ class Params:
     noise_intensity_m2_per_s3 : float
         Intensity S₀ of the white noise driving the filter [m²/s³] (eq. 13).
     formulation : {"paper", "consistent"}
-        The printed equations (reproduce the paper) or the consistent ones (MODEL.md §5).
+        The printed equations (reproduce the paper) or the consistent ones (docs/model §5).
     """
 
     rope_count: int = 6
@@ -116,7 +117,7 @@ class Params:
         return dataclasses.replace(self, **changes)
 
     def length_m(self, t_s: float) -> float:
-        """Cable length L(t) = L₀ + V t + a t²/2 [m] (MODEL.md §2)."""
+        """Cable length L(t) = L₀ + V t + a t²/2 [m] (docs/model §2)."""
         return (
             self.initial_length_m
             + self.speed_m_per_s * t_s

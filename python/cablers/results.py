@@ -15,7 +15,7 @@ from cablers import _core
 
 FloatArray = NDArray[np.float64]
 
-#: Names of the stochastic state components, MODEL.md §6 order.
+#: Names of the stochastic state components, docs/model §6 order.
 STATE_LABELS: tuple[str, ...] = tuple(_core.STATE_LABELS)
 #: Names of the deterministic state components.
 DETERMINISTIC_LABELS: tuple[str, ...] = STATE_LABELS[:6]
@@ -72,7 +72,7 @@ class SolverStats:
 
 @dataclass(frozen=True, slots=True)
 class TmdTuning:
-    """A TMD designed by the classic recipe (MODEL.md §5.4)."""
+    """A TMD designed by the classic recipe (docs/model §5.4)."""
 
     length_m: float
     mass_ratio: float
@@ -85,7 +85,7 @@ class TmdTuning:
 
 @dataclass(frozen=True)
 class ModalProperties:
-    """Modal properties of mode ``params.mode`` at each requested length (MODEL.md §3).
+    """Modal properties of mode ``params.mode`` at each requested length (docs/model §3).
 
     Every attribute has the shape of the requested lengths (a float for a scalar length).
     """
@@ -225,7 +225,7 @@ class _Gaussian(_Modal):
 
 @dataclass(frozen=True)
 class DeterministicSolution(_Modal):
-    """Deterministic response to harmonic sway (MODEL.md §4).
+    """Deterministic response to harmonic sway (docs/model §4).
 
     Attributes
     ----------
@@ -290,7 +290,7 @@ class DeterministicSolution(_Modal):
 
 @dataclass(frozen=True)
 class MomentSolution(_Gaussian):
-    """Mean and covariance of the 9-state response by equivalent linearization (MODEL.md §7).
+    """Mean and covariance of the 9-state response by equivalent linearization (docs/model §7).
 
     Attributes
     ----------
@@ -323,7 +323,7 @@ class MomentSolution(_Gaussian):
 
 @dataclass(frozen=True)
 class MonteCarloResult(_Gaussian):
-    """Sample statistics of the nonlinear SDE (MODEL.md §8).
+    """Sample statistics of the nonlinear SDE (docs/model §8).
 
     Attributes
     ----------
@@ -357,7 +357,7 @@ class MonteCarloResult(_Gaussian):
 
 @dataclass(frozen=True)
 class ModalMatrices:
-    """The N-mode Galerkin matrices at one length (MODEL.md §9.3); row r = test function,
+    """The N-mode Galerkin matrices at one length (docs/model §9.3); row r = test function,
     column n = trial function. Units: S [m], κ, Γ, C [1/m], W, H, J [-], X [m²], K and the
     string-stiffness matrix [N/m], the mass matrix m S + M U Uᵀ [kg] (diagonal, §9.2)."""
 
