@@ -9,9 +9,10 @@ Convention (the contract with the Rust core): ``breaks`` has K + 1 entries t₀ 
 
     y(t) = c₀ + c₁ τ + c₂ τ² + c₃ τ³,
 
-the first piece also holding for t < t₀ and the last for t ≥ t_K. t_K = +∞ for a profile defined
-for all times; for samples (a spline) t₀ and t_K are the first and last sample and evaluating
-outside [t₀, t_K] is an error.
+the last piece holding up to t_K. The curve is defined on [t₀, t_K] and evaluating outside is an
+error: t₀ = 0 and t_K = +∞ for an analytic profile (defined from the start of the run on), t₀ and
+t_K the first and last sample for a spline through samples. (The Rust core may extend the first
+piece before t₀ and the last after t_K; the run [0, t_end] is checked to lie in [t₀, t_K].)
 """
 
 from __future__ import annotations
@@ -193,16 +194,16 @@ def _cubic_roots_in(c: Sequence[float], lo: float, hi: float) -> list[float]:
 
 
 class PiecewiseCubic:
-    """y(t) from (K + 1,) breakpoints and (K, 4) coefficients (module docstring convention).
+    """y(t) on [t₀, t_K] from (K + 1,) breakpoints and (K, 4) coefficients (module docstring).
 
-    ``bounded`` says whether evaluation is restricted to [t₀, t_K] (samples) or not (the first
-    piece extends to −∞, the last to +∞).
+    ``owner`` names the profile in error messages; ``note`` is appended to the message for a
+    time outside [t₀, t_K].
     """
 
-    __slots__ = ("bounded", "breaks", "coefficients", "owner")
+    __slots__ = ("breaks", "coefficients", "note", "owner")
 
     def __init__(
-        self, breaks: FloatArray, coefficients: FloatArray, *, bounded: bool, owner: str
+        self, breaks: FloatArray, coefficients: FloatArray, *, owner: str, note: str = ""
     ) -> None:
         breaks = np.array(breaks, dtype=np.float64)
         coefficients = np.array(coefficients, dtype=np.float64).reshape(-1, 4)
@@ -216,15 +217,13 @@ class PiecewiseCubic:
             raise AssertionError(f"{owner}: non-finite coefficients")
         self.breaks = frozen(breaks)
         self.coefficients = frozen(coefficients)
-        self.bounded = bounded
         self.owner = owner
+        self.note = note
 
     @property
     def domain(self) -> tuple[float, float]:
-        """The times at which y may be evaluated [s]."""
-        if self.bounded:
-            return float(self.breaks[0]), float(self.breaks[-1])
-        return -math.inf, math.inf
+        """[t₀, t_K]: the times at which y may be evaluated [s]."""
+        return float(self.breaks[0]), float(self.breaks[-1])
 
     def pieces(self) -> tuple[FloatArray, FloatArray]:
         """(breakpoints (K + 1,), coefficients (K, 4)), read-only copies."""
@@ -235,15 +234,13 @@ class PiecewiseCubic:
         return tuple(float(t) for t in self.breaks if math.isfinite(t))
 
     def _locate(self, t: FloatArray) -> NDArray[np.intp]:
-        if self.bounded:
-            lo, hi = self.domain
-            outside = (t < lo) | (t > hi)
-            if np.any(outside):
-                bad = float(t[outside].flat[0])
-                raise ValueError(
-                    f"invalid `t_s` = {bad}: {self.owner} is defined on its samples' interval "
-                    f"[{lo}, {hi}] s only (no extrapolation)"
-                )
+        lo, hi = self.domain
+        outside = (t < lo) | (t > hi)
+        if np.any(outside):
+            bad = float(t[outside].flat[0])
+            raise ValueError(
+                f"invalid `t_s` = {bad}: {self.owner} is defined on [{lo}, {hi}] s{self.note}"
+            )
         k = np.searchsorted(self.breaks, t, side="right") - 1
         return np.clip(k, 0, self.coefficients.shape[0] - 1)
 
@@ -271,8 +268,7 @@ class PiecewiseCubic:
         out = []
         k_count = self.coefficients.shape[0]
         for k in range(k_count):
-            start = -math.inf if k == 0 else float(self.breaks[k])
-            end = math.inf if k == k_count - 1 else float(self.breaks[k + 1])
+            start, end = float(self.breaks[k]), float(self.breaks[k + 1])
             a, b = max(start, t0), min(end, t1)
             if a > b or (a == b == end and k < k_count - 1):
                 continue  # empty, or the single point the next piece starts at

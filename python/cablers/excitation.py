@@ -312,7 +312,12 @@ class Recorded(DeterministicSway):
         strictly_increasing("Recorded", "times_s", t)
         object.__setattr__(self, "times_s", t)
         object.__setattr__(self, "sway_m", v)
-        curve = PiecewiseCubic(t.copy(), not_a_knot_spline(t, v), bounded=True, owner="Recorded")
+        curve = PiecewiseCubic(
+            t.copy(),
+            not_a_knot_spline(t, v),
+            owner="Recorded",
+            note=", the interval of its samples (no extrapolation)",
+        )
         object.__setattr__(self, "_curve", curve)
 
     def pieces(self) -> tuple[FloatArray, FloatArray]:

@@ -9,11 +9,12 @@ down and the cable lengthens). Every profile here is, and is evaluated as, **one
 ``coefficients``
     (K, 4) float64, (c₀, c₁, c₂, c₃) of each piece [m, m/s, m/s², m/s³],
 
-with L(t) = c₀ + c₁ τ + c₂ τ² + c₃ τ³, τ = t − t_k on [t_k, t_{k+1}). The first piece also holds
-before t₀ and the last one after t_K (to +∞). t_K is ``inf`` for every profile except
-:class:`Tabulated`, whose pieces end at the last sample: its L is defined on the samples' interval
-only (evaluating outside is a ``ValueError``; :meth:`TravelProfile.check_run` requires the run
-[0, duration] to lie inside). The jerk changes at the breakpoints, so a solver must step exactly
+with L(t) = c₀ + c₁ τ + c₂ τ² + c₃ τ³, τ = t − t_k on [t_k, t_{k+1}), the last piece holding up
+to t_K. A profile is defined on [t₀, t_K]: t₀ = 0 (the start of the run) and t_K = ``inf`` (the
+last piece extends to +∞) for every profile except :class:`Tabulated`, whose pieces span its
+samples, t₀ the first and t_K the last sample time. Evaluating outside [t₀, t_K] is a
+``ValueError`` (nothing is extrapolated); :meth:`TravelProfile.check_run` requires the run
+[0, duration] inside. The jerk changes at the breakpoints, so a solver must step exactly
 onto each finite breakpoint. ``length_m``, ``speed_m_per_s`` and ``acceleration_m_per_s2``
 evaluate the same pieces, so Python and the Rust core agree to the last bit of the coefficients.
 
@@ -89,9 +90,7 @@ class TravelProfile(abc.ABC):
     def __post_init__(self) -> None:
         self._check_fields()
         breaks, coefficients = self._build()
-        curve = PiecewiseCubic(
-            breaks, coefficients, bounded=self._bounded(), owner=type(self).__name__
-        )
+        curve = PiecewiseCubic(breaks, coefficients, owner=type(self).__name__, note=self._note())
         object.__setattr__(self, "_curve", curve)
 
     @abc.abstractmethod
@@ -102,8 +101,8 @@ class TravelProfile(abc.ABC):
     def _build(self) -> tuple[FloatArray, FloatArray]:
         """(breaks (K + 1,), coefficients (K, 4))."""
 
-    def _bounded(self) -> bool:
-        return False
+    def _note(self) -> str:
+        return " (from the start of the run on)"
 
     # -- the representation -----------------------------------------------------------------
 
@@ -113,12 +112,11 @@ class TravelProfile(abc.ABC):
         Returns
         -------
         breakpoints_s : (K + 1,) float64 array [s]
-            Strictly increasing; all finite except t_K, which is ``inf`` for profiles defined for
-            all times (every profile but :class:`Tabulated`).
+            Strictly increasing; t₀ = 0 and t_K = ``inf`` except for :class:`Tabulated` (its
+            first and last sample times).
         coefficients : (K, 4) float64 array
             (c₀ [m], c₁ [m/s], c₂ [m/s²], c₃ [m/s³]) of each piece: on [t_k, t_{k+1}),
-            L(t) = c₀ + c₁τ + c₂τ² + c₃τ³ with τ = t − t_k. The first piece also holds for
-            t < t₀, the last one for t ≥ t_K.
+            L(t) = c₀ + c₁τ + c₂τ² + c₃τ³ with τ = t − t_k.
 
         Both arrays are read-only copies.
         """
@@ -131,7 +129,8 @@ class TravelProfile(abc.ABC):
 
     @property
     def domain_s(self) -> tuple[float, float]:
-        """The interval on which L(t) is defined [s]: (−inf, inf) except for :class:`Tabulated`."""
+        """[t₀, t_K], the interval on which L(t) is defined [s]: (0, inf) except for
+        :class:`Tabulated` (its samples' interval)."""
         return self._curve.domain
 
     # -- evaluation -------------------------------------------------------------------------
@@ -335,7 +334,7 @@ def _length(owner: str, name: str, value: Any) -> float:
 class ConstantAcceleration(TravelProfile):
     """L(t) = L₀ + V t + a t²/2: the profile of the scalar :class:`~cablers.Params` fields.
 
-    One piece at t₀ = 0 with coefficients (L₀, V, a/2, 0), extending to ±∞.
+    One piece at t₀ = 0 with coefficients (L₀, V, a/2, 0), extending to +∞.
 
     Parameters
     ----------
@@ -793,7 +792,6 @@ class Journey(TravelProfile):
                 length = leg.end_length_m
         starts.append(t)
         coefficients.append([length, 0.0, 0.0, 0.0])
-        # The first piece also holds before t₀: start at 0 even if the journey opens with a dwell.
         return concatenate(starts, coefficients, math.inf)
 
     def _acceleration_field(self) -> str:
@@ -844,8 +842,8 @@ class Tabulated(TravelProfile):
         object.__setattr__(self, "times_s", t)
         object.__setattr__(self, "lengths_m", length)
 
-    def _bounded(self) -> bool:
-        return True
+    def _note(self) -> str:
+        return ", the interval of its samples (no extrapolation)"
 
     def _build(self) -> tuple[FloatArray, FloatArray]:
         return self.times_s.copy(), not_a_knot_spline(self.times_s, self.lengths_m)
