@@ -5,7 +5,7 @@ linearization, Monte Carlo) behind a typed Python API. SI units throughout. The 
 Weber, Kaczmarczyk & Iwankiewicz, Meccanica (2020); see ``docs/model.md``.
 """
 
-from cablers import _core
+from cablers import _core, excitation, travel
 from cablers.api import (
     DEFAULT_MOMENT_ATOL,
     DEFAULT_MOMENT_RTOL,
@@ -31,6 +31,18 @@ from cablers.api import (
 from cablers.convergence import ConvergenceResult, convergence
 from cablers.design import OptimizerRun, SweepResult, TmdOptimum, optimize_tmd, sweep
 from cablers.errors import IntegrationError
+from cablers.excitation import (
+    CloughPenzienBuilding,
+    DeterministicSway,
+    Harmonic,
+    Harmonics,
+    KanaiTajimiBuilding,
+    LinearFilter,
+    PaperFilter,
+    Recorded,
+    StochasticSway,
+    WindBuilding,
+)
 from cablers.params import Params
 from cablers.results import (
     STATE_LABELS,
@@ -43,6 +55,16 @@ from cablers.results import (
     TmdTuning,
     state_labels,
 )
+from cablers.travel import (
+    ConstantAcceleration,
+    ConstantSpeed,
+    Dwell,
+    Journey,
+    Parked,
+    Tabulated,
+    TravelProfile,
+    Trip,
+)
 
 __version__: str = _core.__version__
 
@@ -51,25 +73,44 @@ __all__ = [
     "DEFAULT_MOMENT_RTOL",
     "PSD_TOLERANCE",
     "STATE_LABELS",
+    "CloughPenzienBuilding",
+    "ConstantAcceleration",
+    "ConstantSpeed",
     "ConvergenceResult",
     "DeterministicSolution",
+    "DeterministicSway",
+    "Dwell",
+    "Harmonic",
+    "Harmonics",
     "IntegrationError",
+    "Journey",
+    "KanaiTajimiBuilding",
+    "LinearFilter",
     "ModalMatrices",
     "ModalProperties",
     "MomentSolution",
     "MonteCarloResult",
     "OptimizerRun",
+    "PaperFilter",
     "Params",
+    "Parked",
+    "Recorded",
     "SolverStats",
+    "StochasticSway",
     "SweepResult",
+    "Tabulated",
     "TmdOptimum",
     "TmdTuning",
+    "TravelProfile",
+    "Trip",
+    "WindBuilding",
     "__version__",
     "convergence",
     "deterministic_rhs",
     "diffusion",
     "drift",
     "eigenvalue",
+    "excitation",
     "filter_alpha",
     "linearize",
     "modal_matrices",
@@ -85,5 +126,6 @@ __all__ = [
     "state_labels",
     "stationary_v0_variance",
     "sweep",
+    "travel",
     "tune_tmd",
 ]

@@ -380,6 +380,11 @@ class Recorded(DeterministicSway):
             field that is not a number or not finite, times not strictly increasing, fewer than
             two samples.
         """
+        for spec, role in ((time_column, "time_column"), (sway_column, "sway_column")):
+            if isinstance(spec, bool) or not isinstance(spec, int | str):
+                raise TypeError(f"{role} must be an int or a str, got {type(spec).__name__}")
+            if isinstance(spec, int) and spec < 0:
+                raise ValueError(f"invalid `{role}` = {spec}: must be ≥ 0")
         name = os.fspath(path)
         try:
             with open(name, encoding="utf-8", newline="") as handle:
@@ -407,8 +412,6 @@ class Recorded(DeterministicSway):
         data = parsed[1:] if header is not None else parsed
 
         def column(spec: int | str, role: str) -> int:
-            if isinstance(spec, bool) or not isinstance(spec, int | str):
-                raise TypeError(f"{role} must be an int or a str, got {type(spec).__name__}")
             if isinstance(spec, str):
                 if header is None:
                     raise ValueError(
@@ -421,8 +424,6 @@ class Recorded(DeterministicSway):
                         f"{header}"
                     )
                 return header.index(spec)
-            if spec < 0:
-                raise ValueError(f"invalid `{role}` = {spec}: must be ≥ 0")
             return spec
 
         it, iv = column(time_column, "time_column"), column(sway_column, "sway_column")

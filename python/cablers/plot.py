@@ -35,6 +35,7 @@ __all__ = [
     "mc_figure",
     "modal_figure",
     "percentage_difference",
+    "psd",
     "zeta_label",
 ]
 
@@ -361,3 +362,18 @@ def mc_figure(
         + (f" ({zeta_label(zeta)})" if zeta is not None else "")
     )
     return fig
+
+
+def psd(
+    models: Any,
+    omega_rad_per_s: Any = None,
+    ax: Axes | None = None,
+) -> Figure:
+    """The two-sided spectra S_v₀(ω) of stochastic sway models, log–log.
+
+    ``models`` is a :class:`cablers.excitation.StochasticSway` or a mapping label → model; see
+    :func:`cablers.excitation.psd_figure` (which this calls) for the arguments.
+    """
+    from cablers.excitation import psd_figure
+
+    return psd_figure(models, omega_rad_per_s, ax)
