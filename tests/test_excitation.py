@@ -353,6 +353,7 @@ def test_harmonic_and_harmonics() -> None:
     assert Harmonics([0.1], [0.105]).phases.tolist() == [0.0]
     h.check_run(1e6)
     many.check_run(1e6)
+    assert h.breakpoints_s == () == many.breakpoints_s
 
 
 def test_recorded_reproduces_a_harmonic() -> None:

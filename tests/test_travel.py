@@ -453,6 +453,10 @@ def test_check_run_names_the_time_the_length_leaves() -> None:
     assert t_msg == pytest.approx(t_hit, abs=2e-5)
     # a run that ends before the trip reaches the top is fine
     trip.check_run(t_hit - 0.01, Z0, G)
+    # touching Z₀ at an interior maximum (a double root) is leaving too
+    with pytest.raises(ValueError, match=r"L = 232 m at t = 32 s"):
+        ConstantAcceleration(200.0, 2.0, -0.0625).check_run(60.0, 232.0, G)
+    ConstantAcceleration(200.0, 2.0, -0.0625).check_run(60.0, 232.0 + 1e-9, G)
     # a profile already outside at t = 0
     with pytest.raises(ValueError, match=r"at t = 0 s"):
         Parked(300.0).check_run(10.0, Z0, G)
@@ -479,6 +483,10 @@ def test_check_run_acceleration_below_gravity() -> None:
     # a trip whose a_max ≥ g is reached
     with pytest.raises(ValueError, match=r"Trip.max_acceleration_m_per_s2.*a = 10"):
         Trip(58.66, 250.0, 8.0, 10.0, 100.0).check_run(80.0, Z0, G)
+    # in a journey, the leg is named
+    fast = Trip(250.0, 58.66, 8.0, 10.0, 100.0)
+    with pytest.raises(ValueError, match=r"Journey.legs\[2\].max_acceleration_m_per_s2"):
+        Journey([EXAMPLE, Dwell(5.0), fast]).check_run(120.0, Z0, G)
     # ... and one whose a_max ≥ g is never reached (v_max < a_max²/j_max): accepted
     Trip(58.66, 250.0, 6.0, 10.0, 1.5).check_run(80.0, Z0, G)
 

@@ -311,15 +311,18 @@ class PiecewiseCubic:
             y0 = _poly_value(c, ta, 0)
             if y0 <= low or y0 >= high:
                 return tk + ta, y0
-            (ymin, _), (ymax, _) = self.extremes(tk + ta, tk + tb, 0)
+            (ymin, tmin), (ymax, tmax) = self.extremes(tk + ta, tk + tb, 0)
             if ymin > low and ymax < high:
                 continue
             hits = []
             for bound in (low, high):
                 shifted = (c[0] - bound, c[1], c[2], c[3])
                 hits += _cubic_roots_in(shifted, ta, tb)
-            tau = min(hits) if hits else tb
-            return tk + tau, _poly_value(c, tau, 0)
+            if hits:
+                tau = min(hits)
+                return tk + tau, _poly_value(c, tau, 0)
+            # a touching (double) root the root finder missed: the violating extreme itself
+            return (tmin, ymin) if ymin <= low else (tmax, ymax)
         return None
 
 

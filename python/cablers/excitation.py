@@ -130,6 +130,11 @@ class DeterministicSway(abc.ABC):
         """Sway acceleration v̈₀(t) [m/s²]."""
         return self._derivative(t_s, 2)
 
+    @property
+    def breakpoints_s(self) -> tuple[float, ...]:
+        """Times where v̈₀'s slope may change [s] (none for harmonics; the samples of a record)."""
+        return ()
+
     def check_run(self, duration_s: float) -> None:
         """Check that the sway is defined over the run [0, duration_s]; ``ValueError`` if not.
 

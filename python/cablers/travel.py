@@ -16,7 +16,7 @@ samples, t₀ the first and t_K the last sample time. Evaluating outside [t₀, 
 ``ValueError`` (nothing is extrapolated); :meth:`TravelProfile.check_run` requires the run
 [0, duration] inside. The jerk changes at the breakpoints, so a solver must step exactly
 onto each finite breakpoint. ``length_m``, ``speed_m_per_s`` and ``acceleration_m_per_s2``
-evaluate the same pieces, so Python and the Rust core agree to the last bit of the coefficients.
+evaluate the same pieces with the same formula as the Rust core (c₀ + c₁τ + c₂ττ + c₃τττ).
 
 Profiles
 --------
@@ -230,12 +230,13 @@ class TravelProfile(abc.ABC):
         a_abs, t_a = (a_max, t_max) if abs(a_max) >= abs(a_min) else (a_min, t_min)
         if abs(a_abs) >= g:
             raise ValueError(
-                f"invalid `{self._acceleration_field()}`: the travel acceleration "
+                f"invalid `{self._acceleration_field(t_a)}`: the travel acceleration "
                 f"a = {a_abs:.9g} m/s² at t = {t_a:.9g} s must satisfy |a| < "
                 f"gravity_m_per_s2 = {g} m/s² ({self!r})"
             )
 
-    def _acceleration_field(self) -> str:
+    def _acceleration_field(self, t_s: float) -> str:
+        """The field responsible for the acceleration at t (for error messages)."""
         return "travel"
 
     # -- plotting and serialisation ---------------------------------------------------------
@@ -387,7 +388,7 @@ class ConstantAcceleration(TravelProfile):
             ]
         )
 
-    def _acceleration_field(self) -> str:
+    def _acceleration_field(self, t_s: float) -> str:
         return "ConstantAcceleration.acceleration_m_per_s2"
 
 
@@ -663,7 +664,7 @@ class Trip(TravelProfile):
         coefficients.append([self.end_length_m, 0.0, 0.0, 0.0])
         return concatenate(starts, coefficients, math.inf)
 
-    def _acceleration_field(self) -> str:
+    def _acceleration_field(self, t_s: float) -> str:
         return "Trip.max_acceleration_m_per_s2"
 
 
@@ -794,8 +795,10 @@ class Journey(TravelProfile):
         coefficients.append([length, 0.0, 0.0, 0.0])
         return concatenate(starts, coefficients, math.inf)
 
-    def _acceleration_field(self) -> str:
-        return "Journey.legs[…].max_acceleration_m_per_s2"
+    def _acceleration_field(self, t_s: float) -> str:
+        starts = self.leg_start_times_s
+        i = max((k for k, t0 in enumerate(starts) if t0 <= t_s), default=0)
+        return f"Journey.legs[{i}].max_acceleration_m_per_s2"
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -848,7 +851,7 @@ class Tabulated(TravelProfile):
     def _build(self) -> tuple[FloatArray, FloatArray]:
         return self.times_s.copy(), not_a_knot_spline(self.times_s, self.lengths_m)
 
-    def _acceleration_field(self) -> str:
+    def _acceleration_field(self, t_s: float) -> str:
         return "Tabulated.lengths_m"
 
     def __eq__(self, other: object) -> bool:
