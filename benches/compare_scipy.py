@@ -395,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.repeats < 1:
         ap.error("--repeats must be >= 1")
 
-    duration_s = QUICK_DURATION_S if args.quick else cablers.Params().duration_s
+    duration_s = QUICK_DURATION_S if args.quick else cablers.Params.paper().duration_s
     info = machine()
     info["loadavg_start"] = loadavg()
     print(f"machine: nproc={info['nproc']}, CPU: {info['cpu_model']}")

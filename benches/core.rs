@@ -50,7 +50,7 @@ fn moment_options() -> Options {
 
 /// (a) Modal properties of mode 1 at L = 161 m (root of the frequency equation + closed forms).
 fn bench_modal_properties(c: &mut Criterion) {
-    let p = Params::default();
+    let p = Params::paper();
     c.bench_function("modal_properties", |b| {
         b.iter(|| modes::modal_properties(black_box(&p), black_box(161.0), black_box(1)).unwrap())
     });
@@ -59,7 +59,7 @@ fn bench_modal_properties(c: &mut Criterion) {
 /// (b) One evaluation of the deterministic right-hand side at a state taken from a solve
 /// (the time cycles through the stage times of one step).
 fn bench_deterministic_rhs(c: &mut Criterion) {
-    let p = Params::default();
+    let p = Params::paper();
     let problem = Problem::new(&p).unwrap();
     let system = Deterministic::<1>::new(&problem);
     let sol = deterministic::solve(
@@ -86,7 +86,7 @@ fn bench_deterministic_rhs(c: &mut Criterion) {
 /// (c) One evaluation of the moment right-hand side (E[c], B, BΣ + ΣBᵀ + bbᵀ) at a packed
 /// state taken from a moment solve (the time cycles through the stage times of one step).
 fn bench_moment_rhs(c: &mut Criterion) {
-    let p = Params::default();
+    let p = Params::paper();
     let sol = moments::solve(
         &p,
         None,
@@ -114,7 +114,7 @@ fn bench_moment_rhs(c: &mut Criterion) {
 
 /// (d) A full deterministic solve over the default 80 s, every accepted step reported.
 fn bench_deterministic_solve(c: &mut Criterion) {
-    let p = Params::default();
+    let p = Params::paper();
     let opts = deterministic_options();
     c.bench_function("deterministic_solve", |b| {
         b.iter(|| {
@@ -131,7 +131,7 @@ fn bench_deterministic_solve(c: &mut Criterion) {
 
 /// (e) A full moment solve over the default 80 s, every accepted step reported.
 fn bench_moment_solve(c: &mut Criterion) {
-    let p = Params::default();
+    let p = Params::paper();
     let opts = moment_options();
     c.bench_function("moment_solve", |b| {
         b.iter(|| {
@@ -152,7 +152,7 @@ fn bench_moment_solve(c: &mut Criterion) {
 fn bench_monte_carlo(c: &mut Criterion) {
     let p = Params {
         duration_s: 10.0,
-        ..Params::default()
+        ..Params::paper()
     };
     let t_eval: Vec<f64> = (0..=20).map(|i| f64::from(i) * 0.5).collect();
     c.bench_function("monte_carlo_256_paths_10s", |b| {
@@ -166,7 +166,7 @@ fn bench_monte_carlo(c: &mut Criterion) {
 fn bench_monte_carlo_threads(c: &mut Criterion) {
     let p = Params {
         duration_s: 10.0,
-        ..Params::default()
+        ..Params::paper()
     };
     let t_eval: Vec<f64> = (0..=20).map(|i| f64::from(i) * 0.5).collect();
     let mut group = c.benchmark_group("monte_carlo_1024_paths_10s");
@@ -197,7 +197,7 @@ fn bench_moment_solve_modes(c: &mut Criterion) {
         let p = Params {
             mode_count: n,
             duration_s: 20.0,
-            ..Params::default()
+            ..Params::paper()
         };
         group.bench_function(format!("N{n}"), |b| {
             b.iter(|| {
@@ -224,7 +224,7 @@ fn bench_monte_carlo_modes(c: &mut Criterion) {
         let p = Params {
             mode_count: n,
             duration_s: 10.0,
-            ..Params::default()
+            ..Params::paper()
         };
         group.bench_function(format!("N{n}"), |b| {
             b.iter(|| monte_carlo::run(black_box(&p), 256, 1, &t_eval, 5e-3, Some(1)).unwrap())
@@ -240,7 +240,7 @@ fn bench_moment_batch(c: &mut Criterion) {
         .map(|i| Params {
             duration_s: 20.0,
             filter_damping_ratio: 0.001 + 0.001 * f64::from(i),
-            ..Params::default()
+            ..Params::paper()
         })
         .collect();
     let opts = moment_options();

@@ -29,7 +29,7 @@ fn main() {
         .unwrap_or(1);
     let p = Params {
         mode_count: modes,
-        ..Params::default()
+        ..Params::paper()
     };
     let start = Instant::now();
     for _ in 0..repeats {

@@ -24,4 +24,4 @@ except ImportError:  # pragma: no cover
 def defaults():  # type: ignore[no-untyped-def]
     import cablers
 
-    return cablers.Params()
+    return cablers.Params.paper()

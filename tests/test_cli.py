@@ -152,7 +152,7 @@ def summary(paper_dir: Path) -> dict[str, Any]:
 @pytest.fixture(scope="module")
 def figures() -> dict[str, Figure]:
     options = dataclasses.replace(config.PAPER_RUN, mc_paths=MC_PATHS)
-    res = paper.compute(cablers.Params(), options, paper=True)
+    res = paper.compute(cablers.Params.paper(), options, paper=True)
     return paper.build_figures(res)
 
 
@@ -211,7 +211,7 @@ def test_csv_agrees_with_summary(paper_dir: Path, summary: dict[str, Any]) -> No
 def test_summary_keys_and_numbers(summary: dict[str, Any]) -> None:
     assert set(summary) == SUMMARY_KEYS
     assert summary["kind"] == "paper"
-    assert summary["params"] == cablers.Params().to_dict()
+    assert summary["params"] == cablers.Params.paper().to_dict()
     assert summary["grid"] == {"t_start_s": 0.0, "t_end_s": 80.0, "n": 1601, "step_s": 0.05}
     # paper Fig. 2: q within ±0.06, z_d within ±0.21 m, u_M in about [-3.6e-3, 0.4e-3] m
     ext = summary["extremes"]
@@ -298,7 +298,7 @@ def test_svg_option(tmp_path: Path) -> None:
     options = dataclasses.replace(
         config.PAPER_RUN, moments=False, monte_carlo=False, svg=True, output_step_s=0.5
     )
-    s = paper.run(cablers.Params(), options, out, quiet=True)
+    s = paper.run(cablers.Params.paper(), options, out, quiet=True)
     assert {"fig2.svg", "modal.svg", "fig2.png"} <= set(s["files"])
     assert (out / "fig2.svg").read_text(encoding="utf-8").lstrip().startswith("<?xml")
     assert "fig3.png" not in s["files"] and "fig4_max" not in s
@@ -383,7 +383,7 @@ def test_modal_and_mc_figures(figures: dict[str, Figure]) -> None:
 
 
 def test_fig3_needs_the_same_grid() -> None:
-    p = cablers.Params()
+    p = cablers.Params.paper()
     det = cablers.solve_deterministic(p, T)
     mom = cablers.solve_moments(p, T[::2])
     with pytest.raises(ValueError, match="same t_eval_s"):
@@ -405,7 +405,7 @@ def test_params_subprocess_round_trip() -> None:
     )
     text = proc.stdout
     cfg = config.loads(text)
-    assert cfg.params == cablers.Params()
+    assert cfg.params == cablers.Params.paper()
     assert cfg.run == config.PAPER_RUN
     lines = text.splitlines()
     for f in dataclasses.fields(cablers.Params):
@@ -414,12 +414,12 @@ def test_params_subprocess_round_trip() -> None:
 
 
 def test_params_toml_round_trip_non_default() -> None:
-    p = cablers.Params(
+    p = cablers.Params.paper(
         car_mass_kg=5000.0,
         speed_m_per_s=-1.5,
         initial_length_m=200.0,
         rope_count=4,
-        formulation="consistent",
+        formulation="frozen",
         noise_intensity_m2_per_s3=1.25e-3,
         duration_s=60.0,
     )
@@ -427,7 +427,7 @@ def test_params_toml_round_trip_non_default() -> None:
     cfg = config.loads(config.params_toml(p, run))
     assert cfg.params == p and cfg.run == run
     empty = config.loads("")
-    assert empty.params == cablers.Params() and empty.run == config.RunOptions()
+    assert empty.params == cablers.Params.paper() and empty.run == config.RunOptions()
 
 
 def test_run_reproduces_paper(tmp_path: Path, paper_dir: Path, summary: dict[str, Any]) -> None:
@@ -455,7 +455,7 @@ def test_run_reproduces_paper(tmp_path: Path, paper_dir: Path, summary: dict[str
         assert (out / name).read_bytes() == (paper_dir / name).read_bytes(), name
     # the written params.toml runs again
     cfg = config.load(out / "params.toml")
-    assert cfg.params == cablers.Params() and cfg.run.mc_paths == MC_PATHS
+    assert cfg.params == cablers.Params.paper() and cfg.run.mc_paths == MC_PATHS
 
 
 def test_run_default_out_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -529,4 +529,4 @@ def test_missing_file_and_usage_errors(tmp_path: Path, capsys: pytest.CaptureFix
 
 def test_params_command_in_process(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["params"]) == 0
-    assert config.loads(capsys.readouterr().out).params == cablers.Params()
+    assert config.loads(capsys.readouterr().out).params == cablers.Params.paper()

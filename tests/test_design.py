@@ -22,7 +22,7 @@ import cablers
 from cablers import design
 from cablers.cli import main
 
-SHORT = cablers.Params(initial_length_m=100.0, duration_s=30.0)
+SHORT = cablers.Params.paper(initial_length_m=100.0, duration_s=30.0)
 GRID = {
     "tmd_stiffness_n_per_m": np.linspace(100.0, 200.0, 4),
     "tmd_damping_n_s_per_m": [30.0, 60.0, 90.0],
@@ -183,10 +183,10 @@ def test_sweep_bad_arguments(kwargs: dict[str, Any], match: str) -> None:
 def test_sweep_other_fields_and_formulation() -> None:
     res = cablers.sweep(
         SHORT,
-        {"formulation": ["paper", "consistent"], "filter_damping_ratio": [0.001, 0.05]},
+        {"formulation": ["paper", "frozen"], "filter_damping_ratio": [0.001, 0.05]},
         as_xarray=False,
     )
-    assert res.coords["formulation"].tolist() == ["paper", "consistent"]
+    assert res.coords["formulation"].tolist() == ["paper", "frozen"]
     assert res.values[1, 0] > 3 * res.values[0, 0]  # the consistent model responds more
     ints = cablers.sweep(SHORT, {"rope_count": [5, 6]}, as_xarray=False)
     assert ints.coords["rope_count"].dtype == np.int64
@@ -268,7 +268,7 @@ def test_sweep_figures(local: design.SweepResult) -> None:
 @pytest.fixture(scope="module")
 def consistent_optimum() -> cablers.TmdOptimum:
     # the consistent model: the TMD damps the cable and the optimum is an interior point
-    p = cablers.Params(formulation="consistent")
+    p = cablers.Params.paper(formulation="frozen")
     return cablers.optimize_tmd(p, starts=[(80.0, 150.0), (300.0, 20.0), (150.2, 61.04)])
 
 
@@ -286,7 +286,7 @@ def test_optimum_same_from_every_start(consistent_optimum: cablers.TmdOptimum) -
 
 def test_optimum_beats_classic_tuning(consistent_optimum: cablers.TmdOptimum) -> None:
     res = consistent_optimum
-    p = cablers.Params(formulation="consistent")
+    p = cablers.Params.paper(formulation="frozen")
     tuning = cablers.tune_tmd(p, 161.0)
     assert res.classic_tuning == tuning
     assert res.classic_params.tmd_mass_kg == tuning.mass_kg
@@ -325,7 +325,7 @@ def test_optimum_history(consistent_optimum: cablers.TmdOptimum) -> None:
 
 def test_optimum_paper_formulation_lies_on_the_bound() -> None:
     # in the printed model the sway reaches the cable through the TMD: a softer TMD is better
-    p = cablers.Params(initial_length_m=100.0, duration_s=40.0)
+    p = cablers.Params.paper(initial_length_m=100.0, duration_s=40.0)
     res = cablers.optimize_tmd(p, bounds={"k_d": (50.0, 400.0), "c_d": (10.0, 200.0)}, n_starts=1)
     assert res.optimum[K] == pytest.approx(50.0, rel=1e-3)
     assert "tmd_stiffness_n_per_m (lower)" in res.at_bounds
@@ -333,7 +333,7 @@ def test_optimum_paper_formulation_lies_on_the_bound() -> None:
 
 
 def test_optimize_mass_under_budget() -> None:
-    p = cablers.Params(formulation="consistent", initial_length_m=100.0, duration_s=40.0)
+    p = cablers.Params.paper(formulation="frozen", initial_length_m=100.0, duration_s=40.0)
     res = cablers.optimize_tmd(
         p,
         optimize_mass=True,

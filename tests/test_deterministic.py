@@ -10,13 +10,13 @@ import cablers
 
 import reference
 
-FORMULATIONS = ["paper", "consistent"]
+FORMULATIONS = ["paper", "frozen"]
 
 
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_rhs_matches_numpy_transcription(formulation: str) -> None:
     rng = np.random.default_rng(1)
-    p = cablers.Params(formulation=formulation, sway_amplitude_m=0.3)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation, sway_amplitude_m=0.3)  # type: ignore[arg-type]
     scale = np.array([0.06, 0.05, 0.2, 0.2, 4e-3, 0.05])
     for _ in range(50):
         t = rng.uniform(0.0, p.duration_s)
@@ -28,7 +28,7 @@ def test_rhs_matches_numpy_transcription(formulation: str) -> None:
 
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_trajectory_matches_dop853(formulation: str) -> None:
-    p = cablers.Params(formulation=formulation)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation)  # type: ignore[arg-type]
     t = np.linspace(0.0, p.duration_s, 801)
     ours = cablers.solve_deterministic(p, t_eval_s=t, rtol=1e-11, atol=1e-13)
     ref = reference.solve_deterministic_scipy(p, t, method="DOP853", rtol=1e-12, atol=1e-14)
@@ -40,7 +40,7 @@ def test_trajectory_matches_dop853(formulation: str) -> None:
 
 
 def test_paper_ranges_model_md_section_4() -> None:
-    sol = cablers.solve_deterministic(cablers.Params())
+    sol = cablers.solve_deterministic(cablers.Params.paper())
     assert 0.05 < sol.q.max() < 0.07 and -0.07 < sol.q.min() < -0.05
     assert 0.19 < sol.z_d.max() < 0.23 and -0.23 < sol.z_d.min() < -0.19
     assert sol.u_M.min() == pytest.approx(-3.5995e-3, rel=1e-3)  # docs/model §9.8, N = 1
@@ -53,14 +53,14 @@ def test_paper_ranges_model_md_section_4() -> None:
 
 
 def test_consistent_formulation_is_much_larger_model_md_section_9_8() -> None:
-    sol = cablers.solve_deterministic(cablers.Params(formulation="consistent"))
+    sol = cablers.solve_deterministic(cablers.Params.paper(formulation="frozen"))
     assert np.abs(sol.q).max() == pytest.approx(0.47, abs=0.02)
     assert np.abs(sol.z_d).max() == pytest.approx(1.5, abs=0.05)
 
 
 def test_no_tmd_limit() -> None:
     """With k_d = c_d = 0 the printed model barely responds (docs/model §4), and z_d stays 0."""
-    p = cablers.Params(tmd_stiffness_n_per_m=0.0, tmd_damping_n_s_per_m=0.0)
+    p = cablers.Params.paper(tmd_stiffness_n_per_m=0.0, tmd_damping_n_s_per_m=0.0)
     sol = cablers.solve_deterministic(p)
     assert np.abs(sol.q).max() < 1e-3
     assert np.abs(sol.z_d).max() == 0.0
@@ -70,7 +70,7 @@ def test_no_tmd_limit() -> None:
 
 def test_linear_limit_ea_zero_against_linear_ode() -> None:
     """EA = 0: u_M stays 0 and q, z_d solve a linear ODE, built here from the modal table."""
-    p = cablers.Params(rope_axial_stiffness_n=0.0)
+    p = cablers.Params.paper(rope_axial_stiffness_n=0.0)
     t = np.linspace(0.0, p.duration_s, 401)
     sol = cablers.solve_deterministic(p, t_eval_s=t, rtol=1e-11, atol=1e-13)
     assert np.abs(sol.u_M).max() == 0.0
@@ -91,7 +91,7 @@ def test_linear_limit_ea_zero_against_linear_ode() -> None:
 
 
 def test_step_counts_match_scipy_rk45() -> None:
-    p = cablers.Params(duration_s=30.0)
+    p = cablers.Params.paper(duration_s=30.0)
     for rtol, atol in [(1e-6, 1e-9), (1e-8, 1e-10)]:
         ours = cablers.solve_deterministic(p, rtol=rtol, atol=atol)
         ref = reference.solve_deterministic_scipy(p, None, method="RK45", rtol=rtol, atol=atol)
@@ -106,7 +106,7 @@ def test_step_counts_match_scipy_rk45() -> None:
 
 
 def test_result_contract() -> None:
-    p = cablers.Params(duration_s=5.0)
+    p = cablers.Params.paper(duration_s=5.0)
     t = np.linspace(0.0, 5.0, 11)
     sol = cablers.solve_deterministic(p, t_eval_s=t)
     np.testing.assert_array_equal(sol.t_s, t)
@@ -120,7 +120,7 @@ def test_result_contract() -> None:
 
 def test_integration_error_carries_partial_solution() -> None:
     with pytest.raises(cablers.IntegrationError, match="max_steps") as info:
-        cablers.solve_deterministic(cablers.Params(), max_steps=50)
+        cablers.solve_deterministic(cablers.Params.paper(), max_steps=50)
     partial = info.value.partial
     assert isinstance(partial, cablers.DeterministicSolution)
     assert 0 < partial.t_s[-1] < 80.0 and len(partial.t_s) == partial.stats.n_accepted + 1
@@ -141,4 +141,4 @@ def test_integration_error_carries_partial_solution() -> None:
 )
 def test_bad_arguments(kwargs: dict[str, object], fragment: str) -> None:
     with pytest.raises(ValueError, match=fragment):
-        cablers.solve_deterministic(cablers.Params(), **kwargs)  # type: ignore[arg-type]
+        cablers.solve_deterministic(cablers.Params.paper(), **kwargs)  # type: ignore[arg-type]

@@ -77,7 +77,11 @@ def _spec(kind: str, case: str) -> dict[str, Any]:
 
 def _params(kind: str, case: str) -> cablers.Params:
     """The Params of a case. If the refactor renames a field or a formulation, map it here."""
-    return cablers.Params(**_spec(kind, case)["params"])
+    fields = dict(_spec(kind, case)["params"])
+    # The pins were made when "consistent" meant today's "frozen" (issue 13 renamed it).
+    if fields["formulation"] == "consistent":
+        fields["formulation"] = "frozen"
+    return cablers.Params(**fields)
 
 
 def relative_deviation(new: np.ndarray, pin: np.ndarray) -> tuple[float, tuple[int, ...]]:
@@ -134,7 +138,10 @@ def test_manifest_describes_every_case_and_todays_defaults() -> None:
             spec = _spec(kind, case)
             # The stored Params are today's defaults with the listed overrides (new fields may
             # be added; none of the stored values may change meaning).
-            rebuilt = cablers.Params(**spec["overrides"]).to_dict()
+            overrides = dict(spec["overrides"])
+            if overrides.get("formulation") == "consistent":
+                overrides["formulation"] = "frozen"
+            rebuilt = cablers.Params.paper(**overrides).to_dict()
             assert {k: rebuilt.get(k) for k in spec["params"]} == spec["params"], (kind, case)
             assert _params(kind, case).to_dict() == rebuilt
     assert MANIFEST["cases"]["moments"]["n1_paper"]["solver"] == {

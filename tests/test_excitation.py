@@ -33,7 +33,7 @@ from cablers.excitation import (
 KT = KanaiTajimiBuilding(15.6, 0.6, 0.02, 0.105, 0.02, participation=1.3)
 CP = CloughPenzienBuilding(15.6, 0.6, 0.02, 1.5, 0.6, 0.105, 0.02, participation=1.3)
 WIND = WindBuilding(0.105, 0.015, 0.4, 0.01)
-PAPER = PaperFilter.from_params(cablers.Params())
+PAPER = PaperFilter.from_params(cablers.Params.paper())
 PRESETS: dict[str, StochasticSway] = {
     "paper ζ=0.001": PAPER,
     "paper ζ=0.05": PaperFilter(0.05, 0.9, 0.1, 0.105),
@@ -122,12 +122,12 @@ def test_paper_filter_spectrum_and_variance_closed_forms() -> None:
     assert pf.stationary_variance_m2 == pytest.approx(0.1**2 / 2, rel=1e-12)
     assert pf.stationary_variance_closed_form_m2 == pytest.approx(0.005, rel=1e-12)
     assert pf.stationary_variance_m2 == pytest.approx(
-        cablers.stationary_v0_variance(cablers.Params()), rel=1e-12
+        cablers.stationary_v0_variance(cablers.Params.paper()), rel=1e-12
     )
 
 
 def test_paper_filter_alpha_is_the_cores() -> None:
-    p = cablers.Params()
+    p = cablers.Params.paper()
     assert PAPER.alpha_per_s == cablers.filter_alpha(p)  # bitwise
     assert PAPER.noise_amplitude == cablers.diffusion(p)[-1]  # bitwise
     lf = PAPER.to_linear_filter()
@@ -147,7 +147,7 @@ def test_paper_filter_alpha_matches_the_core_everywhere(
     zeta: float, s0: float, a0: float, f0: float
 ) -> None:
     try:
-        p = cablers.Params(
+        p = cablers.Params.paper(
             filter_damping_ratio=zeta,
             noise_intensity_m2_per_s3=s0,
             sway_amplitude_m=a0,
@@ -262,7 +262,7 @@ def test_hand_written_kanai_tajimi_equals_the_preset() -> None:
 
 
 def test_hand_written_paper_filter_equals_the_preset() -> None:
-    p = cablers.Params()
+    p = cablers.Params.paper()
     w, z = p.sway_omega_rad_per_s, p.filter_damping_ratio
     alpha = cablers.filter_alpha(p)
     a = [[0.0, 1.0, 0.0], [-w * w, -2.0 * z * w, 1.0], [0.0, 0.0, -alpha]]
@@ -334,7 +334,7 @@ def test_harmonic_and_harmonics() -> None:
     assert np.array_equal(h.v0(t), 0.1 * np.sin(w * t))
     assert h.v0_dot(2.0) == pytest.approx(0.1 * w * math.cos(2 * w))
     assert h.v0_ddot(t) == pytest.approx(-0.1 * w * w * np.sin(w * t), abs=1e-15)
-    assert Harmonic.from_params(cablers.Params()) == Harmonic()
+    assert Harmonic.from_params(cablers.Params.paper()) == Harmonic()
     one = h.to_harmonics()
     assert one.v0(t) == pytest.approx(h.v0(t), abs=1e-16)
     assert one.omegas_rad_per_s.tolist() == [w]

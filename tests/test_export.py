@@ -12,7 +12,7 @@ xr = pytest.importorskip("xarray")
 
 
 def _results() -> list[object]:
-    p = cablers.Params(duration_s=4.0)
+    p = cablers.Params.paper(duration_s=4.0)
     t = np.linspace(0, 4, 9)
     return [
         cablers.solve_deterministic(p, t_eval_s=t),

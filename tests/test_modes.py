@@ -52,9 +52,9 @@ def test_reference_values_model_md_section_3(defaults: cablers.Params) -> None:
         assert m.c_per_m == pytest.approx(-expected["kappa_per_m"], rel=1e-9)
 
 
-@pytest.mark.parametrize("formulation", ["paper", "consistent"])
+@pytest.mark.parametrize("formulation", ["paper", "frozen"])
 def test_closed_forms_against_quadrature(formulation: str) -> None:
-    p = cablers.Params(formulation=formulation)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation)  # type: ignore[arg-type]
     m = cablers.modal_properties(p, LENGTHS)
     names = {
         "S": "shape_integral_m",
@@ -74,8 +74,8 @@ def test_closed_forms_against_quadrature(formulation: str) -> None:
 
 
 def test_derived_quantities_against_numpy_closed_forms() -> None:
-    for formulation in ("paper", "consistent"):
-        p = cablers.Params(formulation=formulation)  # type: ignore[arg-type]
+    for formulation in ("paper", "frozen"):
+        p = cablers.Params.paper(formulation=formulation)  # type: ignore[arg-type]
         m = cablers.modal_properties(p, LENGTHS)
         for i, length in enumerate(LENGTHS):
             ref = reference.modal_closed(p, length)
@@ -108,7 +108,7 @@ def test_derived_quantities_against_numpy_closed_forms() -> None:
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
 def test_one_root_per_bracket_by_fine_scan(n: int) -> None:
     """A fine scan of F over ((n−1)π/L, nπ/L) finds exactly one sign change: the root."""
-    p = cablers.Params()
+    p = cablers.Params.paper()
     for length in np.linspace(50.0, 261.0, 12):
         lo, hi = (n - 1) * math.pi / length, n * math.pi / length
         lam = np.linspace(lo, hi, 20001)[1:-1]
@@ -122,7 +122,7 @@ def test_one_root_per_bracket_by_fine_scan(n: int) -> None:
 
 
 def test_vectorised_shapes() -> None:
-    p = cablers.Params()
+    p = cablers.Params.paper()
     m = cablers.modal_properties(p, np.full((2, 3), 100.0))
     assert m.eigenvalue_per_m.shape == (2, 3)
     assert isinstance(cablers.modal_properties(p, 100.0).eigenvalue_per_m, float)
@@ -131,7 +131,7 @@ def test_vectorised_shapes() -> None:
 
 
 def test_tmd_tuning_model_md_section_5() -> None:
-    p = cablers.Params()
+    p = cablers.Params.paper()
     t = cablers.tune_tmd(p, 161.0, mass_ratio=0.05, frequency="omega_tilde")
     assert (t.mass_kg, t.stiffness_n_per_m, t.damping_n_s_per_m) == pytest.approx(
         (387.03, 154.16, 62.17), abs=0.006
@@ -146,7 +146,7 @@ def test_tmd_tuning_model_md_section_5() -> None:
 
 
 def test_resonance_lengths_model_md_section_5() -> None:
-    p = cablers.Params()
+    p = cablers.Params.paper()
     lt = cablers.resonance_length(p, frequency="omega_tilde")
     lo = cablers.resonance_length(p, frequency="omega")
     assert lt == pytest.approx(166.87, abs=0.005)

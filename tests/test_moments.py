@@ -11,7 +11,7 @@ import cablers
 
 import reference
 
-FORMULATIONS = ["paper", "consistent"]
+FORMULATIONS = ["paper", "frozen"]
 
 
 def random_gaussian(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -24,7 +24,7 @@ def random_gaussian(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_drift_matches_numpy_transcription(formulation: str) -> None:
     rng = np.random.default_rng(2)
-    p = cablers.Params(formulation=formulation)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation)  # type: ignore[arg-type]
     for _ in range(30):
         t = rng.uniform(0, 80)
         y, _ = random_gaussian(rng)
@@ -40,7 +40,7 @@ def test_drift_matches_numpy_transcription(formulation: str) -> None:
 def test_expectations_match_monomial_expansion(formulation: str) -> None:
     """E[c] and B against an independent monomial expansion with Isserlis' formulas."""
     rng = np.random.default_rng(3)
-    p = cablers.Params(formulation=formulation, sway_amplitude_m=0.5)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation, sway_amplitude_m=0.5)  # type: ignore[arg-type]
     for _ in range(20):
         t = rng.uniform(0, 80)
         mean, cov = random_gaussian(rng)
@@ -58,7 +58,7 @@ def test_expectations_match_monomial_expansion(formulation: str) -> None:
 
 def test_expected_drift_against_sampling() -> None:
     rng = np.random.default_rng(4)
-    p = cablers.Params(sway_amplitude_m=0.5)
+    p = cablers.Params.paper(sway_amplitude_m=0.5)
     mean, cov = random_gaussian(rng)
     n = 1_000_000
     samples = rng.multivariate_normal(mean, cov, size=n).T
@@ -72,7 +72,7 @@ def test_expected_drift_against_sampling() -> None:
 def test_jacobian_is_derivative_of_expected_drift() -> None:
     """B = ∂E[c]/∂μ (Price's theorem), by central differences."""
     rng = np.random.default_rng(5)
-    p = cablers.Params(sway_amplitude_m=0.5, formulation="consistent")
+    p = cablers.Params.paper(sway_amplitude_m=0.5, formulation="frozen")
     mean, cov = random_gaussian(rng)
     _, b = cablers.linearize(p, 50.0, mean, cov)
     fd = np.empty((9, 9))
@@ -89,7 +89,7 @@ def test_jacobian_is_derivative_of_expected_drift() -> None:
 
 @pytest.mark.parametrize("zeta", [0.05, 0.01, 0.005, 0.001])
 def test_eq14_stationary_variance_via_lyapunov(zeta: float) -> None:
-    p = cablers.Params(filter_damping_ratio=zeta)
+    p = cablers.Params.paper(filter_damping_ratio=zeta)
     alpha = cablers.filter_alpha(p)
     assert alpha == pytest.approx(reference.filter_alpha(p), rel=1e-13)
     w = p.sway_omega_rad_per_s
@@ -124,7 +124,7 @@ def _linear_moments(p: cablers.Params, t: np.ndarray) -> tuple[np.ndarray, np.nd
 
 @pytest.mark.parametrize("zeta", [0.05, 0.001])
 def test_linear_limit_against_exact_linear_moment_equations(zeta: float) -> None:
-    p = cablers.Params(rope_axial_stiffness_n=0.0, filter_damping_ratio=zeta)
+    p = cablers.Params.paper(rope_axial_stiffness_n=0.0, filter_damping_ratio=zeta)
     t = np.linspace(0, p.duration_s, 161)
     sol = cablers.solve_moments(p, t_eval_s=t, rtol=1e-10, atol=1e-15)
     mean, cov = _linear_moments(p, t)
@@ -142,7 +142,7 @@ def _fixed_length_lyapunov(p: cablers.Params) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_lyapunov_solution_is_a_fixed_point() -> None:
-    p = cablers.Params(speed_m_per_s=0.0, rope_axial_stiffness_n=0.0, filter_damping_ratio=0.05)
+    p = cablers.Params.paper(speed_m_per_s=0.0, rope_axial_stiffness_n=0.0, filter_damping_ratio=0.05)
     sub, keep = _fixed_length_lyapunov(p)
     cov = np.zeros((9, 9))
     cov[np.ix_(keep, keep)] = sub
@@ -154,7 +154,7 @@ def test_fixed_length_covariance_converges_to_lyapunov() -> None:
     # πS₀ = 2 ζ_fΩ₀³A₀² makes α ≈ Ω₀ (a fast filter), so every time constant is < 30 s.
     zeta = 0.05
     w = 2 * np.pi * 0.105
-    p = cablers.Params(
+    p = cablers.Params.paper(
         speed_m_per_s=0.0,
         rope_axial_stiffness_n=0.0,
         filter_damping_ratio=zeta,
@@ -172,7 +172,7 @@ def test_fixed_length_covariance_converges_to_lyapunov() -> None:
 
 def test_noise_free_limit_reproduces_deterministic() -> None:
     """ζ_f = 0 gives α = 0 (no noise, exact harmonic sway): means = deterministic, Σ = 0."""
-    p = cablers.Params(filter_damping_ratio=0.0, noise_intensity_m2_per_s3=1e-12)
+    p = cablers.Params.paper(filter_damping_ratio=0.0, noise_intensity_m2_per_s3=1e-12)
     t = np.linspace(0, p.duration_s, 401)
     mom = cablers.solve_moments(p, t_eval_s=t, rtol=1e-10, atol=1e-13)
     det = cablers.solve_deterministic(p, t_eval_s=t, rtol=1e-10, atol=1e-13)
@@ -185,7 +185,7 @@ def test_noise_free_limit_reproduces_deterministic() -> None:
 
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_solution_matches_scipy_on_the_reference_rhs(formulation: str) -> None:
-    p = cablers.Params(formulation=formulation, duration_s=20.0)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation, duration_s=20.0)  # type: ignore[arg-type]
     t = np.linspace(0, 20, 41)
     ours = cablers.solve_moments(p, t_eval_s=t, rtol=1e-10, atol=1e-15)
     _, mean, cov = reference.solve_moments_scipy(p, t, method="DOP853", rtol=1e-11, atol=1e-16)
@@ -195,7 +195,7 @@ def test_solution_matches_scipy_on_the_reference_rhs(formulation: str) -> None:
 
 
 def test_covariance_symmetric_and_psd_throughout() -> None:
-    sol = cablers.solve_moments(cablers.Params(filter_damping_ratio=0.05))
+    sol = cablers.solve_moments(cablers.Params.paper(filter_damping_ratio=0.05))
     np.testing.assert_array_equal(sol.cov, np.transpose(sol.cov, (0, 2, 1)))
     # PSD to within the integration tolerance (the covariance starts at 0 and stays nearly
     # singular for a while, so round-off and truncation give eigenvalues of order ±atol).
@@ -205,7 +205,7 @@ def test_covariance_symmetric_and_psd_throughout() -> None:
 
 def test_paper_case_magnitudes_model_md_section_6() -> None:
     """Var[v₀] ≈ 2.6–3.3e-4 m² at 80 s; Var[q], Var[z_d] peak ≈ 5e-6 and 1e-4 (S₀ = 0.9)."""
-    sol = cablers.solve_moments(cablers.Params())
+    sol = cablers.solve_moments(cablers.Params.paper())
     assert 2.4e-4 < sol.variance("v0")[-1] < 3.4e-4
     assert sol.variance("q").max() == pytest.approx(5.6e-6, rel=0.1)
     assert sol.variance("z_d").max() == pytest.approx(1.06e-4, rel=0.1)
@@ -217,9 +217,9 @@ def test_fig3_differences_model_md_section_7() -> None:
     """Max percentage difference of the mean from the deterministic response (t ≥ 1 s)."""
     expected = {0.001: (1.4, 1.1, 4.7), 0.05: (44.0, 39.0, 90.0)}
     t = np.linspace(0, 80, 1601)
-    det = cablers.solve_deterministic(cablers.Params(), t_eval_s=t)
+    det = cablers.solve_deterministic(cablers.Params.paper(), t_eval_s=t)
     for zeta, maxima in expected.items():
-        mom = cablers.solve_moments(cablers.Params(filter_damping_ratio=zeta), t_eval_s=t)
+        mom = cablers.solve_moments(cablers.Params.paper(filter_damping_ratio=zeta), t_eval_s=t)
         for i, expect in zip((0, 2, 4), maxima, strict=True):
             running = np.maximum.accumulate(np.abs(det.state[:, i]))
             keep = t >= 1.0
@@ -228,7 +228,7 @@ def test_fig3_differences_model_md_section_7() -> None:
 
 
 def test_integration_error_partial_and_bad_inputs() -> None:
-    p = cablers.Params()
+    p = cablers.Params.paper()
     with pytest.raises(cablers.IntegrationError) as info:
         cablers.solve_moments(p, max_steps=20)
     assert isinstance(info.value.partial, cablers.MomentSolution)
@@ -245,7 +245,7 @@ def test_core_time_is_reported_and_not_compared() -> None:
     import math
     import time
 
-    p = cablers.Params(duration_s=10.0)
+    p = cablers.Params.paper(duration_s=10.0)
     start = time.perf_counter()
     sol = cablers.solve_moments(p)
     wall = time.perf_counter() - start

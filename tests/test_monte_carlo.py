@@ -30,7 +30,7 @@ def test_linearization_agrees_with_monte_carlo(amplitude: float) -> None:
     A₀ = 0.3 m triples the sway: the stretching nonlinearity is ~9× stronger, and the closure
     error in Var[u_M] grows (it is reported, not bounded: docs/model §8).
     """
-    z, rel = _compare(cablers.Params(sway_amplitude_m=amplitude), 20_000, 11)
+    z, rel = _compare(cablers.Params.paper(sway_amplitude_m=amplitude), 20_000, 11)
     assert z.max() < 3.0, z
     for label in ("q", "z_d", "v0"):
         assert rel[label] < 0.05, (label, rel)
@@ -38,7 +38,7 @@ def test_linearization_agrees_with_monte_carlo(amplitude: float) -> None:
 
 
 def test_thread_count_gives_bitwise_identical_results() -> None:
-    p = cablers.Params(duration_s=5.0)
+    p = cablers.Params.paper(duration_s=5.0)
     t = np.arange(0, 5.01, 0.5)
     one = cablers.monte_carlo(p, 300, 5, t_eval_s=t, threads=1)
     two = cablers.monte_carlo(p, 300, 5, t_eval_s=t, threads=2)
@@ -52,7 +52,7 @@ def test_thread_count_gives_bitwise_identical_results() -> None:
 
 def test_noise_free_limit_matches_solve_deterministic() -> None:
     """ζ_f = 0 ⇒ α = 0: the filter is the exact harmonic sway and RK4 (h = 5 ms) must match."""
-    p = cablers.Params(filter_damping_ratio=0.0)
+    p = cablers.Params.paper(filter_damping_ratio=0.0)
     t = np.arange(0, 80.01, 0.5)
     mc = cablers.monte_carlo(p, 2, 1, t_eval_s=t)
     det = cablers.solve_deterministic(p, t_eval_s=t, rtol=1e-11, atol=1e-13)
@@ -64,7 +64,7 @@ def test_noise_free_limit_matches_solve_deterministic() -> None:
 
 
 def test_result_contract() -> None:
-    p = cablers.Params(duration_s=2.0)
+    p = cablers.Params.paper(duration_s=2.0)
     mc = cablers.monte_carlo(p, 100, 1)
     assert mc.t_s[0] == 0.0 and mc.t_s[-1] == pytest.approx(2.0)
     assert mc.mean.shape == (len(mc.t_s), 9) and mc.cov.shape == (len(mc.t_s), 9, 9)
@@ -86,4 +86,4 @@ def test_result_contract() -> None:
 )
 def test_bad_arguments(kwargs: dict[str, object], fragment: str) -> None:
     with pytest.raises(ValueError, match=fragment):
-        cablers.monte_carlo(cablers.Params(duration_s=1.0), **kwargs)  # type: ignore[arg-type]
+        cablers.monte_carlo(cablers.Params.paper(duration_s=1.0), **kwargs)  # type: ignore[arg-type]

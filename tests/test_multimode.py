@@ -35,7 +35,7 @@ def _integrands(lr: float, ln: float, length: float) -> dict[str, Any]:
 
 @pytest.mark.parametrize("length", [58.66, 120.0, 161.0, 258.66])
 def test_integrals_against_quadrature_all_pairs(length: float) -> None:
-    p = cablers.Params(mode_count=4)
+    p = cablers.Params.paper(mode_count=4)
     m = cablers.modal_matrices(p, length)
     lam = m.eigenvalue_per_m
     for r in range(4):
@@ -51,7 +51,7 @@ def test_integrals_against_quadrature_all_pairs(length: float) -> None:
 
 def test_mass_and_string_stiffness_are_diagonal_model_md_section_9_2() -> None:
     for length in (58.66, 161.0, 258.66):
-        m = cablers.modal_matrices(cablers.Params(mode_count=6), length)
+        m = cablers.modal_matrices(cablers.Params.paper(mode_count=6), length)
         for mat in (m.mass_matrix, m.string_stiffness_matrix):
             d = np.sqrt(np.outer(np.diag(mat), np.diag(mat)))
             off = mat - np.diag(np.diag(mat))
@@ -62,7 +62,7 @@ def test_mass_and_string_stiffness_are_diagonal_model_md_section_9_2() -> None:
 
 
 def test_modal_properties_per_mode_match_matrices() -> None:
-    p = cablers.Params(mode_count=3)
+    p = cablers.Params.paper(mode_count=3)
     props = cablers.modal_properties(p, [100.0, 161.0])
     assert props.eigenvalue_per_m.shape == (2, 3)
     m = cablers.modal_matrices(p, 161.0)
@@ -73,7 +73,7 @@ def test_modal_properties_per_mode_match_matrices() -> None:
 
 
 def test_labels_and_shapes() -> None:
-    p = cablers.Params(mode_count=3, duration_s=5.0)
+    p = cablers.Params.paper(mode_count=3, duration_s=5.0)
     det = cablers.solve_deterministic(p)
     mom = cablers.solve_moments(p)
     assert det.state.shape[1] == 10 and mom.mean.shape[1] == 13
@@ -85,19 +85,19 @@ def test_labels_and_shapes() -> None:
 
 def test_one_mode_is_the_single_mode_model() -> None:
     """mode_count = 1 is the paper's model (dispatches to it): identical results."""
-    p = cablers.Params()
+    p = cablers.Params.paper()
     assert np.array_equal(
         cablers.solve_deterministic(p).state, cablers.solve_deterministic(p.replace()).state
     )
 
 
-@pytest.mark.parametrize("formulation", ["paper", "consistent"])
+@pytest.mark.parametrize("formulation", ["paper", "frozen"])
 def test_deterministic_convergence_model_md_section_9_8(formulation: str) -> None:
     """u_M needs two modes for 1 %; from N = 4 the extremes change by < 5e-5 of their size."""
     extremes = {}
     for n in (1, 2, 4, 6):
         # Every accepted step (the u_M peaks are narrow; a coarse grid would clip them).
-        sol = cablers.solve_deterministic(cablers.Params(mode_count=n, formulation=formulation))
+        sol = cablers.solve_deterministic(cablers.Params.paper(mode_count=n, formulation=formulation))
         extremes[n] = np.array(
             [
                 np.abs(sol.q).max(),
@@ -117,7 +117,7 @@ def test_deterministic_convergence_model_md_section_9_8(formulation: str) -> Non
 
 @pytest.mark.slow
 def test_el_matches_monte_carlo_with_two_modes() -> None:
-    p = cablers.Params(mode_count=2, duration_s=60.0)
+    p = cablers.Params.paper(mode_count=2, duration_s=60.0)
     t = np.arange(0.0, 60.01, 4.0)
     mc = cablers.monte_carlo(p, 20_000, 3, t_eval_s=t)
     el = cablers.solve_moments(p, t_eval_s=t)
@@ -129,7 +129,7 @@ def test_el_matches_monte_carlo_with_two_modes() -> None:
 
 
 def test_two_mode_moments_noise_free_limit_is_deterministic() -> None:
-    p = cablers.Params(mode_count=2, filter_damping_ratio=0.0, duration_s=40.0)
+    p = cablers.Params.paper(mode_count=2, filter_damping_ratio=0.0, duration_s=40.0)
     t = np.linspace(0, 40, 81)
     mom = cablers.solve_moments(p, t_eval_s=t, rtol=1e-10, atol=1e-13)
     det = cablers.solve_deterministic(p, t_eval_s=t, rtol=1e-10, atol=1e-13)
@@ -141,7 +141,7 @@ def test_two_mode_moments_noise_free_limit_is_deterministic() -> None:
 
 
 def test_convergence_api_table_and_figure() -> None:
-    res = cablers.convergence(cablers.Params(duration_s=80.0), max_modes=4)
+    res = cablers.convergence(cablers.Params.paper(duration_s=80.0), max_modes=4)
     assert list(res.mode_counts) == [1, 2, 3, 4]
     assert res.minimum["u_M"][0] == pytest.approx(-3.5995e-3, rel=2e-4)
     change = res.relative_change()
@@ -153,7 +153,7 @@ def test_convergence_api_table_and_figure() -> None:
     assert len(fig.axes) == 8
     assert fig.axes[4].get_xlabel() == "number of modes N"
     with pytest.raises(ValueError, match="max_modes"):
-        cablers.convergence(cablers.Params(), max_modes=0)
+        cablers.convergence(cablers.Params.paper(), max_modes=0)
 
 
 def test_convergence_cli(tmp_path: Any) -> None:
@@ -167,13 +167,13 @@ def test_convergence_cli(tmp_path: Any) -> None:
     assert main(["convergence", "--max-modes", "0", "--out", str(tmp_path / "x")]) == 2
 
 
-@pytest.mark.parametrize("formulation", ["paper", "consistent"])
+@pytest.mark.parametrize("formulation", ["paper", "frozen"])
 @pytest.mark.parametrize("n_modes", [1, 2, 4])
 def test_moment_rhs_against_numpy_n_mode_transcription(formulation: str, n_modes: int) -> None:
     """E[c], B and Σ̇ of §9.6 against an independent NumPy transcription (reference_multimode)."""
     import reference_multimode
 
-    p = cablers.Params(mode_count=n_modes, sway_amplitude_m=0.5, formulation=formulation)  # type: ignore[arg-type]
+    p = cablers.Params.paper(mode_count=n_modes, sway_amplitude_m=0.5, formulation=formulation)  # type: ignore[arg-type]
     rng = np.random.default_rng(n_modes)
     d = 2 * n_modes + 7
     for t in (5.0, 33.0, 70.0):

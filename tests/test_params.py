@@ -17,13 +17,13 @@ def test_fields_and_defaults_match_model_md_table() -> None:
     fields = [f.name for f in dataclasses.fields(cablers.Params)]
     assert fields == list(reference.DEFAULTS)
     assert fields == list(_core.PARAMS_FIELDS)
-    p = cablers.Params()
+    p = cablers.Params.paper()
     for name, value in reference.DEFAULTS.items():
         assert getattr(p, name) == value, name
 
 
 def test_frozen() -> None:
-    p = cablers.Params()
+    p = cablers.Params.paper()
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.car_mass_kg = 1.0  # type: ignore[misc]
 
@@ -47,7 +47,7 @@ def test_frozen() -> None:
 )
 def test_invalid_values_name_field_value_and_rule(field: str, value: object, fragment: str) -> None:
     with pytest.raises(ValueError) as info:
-        cablers.Params(**{field: value})  # type: ignore[arg-type]
+        cablers.Params.paper(**{field: value})  # type: ignore[arg-type]
     msg = str(info.value)
     assert field in msg or fragment in msg
     assert fragment in msg
@@ -58,22 +58,22 @@ def test_invalid_values_name_field_value_and_rule(field: str, value: object, fra
 )
 def test_wrong_types_are_type_errors(field: str, value: object) -> None:
     with pytest.raises(TypeError, match=field):
-        cablers.Params(**{field: value})  # type: ignore[arg-type]
+        cablers.Params.paper(**{field: value})  # type: ignore[arg-type]
 
 
 def test_ints_for_floats_are_accepted() -> None:
-    p = cablers.Params(car_mass_kg=6768)
+    p = cablers.Params.paper(car_mass_kg=6768)
     assert isinstance(p.car_mass_kg, float)
 
 
 def test_limits_allowed_by_model_md() -> None:
-    cablers.Params(rope_axial_stiffness_n=0.0)  # linear limit
-    cablers.Params(tmd_stiffness_n_per_m=0.0, tmd_damping_n_s_per_m=0.0)  # TMD disconnected
-    cablers.Params(speed_m_per_s=-0.5)  # upward travel, L stays > 0
+    cablers.Params.paper(rope_axial_stiffness_n=0.0)  # linear limit
+    cablers.Params.paper(tmd_stiffness_n_per_m=0.0, tmd_damping_n_s_per_m=0.0)  # TMD disconnected
+    cablers.Params.paper(speed_m_per_s=-0.5)  # upward travel, L stays > 0
 
 
 def test_stochastic_rule_eq14_names_smallest_noise_intensity() -> None:
-    p = cablers.Params(noise_intensity_m2_per_s3=1e-9, filter_damping_ratio=0.05)
+    p = cablers.Params.paper(noise_intensity_m2_per_s3=1e-9, filter_damping_ratio=0.05)
     with pytest.raises(ValueError, match="noise_intensity_m2_per_s3") as info:
         cablers.filter_alpha(p)
     threshold = 0.05 * p.sway_omega_rad_per_s**3 * 0.1**2 / 3.141592653589793

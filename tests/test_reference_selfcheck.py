@@ -105,7 +105,7 @@ def test_closed_forms_against_quadrature(r: int) -> None:
 
 
 def test_C_equals_minus_kappa() -> None:
-    for formulation in ("paper", "consistent"):
+    for formulation in ("paper", "frozen"):
         p = ref.P(formulation=formulation)
         for L in np.linspace(50.0, 260.0, 20):
             for r in (1, 2, 3):
@@ -163,7 +163,7 @@ def test_resonance_lengths() -> None:
 
 def test_consistent_excitation_at_161m() -> None:
     """docs/model section 9.4 (mode 1) / section 5.2."""
-    c = ref.modal_closed(ref.P(formulation="consistent"), 161.0)
+    c = ref.modal_closed(ref.P(formulation="frozen"), 161.0)
     assert c["e0"] == pytest.approx(291.44, abs=0.0051)
     assert c["e1"] == pytest.approx(6.3694, abs=0.000051)
     assert c["e2"] == pytest.approx(-2942.09, abs=0.0051)
@@ -235,7 +235,7 @@ def _random_moments(seed: int, scale: float = 1.0) -> tuple[np.ndarray, np.ndarr
     return mean, A @ A.T
 
 
-@pytest.mark.parametrize("formulation", ["paper", "consistent"])
+@pytest.mark.parametrize("formulation", ["paper", "frozen"])
 def test_expected_drift_with_zero_cov_is_drift(formulation: str) -> None:
     p = ref.P(formulation=formulation)
     for seed, t in ((0, 3.0), (1, 40.0), (2, 77.0)):
@@ -254,7 +254,7 @@ def test_expected_drift_with_zero_cov_is_drift(formulation: str) -> None:
         assert np.allclose(B, J, rtol=1e-6, atol=1e-7 * np.abs(B).max(axis=1, keepdims=True))
 
 
-@pytest.mark.parametrize("formulation", ["paper", "consistent"])
+@pytest.mark.parametrize("formulation", ["paper", "frozen"])
 def test_expected_jacobian_is_derivative_of_expected_drift(formulation: str) -> None:
     p = ref.P(formulation=formulation)
     for seed, t in ((3, 5.0), (4, 45.0)):
@@ -274,7 +274,7 @@ def test_expected_jacobian_is_derivative_of_expected_drift(formulation: str) -> 
         assert np.abs(B - B0).max() > 1e-6 * np.abs(B).max()
 
 
-@pytest.mark.parametrize("formulation", ["paper", "consistent"])
+@pytest.mark.parametrize("formulation", ["paper", "frozen"])
 def test_expected_drift_against_gaussian_samples(formulation: str) -> None:
     """E[c] by the monomial/Gaussian formulas vs averages over 2e6 Gaussian samples.
 
@@ -351,7 +351,7 @@ def test_pack_unpack_roundtrip() -> None:
 
 
 def test_drift_matches_deterministic_rhs_on_harmonic_sway() -> None:
-    for formulation in ("paper", "consistent"):
+    for formulation in ("paper", "frozen"):
         p = ref.P(formulation=formulation, filter_damping_ratio=0.0)
         Om = ref.omega0(p)
         A0 = p.sway_amplitude_m
@@ -398,7 +398,7 @@ def test_deterministic_paper_without_tmd_barely_responds() -> None:
 
 def test_deterministic_consistent_is_larger() -> None:
     """docs/model §9.8: consistent, N = 1: |q1| ~ 0.47, |z_d| ~ 1.5 m over 0-80 s."""
-    p = ref.P(formulation="consistent")
+    p = ref.P(formulation="frozen")
     sol = ref.solve_deterministic_scipy(p, dense_output=True, rtol=1e-10, atol=1e-13)
     lo, hi = _extremes(sol, 80.0)
     assert max(-lo[0], hi[0]) == pytest.approx(0.47, rel=0.1)
@@ -494,7 +494,7 @@ def test_accepts_frozen_dataclass() -> None:
         [(k, type(v), dataclasses.field(default=v)) for k, v in ref.DEFAULTS.items()],
         frozen=True,
     )
-    pd = Params()
+    pd = Params.paper()
     pn = ref.P()
     assert ref.modal_closed(pd, 161.0) == ref.modal_closed(pn, 161.0)
     y = np.arange(6.0) * 1e-3

@@ -47,7 +47,7 @@ def _short(**changes: Any) -> dict[str, Any]:
 def hostile_params(draw: st.DrawFn) -> dict[str, Any]:
     changes: dict[str, Any] = {}
     for name in draw(st.lists(st.sampled_from(FLOAT_FIELDS), max_size=3, unique=True)):
-        default = getattr(cablers.Params(), name)
+        default = getattr(cablers.Params.paper(), name)
         changes[name] = draw(
             st.one_of(HOSTILE_FLOATS, st.floats(min_value=0.0, max_value=10 * default + 10))
         )
@@ -99,7 +99,7 @@ def _call_everything(params: cablers.Params) -> None:
 def test_hostile_parameters_give_results_or_documented_errors(changes: dict[str, Any]) -> None:
     start = time.perf_counter()
     try:
-        params = cablers.Params(**_short(**changes))
+        params = cablers.Params.paper(**_short(**changes))
     except (ValueError, TypeError) as exc:
         assert str(exc)
         return
@@ -115,7 +115,7 @@ def test_hostile_parameters_give_results_or_documented_errors(changes: dict[str,
     )
 )
 def test_hostile_time_grids(t: np.ndarray) -> None:
-    params = cablers.Params(duration_s=2.0)
+    params = cablers.Params.paper(duration_s=2.0)
     for call in (
         lambda: cablers.solve_deterministic(params, t_eval_s=t),
         lambda: cablers.solve_moments(params, t_eval_s=t),
@@ -138,7 +138,7 @@ def test_hostile_time_grids(t: np.ndarray) -> None:
     st.one_of(HOSTILE_FLOATS, st.sampled_from(["x", None])),
 )
 def test_hostile_tolerances(atol: Any, rtol: Any) -> None:
-    params = cablers.Params(duration_s=1.0)
+    params = cablers.Params.paper(duration_s=1.0)
     for solver in (cablers.solve_deterministic, cablers.solve_moments):
         try:
             result = solver(params, rtol=rtol, atol=atol, max_steps=20_000)
@@ -152,7 +152,7 @@ def test_hostile_tolerances(atol: Any, rtol: Any) -> None:
     hnp.arrays(np.float64, st.sampled_from([(9, 9), (9,), (3, 3)]), elements=HOSTILE_FLOATS),
 )
 def test_hostile_initial_moments(mean0: np.ndarray, cov0: np.ndarray) -> None:
-    params = cablers.Params(duration_s=1.0)
+    params = cablers.Params.paper(duration_s=1.0)
     try:
         result = cablers.solve_moments(params, mean0=mean0, cov0=cov0, max_steps=20_000)
     except DOCUMENTED:
@@ -162,14 +162,14 @@ def test_hostile_initial_moments(mean0: np.ndarray, cov0: np.ndarray) -> None:
 
 def test_lengths_reaching_the_top_are_rejected_with_the_time() -> None:
     with pytest.raises(ValueError, match=r"t = 40\.64"):
-        cablers.Params(speed_m_per_s=5.0)
+        cablers.Params.paper(speed_m_per_s=5.0)
     with pytest.raises(ValueError, match="length_m"):
-        cablers.modal_properties(cablers.Params(), [261.86])
+        cablers.modal_properties(cablers.Params.paper(), [261.86])
 
 
 def test_non_finite_state_raises_integration_error_with_partial() -> None:
     """A huge sway makes the strain blow up: the solve must stop, not hang or return NaN."""
-    params = cablers.Params(sway_amplitude_m=1e6, duration_s=5.0)
+    params = cablers.Params.paper(sway_amplitude_m=1e6, duration_s=5.0)
     try:
         sol = cablers.solve_deterministic(params, max_steps=20_000)
     except cablers.IntegrationError as exc:
@@ -188,7 +188,7 @@ LONG_MONTE_CARLO = textwrap.dedent(
     print("ready", flush=True)
     start = time.perf_counter()
     try:
-        cablers.monte_carlo(cablers.Params(), 10_000_000, 1)
+        cablers.monte_carlo(cablers.Params.paper(), 10_000_000, 1)
     except KeyboardInterrupt:
         print(f"interrupted {time.perf_counter() - start:.3f}", flush=True)
         sys.exit(0)
@@ -202,7 +202,7 @@ LONG_SOLVE = textwrap.dedent(
     signal.signal(signal.SIGINT, signal.default_int_handler)
     print("ready", flush=True)
     try:
-        p = cablers.Params(speed_m_per_s=0.0, rope_axial_stiffness_n=0.0, duration_s=1e7)
+        p = cablers.Params.paper(speed_m_per_s=0.0, rope_axial_stiffness_n=0.0, duration_s=1e7)
         cablers.solve_moments(p, max_steps=10**9)
     except KeyboardInterrupt:
         print("interrupted", flush=True)
@@ -218,7 +218,7 @@ LONG_BATCH = textwrap.dedent(
     signal.signal(signal.SIGINT, signal.default_int_handler)
     print("ready", flush=True)
     try:
-        cablers.solve_moments_batch([cablers.Params()] * 5000)
+        cablers.solve_moments_batch([cablers.Params.paper()] * 5000)
     except KeyboardInterrupt:
         print("interrupted", flush=True)
         sys.exit(0)
@@ -253,7 +253,7 @@ def test_ctrl_c_interrupts_a_long_run_promptly(script: str) -> None:
 
 
 def test_concurrent_threads_match_serial_calls() -> None:
-    params = [cablers.Params(filter_damping_ratio=z) for z in (0.05, 0.01, 0.005, 0.001)]
+    params = [cablers.Params.paper(filter_damping_ratio=z) for z in (0.05, 0.01, 0.005, 0.001)]
     serial = [cablers.solve_moments(p).cov for p in params]
     results: dict[int, np.ndarray] = {}
 
@@ -274,7 +274,7 @@ def test_solvers_release_the_gil() -> None:
     done = threading.Event()
 
     def long_run() -> None:
-        cablers.monte_carlo(cablers.Params(duration_s=20.0), 2000, 1, threads=1)
+        cablers.monte_carlo(cablers.Params.paper(duration_s=20.0), 2000, 1, threads=1)
         done.set()
 
     worker = threading.Thread(target=long_run)
@@ -289,7 +289,7 @@ def test_solvers_release_the_gil() -> None:
 
 def test_partial_solution_of_moments_is_a_moment_solution() -> None:
     with pytest.raises(cablers.IntegrationError, match="max_steps") as info:
-        cablers.solve_moments(cablers.Params(), max_steps=100)
+        cablers.solve_moments(cablers.Params.paper(), max_steps=100)
     partial = info.value.partial
     assert isinstance(partial, cablers.MomentSolution)
     assert partial.cov.shape == (len(partial.t_s), 9, 9)
@@ -297,7 +297,7 @@ def test_partial_solution_of_moments_is_a_moment_solution() -> None:
 
 
 def test_batch_solvers_match_single_solves() -> None:
-    configs = [cablers.Params(filter_damping_ratio=z, duration_s=30.0) for z in (0.05, 0.01, 0.001)]
+    configs = [cablers.Params.paper(filter_damping_ratio=z, duration_s=30.0) for z in (0.05, 0.01, 0.001)]
     t = np.linspace(0, 30, 61)
     for threads in (1, 2, None):
         moments = cablers.solve_moments_batch(configs, t_eval_s=t, threads=threads)
@@ -310,20 +310,20 @@ def test_batch_solvers_match_single_solves() -> None:
 
 def test_batch_errors() -> None:
     with pytest.raises(TypeError, match="params_list"):
-        cablers.solve_moments_batch(cablers.Params())  # type: ignore[arg-type]
+        cablers.solve_moments_batch(cablers.Params.paper())  # type: ignore[arg-type]
     with pytest.raises(TypeError, match=r"params_list\[1\]"):
-        cablers.solve_moments_batch([cablers.Params(), 3])  # type: ignore[list-item]
+        cablers.solve_moments_batch([cablers.Params.paper(), 3])  # type: ignore[list-item]
     with pytest.raises(ValueError, match="t_eval_s"):
-        cablers.solve_deterministic_batch([cablers.Params(duration_s=10.0)], t_eval_s=[20.0])
+        cablers.solve_deterministic_batch([cablers.Params.paper(duration_s=10.0)], t_eval_s=[20.0])
     with pytest.raises(cablers.IntegrationError, match="configuration 1") as info:
         cablers.solve_moments_batch(
-            [cablers.Params(duration_s=5.0), cablers.Params(duration_s=80.0)], max_steps=3000
+            [cablers.Params.paper(duration_s=5.0), cablers.Params.paper(duration_s=80.0)], max_steps=3000
         )
     assert len(info.value.partial) == 2
 
 
 def _child_work(_: int) -> float:
-    p = cablers.Params(duration_s=2.0)
+    p = cablers.Params.paper(duration_s=2.0)
     batch = cablers.solve_moments_batch([p, p])
     mc = cablers.monte_carlo(p, 64, 1)
     return float(batch[0].cov[-1, 0, 0] + mc.cov[-1, 0, 0])
@@ -334,7 +334,7 @@ def test_parallel_solvers_work_in_forked_workers() -> None:
     import concurrent.futures
     import multiprocessing
 
-    p = cablers.Params(duration_s=2.0)
+    p = cablers.Params.paper(duration_s=2.0)
     cablers.monte_carlo(p, 64, 1)
     cablers.solve_moments_batch([p, p])
     ctx = multiprocessing.get_context("fork")

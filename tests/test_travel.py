@@ -298,7 +298,7 @@ def test_constant_acceleration_is_l0_vt_at2() -> None:
     assert np.array_equal(profile.speed_m_per_s(t), 2.5 + 2.0 * (0.5 * 0.03) * t)
     assert np.all(profile.acceleration_m_per_s2(t) == 0.03)
     # bitwise the scalar Params profile
-    p = cablers.Params(acceleration_m_per_s2=0.03, duration_s=50.0)
+    p = cablers.Params.paper(acceleration_m_per_s2=0.03, duration_s=50.0)
     assert all(profile.length_m(float(x)) == p.length_m(float(x)) for x in t)
     b, c = profile.pieces()
     assert b.tolist() == [0.0, math.inf] and c.tolist() == [[58.66, 2.5, 0.015, 0.0]]

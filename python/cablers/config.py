@@ -168,7 +168,8 @@ PARAM_DOCS: dict[str, str] = {
     "duration_s": "t_end [s]: end of the run",
     "filter_damping_ratio": "zeta_f [-]: damping ratio of the sway filter (eq. 13); >= 0",
     "noise_intensity_m2_per_s3": "S0 [m^2/s^3]: white-noise intensity of the filter (eq. 13)",
-    "formulation": '"paper" (printed equations, reproduce the figures) or "consistent" (§5)',
+    "formulation": '"consistent" (the moving cable, the physical model, default), "frozen" (L '
+    'frozen in the time derivatives) or "paper" (printed equations, reproduce the figures)',
 }
 
 #: One comment line per field of :class:`RunOptions`.

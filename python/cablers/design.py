@@ -18,7 +18,8 @@
 A note on the printed model (``formulation="paper"``): there the sway reaches the cable almost
 only through the TMD's base term (docs/model §4), so a weaker TMD excites the cable less and the
 optimum of k_d, c_d lies on the lower bounds. :attr:`TmdOptimum.at_bounds` reports this. With
-``formulation="consistent"`` the optimum is an interior point near the classic tuning.
+``formulation="frozen"`` or ``"consistent"`` the optimum is an interior point near the classic
+tuning.
 """
 
 from __future__ import annotations
@@ -985,7 +986,7 @@ def _setup(
         tmd_stiffness_n_per_m=classic.stiffness_n_per_m,
         tmd_damping_n_s_per_m=classic.damping_n_s_per_m,
     )
-    printed = Params()
+    printed = Params.paper()
     printed_params = params.replace(
         tmd_mass_kg=printed.tmd_mass_kg,
         tmd_stiffness_n_per_m=printed.tmd_stiffness_n_per_m,
@@ -1573,7 +1574,7 @@ def convergence_figure(result: TmdOptimum) -> Figure:
         label="classic tuning",
         linestyle="none",
     )
-    printed = Params()
+    printed = Params.paper()
     ax_p.plot(
         [printed.tmd_stiffness_n_per_m],
         [printed.tmd_damping_n_s_per_m],

@@ -484,7 +484,7 @@ def _modal_rows(res: RunResults) -> list[dict[str, Any]]:
         for col, attr, _sym, _unit in _MODAL_COLUMNS:
             row[col] = _f(np.asarray(getattr(tab, attr)).reshape(-1)[j])
         ref = REFERENCE_MODAL.get(round(float(length), 6)) if res.paper else None
-        if ref is not None and res.params == Params():
+        if ref is not None and res.params == Params.paper():
             row["reference_max_relative_difference"] = max(
                 abs(row[k] - v) / abs(v) for k, v in ref.items()
             )
@@ -679,7 +679,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
         add("# cablers paper: Weber, Kaczmarczyk & Iwankiewicz (Meccanica 2020), reproduced")
         add("")
         add(
-            "Default parameters (`cablers.Params()`, the paper's §5 values, formulation "
+            "Default parameters (`cablers.Params.paper()`, the paper's §5 values, formulation "
             f"`{s['params']['formulation']}`), cablers {s['cablers_version']}."
         )
     else:
@@ -944,4 +944,4 @@ def run_paper(
     Fig. 3 and Fig. 4 maxima; run times. Returns the summary dict (``summary.json``).
     """
     options = dataclasses.replace(PAPER_RUN, mc_paths=mc_paths, svg=svg)
-    return run(Params(), options, out_dir, quiet=quiet, paper=True, on_figures=on_figures)
+    return run(Params.paper(), options, out_dir, quiet=quiet, paper=True, on_figures=on_figures)

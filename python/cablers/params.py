@@ -9,7 +9,7 @@ from typing import Any, Literal
 
 from cablers import _core
 
-Formulation = Literal["paper", "consistent"]
+Formulation = Literal["paper", "frozen", "consistent"]
 
 _INT_FIELDS = frozenset({"rope_count", "mode", "mode_count"})
 
@@ -18,7 +18,10 @@ _INT_FIELDS = frozenset({"rope_count", "mode", "mode_count"})
 class Params:
     """Parameters of the hoist cable, car, tuned mass damper, sway and run. SI units throughout.
 
-    The defaults are those of the paper (Weber, Kaczmarczyk & Iwankiewicz, Meccanica 2020, §5).
+    The cable, car, TMD, sway and run are those of the paper (Weber, Kaczmarczyk & Iwankiewicz,
+    Meccanica 2020, §5); the equations default to the physical model, ``formulation =
+    "consistent"`` with two modes (docs/model §10.4). :meth:`Params.paper` is the paper's case
+    exactly (its printed equations, one mode).
     Constructing an instance validates it (docs/model §1) and raises ``ValueError`` naming the field,
     its value and the rule; the stochastic rule π S₀ > ζ_f Ω₀³ A₀² (eq. 14) is checked by the
     stochastic functions.
@@ -56,16 +59,20 @@ class Params:
     mode : int
         The mode r kept (≥ 1).
     mode_count : int
-        Number of modes N kept, ``mode`` … ``mode`` + N − 1 (docs/model §9); 1 is the paper's
-        model.
+        Number of modes N kept, ``mode`` … ``mode`` + N − 1 (docs/model §9), at most
+        ``cablers.MAX_MODES`` = 32; default 2 (the moving terms couple modes 1 and 2 strongly,
+        docs/model §10.3); 1 is the paper's model.
     duration_s : float
         End of the run t_end [s].
     filter_damping_ratio : float
         Damping ratio ζ_f of the sway filter [-] (eq. 13).
     noise_intensity_m2_per_s3 : float
         Intensity S₀ of the white noise driving the filter [m²/s³] (eq. 13).
-    formulation : {"paper", "consistent"}
-        The printed equations (reproduce the paper) or the consistent ones (docs/model §5).
+    formulation : {"paper", "frozen", "consistent"}
+        ``"consistent"`` (default): the consistent projection with every transport and
+        slow-time term of the moving cable (docs/model §10); ``"frozen"``: the same with L frozen
+        inside the time derivatives (docs/model §5, §9; 15–30 % off the moving-boundary PDE);
+        ``"paper"``: the printed equations, which reproduce the paper's figures (docs/model §4).
     """
 
     rope_count: int = 6
@@ -85,11 +92,11 @@ class Params:
     tmd_stiffness_n_per_m: float = 150.20
     tmd_damping_n_s_per_m: float = 61.04
     mode: int = 1
-    mode_count: int = 1
+    mode_count: int = 2
     duration_s: float = 80.0
     filter_damping_ratio: float = 0.001
     noise_intensity_m2_per_s3: float = 0.9
-    formulation: Formulation = "paper"
+    formulation: Formulation = "consistent"
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -111,6 +118,15 @@ class Params:
             elif not math.isfinite(value):
                 raise ValueError(f"invalid `{f.name}` = {value}: must be finite")
         _core.validate_params(self, False)
+
+    @classmethod
+    def paper(cls, **changes: Any) -> Params:
+        """The paper's case exactly: its values (docs/model §1), the printed equations
+        (``formulation="paper"``) and one mode; ``changes`` override fields as in
+        :meth:`replace`."""
+        fields: dict[str, Any] = {"formulation": "paper", "mode_count": 1}
+        fields.update(changes)
+        return cls(**fields)
 
     def replace(self, **changes: Any) -> Params:
         """A copy with some fields changed (validated like a new instance)."""

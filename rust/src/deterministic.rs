@@ -98,7 +98,7 @@ mod tests {
             atol: Atol::Scalar(1e-10),
             ..Options::default()
         };
-        let sol = solve(&Params::default(), Output::Steps, &opts, &Cancel::default()).unwrap();
+        let sol = solve(&Params::paper(), Output::Steps, &opts, &Cancel::default()).unwrap();
         assert!(sol.failure.is_none());
         let ext = |i: usize| {
             sol.y
@@ -133,7 +133,7 @@ mod tests {
         let p = Params {
             mode_count: 3,
             duration_s: 20.0,
-            ..Params::default()
+            ..Params::paper()
         };
         let problem = Problem::new(&p).unwrap();
         let opts = Options::default();

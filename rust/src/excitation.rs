@@ -483,7 +483,7 @@ mod tests {
         // agree with the paper's closed forms.
         let p = Params {
             filter_damping_ratio: 0.01,
-            ..Params::default()
+            ..Params::paper()
         };
         let paper = Filter::paper(&p).unwrap();
         let general = Filter::general(
@@ -559,7 +559,7 @@ mod tests {
 
     #[test]
     fn harmonic_is_the_paper_formula() {
-        let p = Params::default();
+        let p = Params::paper();
         let s = DeterministicSway::harmonic(&p).at(3.7);
         let w = p.sway_omega_rad_per_s();
         let (sn, cs) = (w * 3.7).sin_cos();

@@ -1,4 +1,4 @@
-//! The sway as filtered white noise (MODEL.md §6, eq. 13–14):
+//! The sway as filtered white noise (docs/model §6, eq. 13–14):
 //!
 //! ```text
 //! v̈₀ + 2ζ_fΩ₀v̇₀ + Ω₀²v₀ = X,   Ẋ + αX = α√(2πS₀) ξ(t),   E[ξ(t)ξ(s)] = δ(t − s).
@@ -138,7 +138,7 @@ mod tests {
         for zeta in [0.05, 0.01, 0.005, 0.001] {
             let p = Params {
                 filter_damping_ratio: zeta,
-                ..Params::default()
+                ..Params::paper()
             };
             let a = alpha(&p).unwrap();
             let var = stationary_v0_variance(&p, a);
@@ -154,7 +154,7 @@ mod tests {
         // Q(τ) by summing e^{Fs} g gᵀ e^{Fᵀs} with a fine midpoint rule.
         let p = Params {
             filter_damping_ratio: 0.05,
-            ..Params::default()
+            ..Params::paper()
         };
         let a = alpha(&p).unwrap();
         let tau = 0.3;

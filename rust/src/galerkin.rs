@@ -72,6 +72,37 @@ pub struct ModeSet {
     pub bending_at_car: f64,
     /// w = (W_L − 1)/L [1/m].
     pub w_per_m: f64,
+    /// The modes' derivatives along L (docs/model §10.2), formulation `"consistent"` only.
+    pub moving: Moving,
+}
+
+/// Derivatives of the modes of the car at rest with respect to L and their integrals
+/// (docs/model §10.2; ′ = d/dL, Y_n = ∂U_n/∂L = λ_n′ x cos λ_n x,
+/// Z_n = ∂²U_n/∂L² = λ_n″ x cos λ_n x − λ_n′² x² sin λ_n x).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Moving {
+    /// λ_n′ [1/m²], by implicit differentiation of eq. 9.
+    pub d_eigenvalues: Vec<f64>,
+    /// λ_n″ [1/m³].
+    pub dd_eigenvalues: Vec<f64>,
+    /// a_n′ = d U_n(L)/dL = cos(λ_nL)(λ_n′L + λ_n) [1/m].
+    pub d_end_values: Vec<f64>,
+    /// a_n″ [1/m²].
+    pub dd_end_values: Vec<f64>,
+    /// A_rn = ∫U_r Y_n [–], row-major.
+    pub a: Vec<f64>,
+    /// B_rn = ∫U_r Z_n [1/m], row-major.
+    pub b: Vec<f64>,
+    /// D_rn = ∫U_r ∂_xY_n [1/m], row-major.
+    pub d: Vec<f64>,
+    /// W_L′ [1/m], W_L″ [1/m²].
+    pub d_bending: f64,
+    /// W_L″ [1/m²].
+    pub dd_bending: f64,
+    /// w′ [1/m²].
+    pub dw: f64,
+    /// w″ [1/m³].
+    pub ddw: f64,
 }
 
 /// ∫₀ᴸ cos(cx) dx = sin(cL)/c, given sin(cL) (the limit L at c = 0).
@@ -112,6 +143,79 @@ fn f_xc(c: f64, l: f64, sin_cl: f64, cos_cl: f64) -> f64 {
     } else {
         l * sin_cl / c - f_s(c, l, sin_cl, cos_cl) / c
     }
+}
+
+/// ∫₀ᴸ x sin(cx) dx = sin(cL)/c² − L cos(cL)/c, given sin and cos of cL (odd in c).
+#[inline]
+fn f_xs(c: f64, l: f64, sin_cl: f64, cos_cl: f64) -> f64 {
+    let u = c * l;
+    if u.abs() < 0.5 {
+        // L² Σ (−1)ᵏ u^{2k+1} / ((2k + 1)! (2k + 3)).
+        let (mut term, mut sum) = (u, 0.0);
+        for k in 0..12 {
+            sum += term / (2 * k + 3) as f64;
+            term *= -u * u / (((2 * k + 2) * (2 * k + 3)) as f64);
+        }
+        l * l * sum
+    } else {
+        sin_cl / (c * c) - l * cos_cl / c
+    }
+}
+
+/// ∫₀ᴸ x² cos(cx) dx = L² sin(cL)/c + 2L cos(cL)/c² − 2 sin(cL)/c³, given sin and cos of cL.
+#[inline]
+fn f_xxc(c: f64, l: f64, sin_cl: f64, cos_cl: f64) -> f64 {
+    let u = c * l;
+    if u.abs() < 0.5 {
+        // L³ Σ (−1)ᵏ u^{2k} / ((2k)! (2k + 3)).
+        let (mut term, mut sum) = (1.0, 0.0);
+        for k in 0..12 {
+            sum += term / (2 * k + 3) as f64;
+            term *= -u * u / (((2 * k + 1) * (2 * k + 2)) as f64);
+        }
+        l * l * l * sum
+    } else {
+        l * l * sin_cl / c + 2.0 * l * cos_cl / (c * c) - 2.0 * sin_cl / (c * c * c)
+    }
+}
+
+/// The tension in the frequency equation: (M + m_d)g for the modes of the car at rest
+/// (`"consistent"`, docs/model §10.4), (M + m_d)(g − a) at the current a otherwise.
+#[inline]
+pub fn root_tension(p: &Params, kin: Kinematics) -> f64 {
+    let a = match p.formulation {
+        Formulation::Consistent => 0.0,
+        Formulation::Paper | Formulation::Frozen => kin.acceleration_m_per_s2,
+    };
+    (p.car_mass_kg + p.tmd_mass_kg) * (p.gravity_m_per_s2 - a)
+}
+
+/// (λ′, λ″) [1/m², 1/m³] of a root λ of F(λ, L) = (k − βTλ²) sin λL + Tλ cos λL = 0
+/// (β = M/m) by implicit differentiation: λ′ = −F_L/F_λ,
+/// λ″ = −(F_λλ λ′² + 2F_λL λ′ + F_LL)/F_λ; `s`, `c` = sin λL, cos λL.
+pub fn eigenvalue_derivatives(
+    lam: f64,
+    l: f64,
+    s: f64,
+    c: f64,
+    k: f64,
+    beta: f64,
+    tension: f64,
+) -> (f64, f64) {
+    let t = tension;
+    let amp = k - beta * t * lam * lam; // A(λ)
+    let d_amp = -2.0 * beta * t * lam; // A′(λ)
+    let dd_amp = -2.0 * beta * t; // A″(λ)
+    let f_l = amp * lam * c - t * lam * lam * s;
+    let f_ll = -amp * lam * lam * s - t * lam * lam * lam * c;
+    let f_lam = d_amp * s + amp * l * c + t * c - t * lam * l * s;
+    let f_lamlam =
+        dd_amp * s + 2.0 * d_amp * l * c - amp * l * l * s - 2.0 * t * l * s - t * lam * l * l * c;
+    let f_laml =
+        d_amp * lam * c + amp * c - amp * l * lam * s - 2.0 * t * lam * s - t * lam * lam * l * c;
+    let d1 = -f_l / f_lam;
+    let d2 = -(f_lamlam * d1 * d1 + 2.0 * f_laml * d1 + f_ll) / f_lam;
+    (d1, d2)
 }
 
 impl ModeSet {
@@ -178,14 +282,16 @@ impl ModeSet {
             self.modes = (p.mode..p.mode + n).collect();
         }
         let l = kin.length_m;
-        let tension =
-            (p.car_mass_kg + p.tmd_mass_kg) * (p.gravity_m_per_s2 - kin.acceleration_m_per_s2);
+        let tension = root_tension(p, kin);
         for i in 0..n {
             let root = root_near_with_tension(p, l, self.modes[i], guess(i), tension)?;
             self.set_root(p, kin, i, root);
         }
         self.kinematics = kin;
         self.fill_off_diagonal(p);
+        if p.formulation == Formulation::Consistent {
+            self.fill_moving(p, tension);
+        }
         Ok(())
     }
 
@@ -269,6 +375,64 @@ impl ModeSet {
         }
     }
 
+    /// λ′, λ″, a′, a″, A, B, D and the derivatives of W_L and w (docs/model §10.2) for the roots
+    /// of eq. 9 at the tension `tension` [N].
+    fn fill_moving(&mut self, p: &Params, tension: f64) {
+        let n = self.n;
+        let l = self.kinematics.length_m;
+        let mv = &mut self.moving;
+        for v in [
+            &mut mv.d_eigenvalues,
+            &mut mv.dd_eigenvalues,
+            &mut mv.d_end_values,
+            &mut mv.dd_end_values,
+        ] {
+            v.resize(n, 0.0);
+        }
+        for v in [&mut mv.a, &mut mv.b, &mut mv.d] {
+            v.resize(n * n, 0.0);
+        }
+        let beta = p.car_mass_kg / p.mass_per_length_kg_per_m();
+        let k = p.guide_stiffness_n_per_m;
+        for i in 0..n {
+            let root = self.roots[i];
+            let (lam, s, c) = (root.eigenvalue_per_m, root.sin_z, root.cos_z);
+            let (d1, d2) = eigenvalue_derivatives(lam, l, s, c, k, beta, tension);
+            mv.d_eigenvalues[i] = d1;
+            mv.dd_eigenvalues[i] = d2;
+            let dz = d1 * l + lam; // d(λL)/dL
+            mv.d_end_values[i] = c * dz;
+            mv.dd_end_values[i] = -s * dz * dz + c * (d2 * l + 2.0 * d1);
+        }
+        for r in 0..n {
+            for c in 0..n {
+                let (rr, rc) = (self.roots[r], self.roots[c]);
+                let (lr, ln) = (rr.eigenvalue_per_m, rc.eigenvalue_per_m);
+                let (d, sum) = (lr - ln, lr + ln);
+                let sin_d = rr.sin_z * rc.cos_z - rr.cos_z * rc.sin_z;
+                let cos_d = rr.cos_z * rc.cos_z + rr.sin_z * rc.sin_z;
+                let sin_s = rr.sin_z * rc.cos_z + rr.cos_z * rc.sin_z;
+                let cos_s = rr.cos_z * rc.cos_z - rr.sin_z * rc.sin_z;
+                // ∫x sin λ_r x cos λ_n x, ∫sin λ_r x cos λ_n x, ∫x² sin λ_r x sin λ_n x.
+                let xsc = 0.5 * (f_xs(sum, l, sin_s, cos_s) + f_xs(d, l, sin_d, cos_d));
+                let sc = 0.5 * (f_s(sum, l, sin_s, cos_s) + f_s(d, l, sin_d, cos_d));
+                let xxss = 0.5 * (f_xxc(d, l, sin_d, cos_d) - f_xxc(sum, l, sin_s, cos_s));
+                let (d1, d2) = (mv.d_eigenvalues[c], mv.dd_eigenvalues[c]);
+                let kk = r * n + c;
+                mv.a[kk] = d1 * xsc;
+                mv.b[kk] = d2 * xsc - d1 * d1 * xxss;
+                mv.d[kk] = d1 * (sc - ln * self.x[kk]);
+            }
+        }
+        // W(η) = 3η² − 2η³, η = (Z₀ − L)/Z₀; w = (W_L − 1)/L.
+        let z0 = p.building_height_m;
+        let eta = (z0 - l) / z0;
+        mv.d_bending = -(6.0 * eta - 6.0 * eta * eta) / z0;
+        mv.dd_bending = (6.0 - 12.0 * eta) / (z0 * z0);
+        mv.dw = (mv.d_bending - self.w_per_m) / l;
+        mv.ddw = (mv.dd_bending - 2.0 * mv.dw) / l;
+    }
+
     /// The Galerkin mass matrix m S + M U Uᵀ [kg], row-major (diagonal for exact roots, §9.2).
     pub fn mass_matrix(&self, p: &Params) -> Vec<f64> {
         let n = self.n;
@@ -281,11 +445,11 @@ impl ModeSet {
             .collect()
     }
 
-    /// The string stiffness T κ + k U Uᵀ [N/m], row-major (diagonal for exact roots, §9.2).
+    /// The string stiffness T κ + k U Uᵀ [N/m] at the tension the modes solve eq. 9 with,
+    /// row-major (diagonal for exact roots, §9.2).
     pub fn string_stiffness_matrix(&self, p: &Params) -> Vec<f64> {
         let n = self.n;
-        let tension = (p.car_mass_kg + p.tmd_mass_kg)
-            * (p.gravity_m_per_s2 - self.kinematics.acceleration_m_per_s2);
+        let tension = root_tension(p, self.kinematics);
         (0..n * n)
             .map(|k| {
                 let (r, c) = (k / n, k % n);
@@ -308,7 +472,7 @@ mod tests {
     fn p_n(n: usize) -> Params {
         Params {
             mode_count: n,
-            ..Params::default()
+            ..Params::paper()
         }
     }
 
@@ -499,7 +663,7 @@ mod tests {
         assert!(close(ms.w[4], 0.64766, 1e-4));
         assert!(close(ms.h[1], -2.19988, 1e-4));
         let pc = Params {
-            formulation: Formulation::Consistent,
+            formulation: Formulation::Frozen,
             ..p_n(4)
         };
         let mc = ModeSet::new(&pc, kin(161.0)).unwrap();
@@ -517,5 +681,184 @@ mod tests {
                 );
             }
         }
+    }
+
+    fn consistent(n: usize) -> Params {
+        Params {
+            mode_count: n,
+            formulation: Formulation::Consistent,
+            ..Params::paper()
+        }
+    }
+
+    /// The roots λ_n of the modes at rest at length L (cold).
+    fn roots_at(p: &Params, l: f64) -> Vec<f64> {
+        ModeSet::new(p, kin(l)).unwrap().eigenvalues_per_m
+    }
+
+    /// d/dL and d²/dL² of f at L by an 8th-order central difference with step h.
+    fn derivatives(f: impl Fn(f64) -> f64, l: f64, h: f64) -> (f64, f64) {
+        // Weights of the 9-point stencils for f′ and f″.
+        let w1 = [
+            1.0 / 280.0,
+            -4.0 / 105.0,
+            1.0 / 5.0,
+            -4.0 / 5.0,
+            0.0,
+            4.0 / 5.0,
+            -1.0 / 5.0,
+            4.0 / 105.0,
+            -1.0 / 280.0,
+        ];
+        let w2 = [
+            -1.0 / 560.0,
+            8.0 / 315.0,
+            -1.0 / 5.0,
+            8.0 / 5.0,
+            -205.0 / 72.0,
+            8.0 / 5.0,
+            -1.0 / 5.0,
+            8.0 / 315.0,
+            -1.0 / 560.0,
+        ];
+        let (mut d1, mut d2) = (0.0, 0.0);
+        for k in 0..9 {
+            let v = f(l + (k as f64 - 4.0) * h);
+            d1 += w1[k] * v;
+            d2 += w2[k] * v;
+        }
+        (d1 / h, d2 / (h * h))
+    }
+
+    #[test]
+    fn eigenvalue_and_end_value_derivatives_against_finite_differences() {
+        let p = consistent(4);
+        for &l in &[58.66, 120.0, 200.0, 258.66] {
+            let ms = ModeSet::new(&p, kin(l)).unwrap();
+            for i in 0..4 {
+                let (d1, d2) = derivatives(|x| roots_at(&p, x)[i], l, 0.5);
+                let mv = &ms.moving;
+                assert!(
+                    (mv.d_eigenvalues[i] - d1).abs() <= 1e-9 * d1.abs(),
+                    "λ′{i} at {l}: {} vs {d1}",
+                    mv.d_eigenvalues[i]
+                );
+                assert!(
+                    (mv.dd_eigenvalues[i] - d2).abs() <= 1e-6 * d2.abs(),
+                    "λ″{i} at {l}: {} vs {d2}",
+                    mv.dd_eigenvalues[i]
+                );
+                let (a1, a2) = derivatives(|x| (roots_at(&p, x)[i] * x).sin(), l, 0.5);
+                assert!((mv.d_end_values[i] - a1).abs() <= 1e-9 * a1.abs().max(1e-3 / l));
+                assert!((mv.dd_end_values[i] - a2).abs() <= 1e-6 * a2.abs().max(1e-3 / (l * l)));
+            }
+            let wl = |x: f64| {
+                let eta = (p.building_height_m - x) / p.building_height_m;
+                eta * eta * (3.0 - 2.0 * eta)
+            };
+            let (b1, b2) = derivatives(wl, l, 0.5);
+            assert!((ms.moving.d_bending - b1).abs() <= 1e-10 * b1.abs());
+            assert!((ms.moving.dd_bending - b2).abs() <= 1e-7 * b2.abs().max(1e-8));
+            let (w1, w2) = derivatives(|x| (wl(x) - 1.0) / x, l, 0.5);
+            assert!((ms.moving.dw - w1).abs() <= 1e-9 * w1.abs());
+            assert!((ms.moving.ddw - w2).abs() <= 1e-6 * w2.abs());
+        }
+    }
+
+    #[test]
+    fn moving_integrals_against_quadrature_docs_model_10_2() {
+        for &l in &[20.0, 58.66, 161.0, 258.66] {
+            let ms = ModeSet::new(&consistent(5), kin(l)).unwrap();
+            let lam = &ms.eigenvalues_per_m;
+            let mv = &ms.moving;
+            for r in 0..5 {
+                for c in 0..5 {
+                    let k = r * 5 + c;
+                    let (lr, ln) = (lam[r], lam[c]);
+                    let (d1, d2) = (mv.d_eigenvalues[c], mv.dd_eigenvalues[c]);
+                    let y = move |x: f64| d1 * x * (ln * x).cos();
+                    let z =
+                        move |x: f64| d2 * x * (ln * x).cos() - d1 * d1 * x * x * (ln * x).sin();
+                    let dy = move |x: f64| d1 * ((ln * x).cos() - ln * x * (ln * x).sin());
+                    let checks: [(&str, f64, Box<dyn Fn(f64) -> f64>); 3] = [
+                        ("A", mv.a[k], Box::new(move |x| (lr * x).sin() * y(x))),
+                        ("B", mv.b[k], Box::new(move |x| (lr * x).sin() * z(x))),
+                        ("D", mv.d[k], Box::new(move |x| (lr * x).sin() * dy(x))),
+                    ];
+                    for (name, got, f) in checks {
+                        let (want, scale) = simpson(f, l, 20_000);
+                        assert!(
+                            (got - want).abs() <= 1e-12 * scale,
+                            "{name}[{r},{c}] at L = {l}: {got} vs {want}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn gyroscopic_identities_docs_model_10_2() {
+        // G_rr = V dm_r/dL and G_rn + G_nr = 0 (r ≠ n), with ζ_r = 0 so that the damping matrix
+        // is G alone.
+        let p = Params {
+            cable_damping_ratio: 0.0,
+            ..consistent(4)
+        };
+        for &(l, v) in &[(58.66, 2.5), (150.0, -4.0), (240.0, 6.0)] {
+            let k = Kinematics {
+                length_m: l,
+                speed_m_per_s: v,
+                acceleration_m_per_s2: 0.0,
+            };
+            let c = crate::model::Coefficients::at(&p, k).unwrap();
+            let g = &c.damping;
+            let scale = g.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            for r in 0..4 {
+                let (dm, _) = derivatives(
+                    |x| ModeSet::new(&p, kin(x)).unwrap().modal_mass_kg[r],
+                    l,
+                    0.5,
+                );
+                assert!(
+                    (g[r * 4 + r] - v * dm).abs() <= 1e-10 * scale.max((v * dm).abs()),
+                    "G{r}{r} at {l}: {} vs {}",
+                    g[r * 4 + r],
+                    v * dm
+                );
+                for n in 0..4 {
+                    if n != r {
+                        assert!(
+                            (g[r * 4 + n] + g[n * 4 + r]).abs() <= 1e-10 * scale,
+                            "G{r}{n} + G{n}{r} at {l}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn consistent_modes_are_those_of_the_car_at_rest() {
+        // With a ≠ 0 the roots are those of eq. 9 at T⁰ = (M + m_d) g; the frozen model's at
+        // (M + m_d)(g − a).
+        let accel = Kinematics {
+            acceleration_m_per_s2: 1.0,
+            ..kin(120.0)
+        };
+        let c = ModeSet::new(&consistent(2), accel).unwrap();
+        let rest = ModeSet::new(&consistent(2), kin(120.0)).unwrap();
+        assert_eq!(c.eigenvalues_per_m, rest.eigenvalues_per_m);
+        let f = ModeSet::new(
+            &Params {
+                formulation: Formulation::Frozen,
+                ..consistent(2)
+            },
+            accel,
+        )
+        .unwrap();
+        assert!(
+            (f.eigenvalues_per_m[0] - c.eigenvalues_per_m[0]).abs() > 1e-6 * c.eigenvalues_per_m[0]
+        );
     }
 }

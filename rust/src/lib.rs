@@ -6,7 +6,7 @@
 //! the lateral resonance that the car passes through.
 //!
 //! This crate is the pure-Rust core; it knows nothing of Python. The equations are those of
-//! `MODEL.md` (Weber, Kaczmarczyk & Iwankiewicz, Meccanica 2020), cited by section (§) and by the
+//! `docs/model` (Weber, Kaczmarczyk & Iwankiewicz, Meccanica 2020), cited by section (§) and by the
 //! paper's equation numbers (eq. N). All quantities are SI: metres, seconds, kilograms, newtons;
 //! field names carry their unit as a suffix (`length_m`, `speed_m_per_s`).
 //!

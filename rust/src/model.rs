@@ -17,7 +17,7 @@ use crate::error::Result;
 use crate::excitation::Sway;
 use crate::galerkin::ModeSet;
 use crate::layout::Layout;
-use crate::params::Params;
+use crate::params::{Formulation, Params};
 use crate::real::Real;
 use crate::travel::Kinematics;
 
@@ -42,8 +42,19 @@ pub struct Coefficients {
     pub n: usize,
     /// The modes and their integrals.
     pub modes: ModeSet,
-    /// k_r δ_rn + K_rn, row-major [N/m].
+    /// k_r δ_rn + K_rn (+ the moving stiffness K^mov_rn and the string coupling
+    /// (1 − s) k a_r a_n of `"consistent"`), row-major [N/m].
     pub stiffness: Vec<f64>,
+    /// c̃_r δ_rn (+ the gyroscopic G_rn of `"consistent"`), row-major [N s/m].
+    pub damping: Vec<f64>,
+    /// (e⁰, e¹, e²) of v₀, v̇₀, v̈₀ (`"consistent"`: less the moving excitation Q^mov).
+    pub excitation: [Vec<f64>; 3],
+    /// Whether the TMD force has the moving part c_d V (Σ a_n′ q_n + W_L′ v₀) (`"consistent"`).
+    pub moving: bool,
+    /// c_d V a_n′ [N s/m · 1/s … N/m]: the TMD force's part in q_n (`"consistent"`).
+    pub tmd_moving_q: Vec<f64>,
+    /// c_d V W_L′ [N/m]: the TMD force's part in v₀ (`"consistent"`).
+    pub tmd_moving_v0: f64,
     /// κ_rn / L, row-major [1/m²].
     pub kappa_over_l: Vec<f64>,
     /// 1/m_r [1/kg].
@@ -84,21 +95,34 @@ impl Coefficients {
         if self.n != n {
             self.n = n;
             self.stiffness = vec![0.0; n * n];
+            self.damping = vec![0.0; n * n];
             self.kappa_over_l = vec![0.0; n * n];
             self.inv_modal_mass = vec![0.0; n];
+            self.excitation = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+            self.tmd_moving_q = vec![0.0; n];
         }
         let ms = &self.modes;
         let l = kin.length_m;
         for k in 0..n * n {
             self.stiffness[k] = ms.geometric_stiffness[k];
             self.kappa_over_l[k] = ms.kappa[k] / l;
+            self.damping[k] = 0.0;
         }
         for r in 0..n {
             // k_r + K_rr, as in the single-mode model.
             self.stiffness[r * n + r] =
                 ms.modal_stiffness_n_per_m[r] + ms.geometric_stiffness[r * n + r];
+            self.damping[r * n + r] = ms.modal_damping_n_s_per_m[r];
             self.inv_modal_mass[r] = 1.0 / ms.modal_mass_kg[r];
         }
+        for k in 0..3 {
+            self.excitation[k].copy_from_slice(&ms.excitation[k]);
+        }
+        self.moving = p.formulation == Formulation::Consistent;
+        if self.moving {
+            self.add_moving_terms(p, kin);
+        }
+        let ms = &self.modes;
         self.w_squared = ms.w_per_m * ms.w_per_m;
         self.inverse_length_per_m = 1.0 / l;
         self.axial_stiffness_n = p.axial_stiffness_n();
@@ -107,6 +131,48 @@ impl Coefficients {
         self.inv_tmd_mass = 1.0 / p.tmd_mass_kg;
         self.inv_suspended_mass = 1.0 / p.suspended_mass_kg();
         Ok(())
+    }
+
+    /// The terms of the moving cable (docs/model §10.2, §10.4), for the modes of the car at rest:
+    ///
+    /// ```text
+    /// G_rn = 2mV(W_rn + A_rn) + 2MV a_r a_n′,
+    /// K^mov_rn = mV²(Γ_rn + 2D_rn + B_rn) + m a A_rn + M a_r (V² a_n″ + a a_n′),
+    /// Q^mov_r = m I₂_r[2V w′ v̇₀ + (V²w″ + a w′)v₀] + 2mV² w′ I₁_r v₀
+    ///           + M a_r[2V W_L′ v̇₀ + (V²W_L″ + a W_L′)v₀],
+    /// ```
+    ///
+    /// the string stiffness s k_r⁰ δ_rn + (1 − s) k a_r a_n with s = (g − a)/g (the modal
+    /// stiffness k_r of the closed forms is already s k_r⁰), and the V(Σ a_n′ q_n + W_L′ v₀) part
+    /// of the car's velocity in the TMD force.
+    fn add_moving_terms(&mut self, p: &Params, kin: Kinematics) {
+        let n = self.n;
+        let ms = &self.modes;
+        let mv = &ms.moving;
+        let m = p.mass_per_length_kg_per_m();
+        let car = p.car_mass_kg;
+        let (v, a) = (kin.speed_m_per_s, kin.acceleration_m_per_s2);
+        let coupling = a / p.gravity_m_per_s2 * p.guide_stiffness_n_per_m; // (1 − s) k
+        for r in 0..n {
+            let ar = ms.end_values[r];
+            for c in 0..n {
+                let k = r * n + c;
+                self.damping[k] +=
+                    2.0 * m * v * (ms.w[k] + mv.a[k]) + 2.0 * car * v * ar * mv.d_end_values[c];
+                self.stiffness[k] += m * v * v * (ms.gamma[k] + 2.0 * mv.d[k] + mv.b[k])
+                    + m * a * mv.a[k]
+                    + car * ar * (v * v * mv.dd_end_values[c] + a * mv.d_end_values[c])
+                    + coupling * ar * ms.end_values[c];
+            }
+            let q_v0 = m * ms.i2_m2[r] * (v * v * mv.ddw + a * mv.dw)
+                + 2.0 * m * v * v * mv.dw * ms.i1_m[r]
+                + car * ar * (v * v * mv.dd_bending + a * mv.d_bending);
+            let q_v0_dot = 2.0 * m * v * mv.dw * ms.i2_m2[r] + 2.0 * car * v * ar * mv.d_bending;
+            self.excitation[0][r] -= q_v0;
+            self.excitation[1][r] -= q_v0_dot;
+            self.tmd_moving_q[r] = p.tmd_damping_n_s_per_m * v * mv.d_end_values[r];
+        }
+        self.tmd_moving_v0 = p.tmd_damping_n_s_per_m * v * mv.d_bending;
     }
 
     /// The kinematics these coefficients are for.
@@ -192,11 +258,22 @@ pub fn accelerations<T: Real, const N: usize>(
         v_bar += x[i] * ms.end_values[i];
         v_bar_dot += x[n + i] * ms.end_values[i];
     }
-    let tmd_force =
+    let mut tmd_force =
         (z_d - v_bar) * c.tmd_stiffness_n_per_m + (z_d_dot - v_bar_dot) * c.tmd_damping_n_s_per_m;
-    let [e0, e1, e2] = &ms.excitation;
+    if c.moving {
+        // The car's velocity has the part V(Σ a_n′ q_n + W_L′ v₀) (docs/model §10.2).
+        let mut moving = sway.v0 * c.tmd_moving_v0;
+        for i in 0..n {
+            moving += x[i] * c.tmd_moving_q[i];
+        }
+        tmd_force = tmd_force - moving;
+    }
+    let [e0, e1, e2] = &c.excitation;
     for r in 0..n {
-        let mut force = tmd_force * ms.end_values[r] - x[n + r] * ms.modal_damping_n_s_per_m[r];
+        let mut force = tmd_force * ms.end_values[r];
+        for j in 0..n {
+            force = force - x[n + j] * c.damping[r * n + j];
+        }
         for j in 0..n {
             force = force - x[j] * c.stiffness[r * n + j];
         }
@@ -359,7 +436,7 @@ mod tests {
         for n in [1, 3] {
             let p = Params {
                 mode_count: n,
-                ..Params::default()
+                ..Params::paper()
             };
             let mut history = CoefficientHistory::default();
             let mut lengths = Vec::new();
@@ -405,7 +482,7 @@ mod tests {
     #[test]
     fn one_mode_equations_are_the_printed_single_mode_ones() {
         // docs/model §4 written out by hand for N = 1, against the generic kernel.
-        let p = Params::default();
+        let p = Params::paper();
         let c = Coefficients::at(&p, kin(120.0)).unwrap();
         let m = crate::modes::modal_properties(&p, 120.0, 1).unwrap();
         let x = [0.03, -0.01, 0.1, 0.05, -1e-3, 2e-3];

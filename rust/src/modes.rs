@@ -1,5 +1,5 @@
 //! Mode shapes of the cable with an end mass and spring, and their Galerkin integrals
-//! (MODEL.md §3, eq. 8–10), plus the classic TMD tuning (MODEL.md §5.4).
+//! (docs/model §3, eq. 8–10), plus the classic TMD tuning (docs/model §5.4).
 //!
 //! U_n(x) = sin(λ_n x), x from the top (x = 0) to the car (x = L); λ_n is the n-th positive root
 //! of the frequency equation (eq. 9)
@@ -24,7 +24,7 @@ pub(crate) fn sinc(x: f64) -> f64 {
 
 /// The frequency function divided by T_Md·λ, as a function of z = λL:
 /// g(z) = (kL/T − (M/(mL)) z²) sinc(z) + cos z. It has the roots of eq. 9 but not the
-/// spurious one at λ = 0, and g((n−1)π) and g(nπ) have opposite signs (MODEL.md §3).
+/// spurious one at λ = 0, and g((n−1)π) and g(nπ) have opposite signs (docs/model §3).
 #[derive(Debug, Clone, Copy)]
 struct ScaledFrequency {
     /// g(z).
@@ -193,7 +193,7 @@ pub fn root_near_with_tension(
     })
 }
 
-/// Everything the single-mode model needs about mode r at one length (MODEL.md §3, §5).
+/// Everything the single-mode model needs about mode r at one length (docs/model §3, §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModalProperties {
     /// Cable length L [m].
@@ -257,13 +257,13 @@ pub fn bending_at_car(p: &Params, length_m: f64) -> f64 {
     eta * eta * (3.0 - 2.0 * eta)
 }
 
-/// Modal properties of mode r at length L [m], from the closed forms of MODEL.md §3.
+/// Modal properties of mode r at length L [m], from the closed forms of docs/model §3.
 pub fn modal_properties(p: &Params, length_m: f64, r: usize) -> Result<ModalProperties> {
     let lam = eigenvalue(p, length_m, r)?;
     Ok(modal_properties_from_eigenvalue(p, length_m, r, lam))
 }
 
-/// The closed forms of MODEL.md §3 given the root λ_r of the frequency equation.
+/// The closed forms of docs/model §3 given the root λ_r of the frequency equation.
 pub fn modal_properties_from_eigenvalue(
     p: &Params,
     length_m: f64,
@@ -283,7 +283,7 @@ pub fn modal_properties_from_eigenvalue(
     )
 }
 
-/// The closed forms of MODEL.md §3 given the root with its sine and cosine.
+/// The closed forms of docs/model §3 given the root with its sine and cosine.
 pub fn modal_properties_from_root(
     p: &Params,
     length_m: f64,
@@ -347,8 +347,8 @@ pub fn modal_closed_forms(
     let b2 = 2.0 * inv_rpi * (parity * bending - 1.0);
     let (excitation, strain_qv) = match p.formulation {
         Formulation::Paper => ([b0, b1, b2], w * end_value),
-        Formulation::Consistent => (
-            // MODEL.md §5.2: projections on U_r with the boundary terms at x = L.
+        Formulation::Frozen | Formulation::Consistent => (
+            // docs/model §5.2: projections on U_r with the boundary terms at x = L.
             [
                 -m * g * w * i1
                     - tension * w * end_value
@@ -419,7 +419,7 @@ impl TuningFrequency {
     }
 }
 
-/// A TMD designed by the classic recipe (MODEL.md §5.4).
+/// A TMD designed by the classic recipe (docs/model §5.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TmdTuning {
     /// Length at which the TMD is tuned [m].
@@ -438,7 +438,7 @@ pub struct TmdTuning {
     pub damping_ratio: f64,
 }
 
-/// Tunes a TMD to mode `p.mode` at length L [m] (MODEL.md §5.4). The modal properties are those
+/// Tunes a TMD to mode `p.mode` at length L [m] (docs/model §5.4). The modal properties are those
 /// of `p` as given (its T_Md includes its current `tmd_mass_kg`; the recipe is not iterated).
 pub fn tune_tmd(
     p: &Params,
@@ -540,7 +540,7 @@ mod tests {
 
     #[test]
     fn reference_values_model_md_section_3() {
-        let p = Params::default();
+        let p = Params::paper();
         let m = modal_properties(&p, 58.66, 1).unwrap();
         assert!(rel(m.eigenvalue_per_m, 0.010294671102) < 1e-9);
         assert!(rel(m.omega_tilde_rad_per_s, 0.7603295426) < 1e-9);
@@ -555,7 +555,7 @@ mod tests {
 
     #[test]
     fn root_is_a_root_and_c_is_minus_kappa() {
-        let p = Params::default();
+        let p = Params::paper();
         for i in 0..50 {
             let l = 20.0 + 4.8 * i as f64;
             for n in 1..=6 {
@@ -574,7 +574,7 @@ mod tests {
 
     #[test]
     fn resonance_lengths_model_md_section_5() {
-        let p = Params::default();
+        let p = Params::paper();
         let lt = resonance_length(&p, TuningFrequency::OmegaTilde).unwrap();
         let lo = resonance_length(&p, TuningFrequency::Omega).unwrap();
         assert!((lt - 166.87).abs() < 0.01, "{lt}");
@@ -583,7 +583,7 @@ mod tests {
 
     #[test]
     fn tmd_recipe_model_md_section_5() {
-        let p = Params::default();
+        let p = Params::paper();
         let t = tune_tmd(&p, 161.0, 0.05, TuningFrequency::OmegaTilde).unwrap();
         assert!((t.mass_kg - 387.03).abs() < 0.01);
         assert!((t.stiffness_n_per_m - 154.16).abs() < 0.01);
@@ -623,7 +623,7 @@ mod properties {
                 rope_mass_per_length_kg_per_m: rope_mass,
                 rope_count: ropes,
                 tmd_mass_kg: tmd,
-                ..Params::default()
+                ..Params::paper()
             };
             let lam = eigenvalue_near(&p, length, n, guess).unwrap();
             let z = lam * length;

@@ -719,7 +719,7 @@ mod tests {
             mode_count: n,
             sway_amplitude_m: 0.5,
             formulation,
-            ..Params::default()
+            ..Params::paper()
         }
     }
 
@@ -727,9 +727,9 @@ mod tests {
     fn jacobian_is_the_derivative_of_the_expected_drift() {
         for (n, formulation) in [
             (1, Formulation::Paper),
-            (2, Formulation::Consistent),
+            (2, Formulation::Frozen),
             (3, Formulation::Paper),
-            (9, Formulation::Consistent),
+            (9, Formulation::Frozen),
         ] {
             let model = Stochastic::new(&params(n, formulation)).unwrap();
             let d = model.layout().dim();
@@ -783,7 +783,7 @@ mod tests {
     fn structured_kernel_equals_the_dense_moment_equations() {
         // μ̇ = E[c], Σ̇ = BΣ + ΣBᵀ + bbᵀ with dense products, both formulations, several N,
         // before, at and after the resonance.
-        for formulation in [Formulation::Paper, Formulation::Consistent] {
+        for formulation in [Formulation::Paper, Formulation::Frozen] {
             for n in [1, 2, 5] {
                 let model = Stochastic::new(&params(n, formulation)).unwrap();
                 let d = model.layout().dim();

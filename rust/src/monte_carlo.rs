@@ -589,7 +589,7 @@ mod tests {
                 filter_damping_ratio: 0.0,
                 duration_s: 40.0,
                 mode_count: n,
-                ..Params::default()
+                ..Params::paper()
             };
             let ts: Vec<f64> = (0..=80).map(|i| i as f64 * 0.5).collect();
             let mc = run(&p, 2, 1, &ts, 5e-3, Some(1)).unwrap();
@@ -624,7 +624,7 @@ mod tests {
             let p = Params {
                 duration_s: 2.0,
                 mode_count: n,
-                ..Params::default()
+                ..Params::paper()
             };
             let ts = [0.5, 1.0, 2.0];
             let a = run(&p, 200, 7, &ts, 5e-3, Some(1)).unwrap();
@@ -641,7 +641,7 @@ mod tests {
             sway_amplitude_m: 54.0,
             noise_intensity_m2_per_s3: 1e4,
             duration_s: 8.0,
-            ..Params::default()
+            ..Params::paper()
         };
         let ts: Vec<f64> = (0..=80).map(|i| f64::from(i) * 0.1).collect();
         let outcomes: Vec<(CablersError, Moments)> = [1, 2]
@@ -674,7 +674,7 @@ mod tests {
         for n in [1, 2] {
             let p = Params {
                 mode_count: n,
-                ..Params::default()
+                ..Params::paper()
             };
             let plan = Plan::new(&p, 256, 1, &[80.0], 5e-3).unwrap();
             let cancel = Cancel::default();
@@ -702,7 +702,7 @@ mod tests {
                 duration_s: 2.0,
                 sway_amplitude_m: 1.0,
                 mode_count: n,
-                ..Params::default()
+                ..Params::paper()
             };
             let ts = [0.5, 1.0, 2.0];
             let results: Vec<(Isa, McResult)> = [Isa::Baseline, Isa::Avx2, Isa::Avx512]

@@ -1,4 +1,4 @@
-//! Model parameters (MODEL.md §1) and their validation.
+//! Model parameters (docs/model §1) and their validation.
 //!
 //! Field names and defaults are exactly those of the Python dataclass `cablers.Params`.
 
@@ -7,31 +7,45 @@ use crate::excitation::{DeterministicSway, Filter};
 use crate::travel::{Kinematics, Travel};
 use std::f64::consts::PI;
 
-/// Which printed or corrected form of the equations to use (MODEL.md §5).
+/// Which form of the equations to use (docs/model §5, §10.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Formulation {
-    /// The equations as printed in the paper (they reproduce its figures).
+    /// The equations as printed in the paper (they reproduce its figures; docs/model §4).
     Paper,
-    /// The dimensionally consistent equations derived from the same PDEs (MODEL.md §5).
+    /// The dimensionally consistent projection with L frozen inside the time derivatives
+    /// (docs/model §5, §9) — kept for comparison; 15–30 % off the moving-boundary PDE.
+    Frozen,
+    /// The consistent projection on the modes of the car at rest with every transport and
+    /// slow-time term of the moving cable (docs/model §10.2): the physical model, the default.
     Consistent,
 }
 
 impl Formulation {
-    /// Parses `"paper"` or `"consistent"`.
+    /// Parses `"paper"`, `"frozen"` or `"consistent"`.
     pub fn parse(name: &str) -> Result<Self> {
         match name {
             "paper" => Ok(Formulation::Paper),
+            "frozen" => Ok(Formulation::Frozen),
             "consistent" => Ok(Formulation::Consistent),
             other => Err(CablersError::invalid(
                 "formulation",
                 format!("{other:?}"),
-                "must be \"paper\" or \"consistent\"",
+                "must be \"paper\", \"frozen\" or \"consistent\"",
             )),
+        }
+    }
+
+    /// The name `parse` reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Formulation::Paper => "paper",
+            Formulation::Frozen => "frozen",
+            Formulation::Consistent => "consistent",
         }
     }
 }
 
-/// The parameters of the hoist cable, car, TMD, sway and run (MODEL.md §1). SI units throughout.
+/// The parameters of the hoist cable, car, TMD, sway and run (docs/model §1). SI units throughout.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
     /// Number of ropes n_r acting together (m = n_r m₁, EA = n_r EA₁).
@@ -76,7 +90,7 @@ pub struct Params {
     pub filter_damping_ratio: f64,
     /// Intensity S₀ of the white noise driving the filter [m²/s³] (eq. 13).
     pub noise_intensity_m2_per_s3: f64,
-    /// Printed or consistent equations (MODEL.md §5).
+    /// Printed or consistent equations (docs/model §5).
     pub formulation: Formulation,
     /// The travel profile; `None`: L₀ + V t + a t²/2 from the scalar fields (docs/model §11).
     pub travel: Option<Travel>,
@@ -87,7 +101,21 @@ pub struct Params {
 }
 
 impl Default for Params {
+    /// The paper's cable, car, TMD and run (docs/model §1) with the physical model: formulation
+    /// `"consistent"` and two modes (docs/model §10.4).
     fn default() -> Self {
+        Params {
+            formulation: Formulation::Consistent,
+            mode_count: 2,
+            ..Params::paper()
+        }
+    }
+}
+
+impl Params {
+    /// The paper's case exactly: its values (docs/model §1), the printed equations (`"paper"`)
+    /// and one mode.
+    pub fn paper() -> Self {
         Params {
             rope_count: 6,
             rope_mass_per_length_kg_per_m: 2.18,
@@ -175,7 +203,7 @@ impl Params {
         self.travel_profile().at(t_s)
     }
 
-    /// Checks every rule of MODEL.md §1 except the stochastic one (eq. 14).
+    /// Checks every rule of docs/model §1 except the stochastic one (eq. 14).
     pub fn validate(&self) -> Result<()> {
         let finite: [(&str, f64); 18] = [
             (
@@ -497,15 +525,15 @@ mod tests {
 
     #[test]
     fn defaults_are_valid() {
-        Params::default().validate_stochastic().unwrap();
-        assert!((Params::default().length_m(80.0) - 258.66).abs() < 1e-12);
+        Params::paper().validate_stochastic().unwrap();
+        assert!((Params::paper().length_m(80.0) - 258.66).abs() < 1e-12);
     }
 
     #[test]
     fn length_leaving_the_building_names_the_time() {
         let p = Params {
             speed_m_per_s: 5.0,
-            ..Params::default()
+            ..Params::paper()
         };
         let msg = p.validate().unwrap_err().to_string();
         // L0 + 5 t = 261.86 → t = 40.64 s
@@ -515,12 +543,12 @@ mod tests {
         );
         let up = Params {
             speed_m_per_s: -1.0,
-            ..Params::default()
+            ..Params::paper()
         };
         assert!(up.validate().unwrap_err().to_string().contains("t = 58.66"));
         let braking = Params {
             acceleration_m_per_s2: -0.1,
-            ..Params::default()
+            ..Params::paper()
         };
         // 58.66 + 2.5 t − 0.05 t² = 0 → t ≈ 70.2 s
         let msg = braking.validate().unwrap_err().to_string();
@@ -531,7 +559,7 @@ mod tests {
     fn eq14_rule() {
         let p = Params {
             noise_intensity_m2_per_s3: 1e-9,
-            ..Params::default()
+            ..Params::paper()
         };
         assert!(p.validate().is_ok());
         let msg = p.validate_stochastic().unwrap_err().to_string();

@@ -175,7 +175,7 @@ fn state_layout(params_: PyParams, stochastic: bool) -> PyResult<(Vec<String>, V
 fn state_labels(mode_count: usize, stochastic: bool) -> PyResult<Vec<String>> {
     let p = crate::Params {
         mode_count,
-        ..crate::Params::default()
+        ..crate::Params::paper()
     };
     let f = crate::excitation::Filter::paper(&p)?;
     Ok(if stochastic {
