@@ -179,7 +179,7 @@ def case_moments(duration_s: float, repeats: int) -> dict[str, Any]:
 
 def case_moments_n4(duration_s: float, repeats: int) -> dict[str, Any]:
     """Four Galerkin modes (MODEL.md §9) against the NumPy N-mode transcription."""
-    import reference_multimode
+    from reference import multimode as reference_multimode
 
     params = cablers.Params(duration_s=duration_s, mode_count=4)
     t_c, sol = best_of(lambda: cablers.solve_moments(params), repeats)

@@ -1,13 +1,14 @@
-"""Shared fixtures; makes the independent NumPy reference (tests/reference.py) importable."""
+"""Shared fixtures and hypothesis profiles.
+
+The independent references (the package ``tests/reference``) are importable because pyproject
+puts ``tests`` on pytest's ``pythonpath``.
+"""
 
 from __future__ import annotations
 
 import os
-import sys
 
 import pytest
-
-sys.path.insert(0, os.path.dirname(__file__))
 
 try:
     from hypothesis import settings

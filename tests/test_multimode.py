@@ -170,7 +170,7 @@ def test_convergence_cli(tmp_path: Any) -> None:
 @pytest.mark.parametrize("n_modes", [1, 2, 4])
 def test_moment_rhs_against_numpy_n_mode_transcription(formulation: str, n_modes: int) -> None:
     """E[c], B and Σ̇ of §9.6 against an independent NumPy transcription (reference_multimode)."""
-    import reference_multimode
+    from reference import multimode as reference_multimode
 
     p = cablers.Params(mode_count=n_modes, sway_amplitude_m=0.5, formulation=formulation)  # type: ignore[arg-type]
     rng = np.random.default_rng(n_modes)

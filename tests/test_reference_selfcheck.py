@@ -1,4 +1,4 @@
-"""Self-checks of the independent reference (tests/reference.py) against MODEL.md's numbers.
+"""Self-checks of the independent reference (tests/reference/singlemode.py) against MODEL.md.
 
 Run from outside the repository so that no other conftest is picked up:
 ``/work/venv/bin/python -m pytest /work/main/tests/test_reference_selfcheck.py -q``.
@@ -7,8 +7,6 @@ Run from outside the repository so that no other conftest is picked up:
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -16,7 +14,6 @@ import pytest
 import scipy.linalg
 import scipy.optimize
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import reference as ref
 
 # --------------------------------------------------------------------------------------------

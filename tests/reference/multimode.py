@@ -1,6 +1,6 @@
 """A plain NumPy N-mode moment right-hand side (MODEL.md §9.3–§9.6), for tests and the SciPy
 baseline of `benches/compare_scipy.py`. Written from MODEL.md; the roots come from
-`reference.eigenvalue` (brentq), the integrals from the sinc forms of §9.3, the Gaussian
+`reference.singlemode.eigenvalue` (brentq), the integrals from the sinc forms of §9.3, the Gaussian
 expectations from the compact forms of §9.6."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import numpy as np
 import scipy.integrate
 from numpy.typing import NDArray
 
-import reference
+from . import singlemode as reference
 
 FloatArray = NDArray[np.float64]
 
