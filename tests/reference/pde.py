@@ -66,7 +66,17 @@ as the reaction at the fixed node 0: testing the PDE with the hat function ψ₀
 integrating by parts gives (T_i(0) − mV²) v_x(0) = −B(φ, ψ₀), where B(φ, ψ) is the left side of
 the weak form minus its right side. This "consistent flux" converges as O(h²), like E, whereas
 the slope of the first element, φ(ξ₁)/(ξ₁L) ≈ v_x(ξ₁L/2), is only O(h) (also returned, as
-``entry_slope_naive``, for comparison).
+``entry_slope_naive``, for comparison). The identity holds for any constant a; if a varies
+(a jerk-limited trip), ∂T_i/∂t gains −ȧ[M + m_d + m(L − x)] and dE/dt the extra term
+−½ȧ∫₀ᴸ [M + m_d + m(L − x)] v_x² dx.
+
+Accuracy (tests/test_reference_pde.py, tests/data/make_pde_reference.py): at V = 0 the
+eigenfrequencies and the harmonic response converge as h² (observed orders 2.000); the N-mode
+Galerkin frequencies and responses converge to the extrapolated limit as docs/model §9.8 says. For
+the paper's run the series v̄_M(t), z_d(t) converge as h², and Richardson's remainder about as
+h^2.5 (the initial state is not compatible with the PDE at the corner ξ = 0, t = 0 to second
+order, so a weak discontinuity travels along the cable); :data:`CI_MESHES` with
+:data:`CI_TOLERANCES` reproduce the whole series to 2.2e-5 (down) and 4.5e-5 (up) of the peaks.
 """
 
 from __future__ import annotations
@@ -587,7 +597,8 @@ class CableFE:
         return float(x[0] / (self.nodes[1] * self.travel.length(t)))
 
     def entry_flux(self, t: float, slope: float) -> float:
-        """−½V(T(0) − mV²) slope², the energy rate through the entry point (docs/model §10.1)."""
+        """−½V(T(0) − mV²) slope², the energy rate through the entry point (docs/model §10.1),
+        T(0) = (M + m_d + mL)(g − a); see the module's docstring for a varying a."""
         s = self.scalars(t)
         p = self.p
         m = p.mass_per_length
