@@ -316,6 +316,46 @@ def test_energy_identity(case: str) -> None:
     assert naive[-1] > 30 * res[-1]
 
 
+def test_energy_identity_with_jerk() -> None:
+    """With a varying a (jerk j: a = j t) the identity of docs/model §10.1 misses a term: ∂T_i/∂t
+    gains −ȧ[M + m_d + m(L − x)], so dE/dt = −½V(T(0) − mV²)v_x(0)² − ½ȧ∫[M + m_d + m(L − x)]v_x²dx.
+    Without that term the residual is 2 % of E(0) at every mesh; with it, it falls as h²."""
+    j, V0, L0 = 0.2, 1.0, 100.0
+    travel = pde.Travel(
+        lambda t: L0 + V0 * t + j * t**3 / 6, lambda t: V0 + j * t**2 / 2, lambda t: j * t
+    )
+    p = pde.CableParams(tmd_stiffness_n_per_m=0.0, tmd_damping_n_s_per_m=0.0)
+    lam = reference.eigenvalue(reference.P(initial_length_m=L0), L0, 1)
+    t = np.linspace(0.0, 10.0, 1001)
+    res, res_without = [], []
+    for n in (8, 16):
+        fe = pde.CableFE(p, n_elements=n, travel=travel, sway=pde.Sway.none())
+        y0 = np.zeros(2 * fe.n_dof)
+        y0[:n] = 0.1 * np.sin(lam * L0 * fe.nodes[1:])
+        sol = scipy.integrate.solve_ivp(
+            fe.rhs, (0.0, 10.0), y0, t_eval=t, method="DOP853", rtol=1e-10, atol=1e-13
+        )
+        h, mid = np.diff(fe.nodes), 0.5 * (fe.nodes[1:] + fe.nodes[:-1])
+        E, flux, extra = [], [], []
+        for i, ti in enumerate(t):
+            x, u = sol.y[: fe.n_dof, i], sol.y[fe.n_dof :, i]
+            E.append(fe.energy(ti, x, u)[0])
+            acc = fe.acceleration(ti, x, u)
+            flux.append(fe.entry_flux(ti, fe.entry_slope(ti, x, u, acc)))
+            L = travel.length(ti)
+            slope = np.diff(np.concatenate([[0.0], x[:n]])) / h  # φ_ξ; v_x = φ_ξ/L
+            weight = p.car_mass_kg + p.tmd_mass_kg + p.mass_per_length * L * (1.0 - mid)
+            extra.append(-0.5 * j * np.sum(h * weight * slope**2) / L)  # exact: linear weight
+        E = np.array(E)
+        Q = scipy.integrate.cumulative_simpson(np.array(flux), x=t, initial=0.0)
+        Qx = scipy.integrate.cumulative_simpson(np.array(extra), x=t, initial=0.0)
+        res.append(np.abs(E - E[0] - Q - Qx).max() / E[0])
+        res_without.append(np.abs(E - E[0] - Q).max() / E[0])
+    assert min(res_without) > 0.015
+    assert res[-1] < 3e-5
+    assert 3.6 < res[0] / res[1] < 4.4
+
+
 def test_energy_is_conserved_at_rest_and_decays_with_rayleigh_damping() -> None:
     """V = a = 0, no TMD, v₀ ≡ 0: E is constant (the time integration's error only); with the
     Rayleigh option it decreases monotonically."""
