@@ -405,7 +405,7 @@ def test_params_subprocess_round_trip() -> None:
     )
     text = proc.stdout
     cfg = config.loads(text)
-    assert cfg.params == cablers.Params.paper()
+    assert cfg.params == cablers.Params()
     assert cfg.run == config.PAPER_RUN
     lines = text.splitlines()
     for f in dataclasses.fields(cablers.Params):

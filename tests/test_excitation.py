@@ -1,4 +1,4 @@
-"""Sway models (MODEL.md §6, §12): deterministic sways, linear filters and their presets."""
+"""Sway models (docs/model §6, §12): deterministic sways, linear filters and their presets."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Travel profiles (MODEL.md §11): kinematics, the one piecewise-cubic representation, checks."""
+"""Travel profiles (docs/model §11): kinematics, the one piecewise-cubic representation, checks."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Piecewise cubics, the one representation of L(t) and of a recorded v₀(t) (MODEL.md §11–§12).
+"""Piecewise cubics, the one representation of L(t) and of a recorded v₀(t) (docs/model §11–§12).
 
 Private helpers shared by :mod:`cablers.travel` and :mod:`cablers.excitation`: input checks that
 name the field, the piecewise cubic itself (evaluation, exact extremes, first exit from an

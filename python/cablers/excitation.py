@@ -1,4 +1,4 @@
-"""Sway models: the motion v₀(t) of the top of the cable (MODEL.md §6, §12).
+"""Sway models: the motion v₀(t) of the top of the cable (docs/model §6, §12).
 
 The sway enters the cable's equations only through v₀, v̇₀ and v̈₀ at the top.
 
@@ -154,7 +154,7 @@ class DeterministicSway(abc.ABC):
 
 @dataclass(frozen=True)
 class Harmonic(DeterministicSway):
-    """The paper's sway v₀ = A₀ sin(Ω₀ t), Ω₀ = 2π f₀ (MODEL.md §4).
+    """The paper's sway v₀ = A₀ sin(Ω₀ t), Ω₀ = 2π f₀ (docs/model §4).
 
     Parameters
     ----------
@@ -809,7 +809,7 @@ class _Preset(StochasticSway):
 
 @dataclass(frozen=True)
 class PaperFilter(_Preset):
-    """The paper's narrow-band sway (eq. 13–14; MODEL.md §6).
+    """The paper's narrow-band sway (eq. 13–14; docs/model §6).
 
     States x = (v₀, v̇₀, X):
 
@@ -821,7 +821,7 @@ class PaperFilter(_Preset):
     scalar :class:`~cablers.Params` fields). α and the noise amplitude α√(2πS₀) are computed with
     the same arithmetic as the Rust core (:func:`cablers.filter_alpha`), so the filter matrices
     are bitwise those of the 9-state model. The initial mean is the harmonic's state at t = 0,
-    (0, A₀Ω₀, 0), as in the original model (MODEL.md §7).
+    (0, A₀Ω₀, 0), as in the original model (docs/model §7).
 
     Parameters
     ----------
@@ -921,7 +921,7 @@ class PaperFilter(_Preset):
 
     @property
     def stationary_variance_closed_form_m2(self) -> float:
-        """πS₀α(α + 2ζ_fΩ₀)/(2ζ_fΩ₀³(Ω₀² + 2ζ_fΩ₀α + α²)) [m²] (MODEL.md §6; = A₀²/2)."""
+        """πS₀α(α + 2ζ_fΩ₀)/(2ζ_fΩ₀³(Ω₀² + 2ζ_fΩ₀α + α²)) [m²] (docs/model §6; = A₀²/2)."""
         omega, zeta, alpha = self.omega_rad_per_s, self.damping_ratio, self.alpha_per_s
         s0 = self.noise_intensity_m2_per_s3
         return (

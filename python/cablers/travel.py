@@ -1,4 +1,4 @@
-"""Travel profiles: the cable length L(t) as one piecewise cubic (MODEL.md §11).
+"""Travel profiles: the cable length L(t) as one piecewise cubic (docs/model §11).
 
 The car's motion enters the model through L(t), V(t) = L̇ and a(t) = L̈ (V > 0: the car goes
 down and the cable lengthens). Every profile here is, and is evaluated as, **one piecewise cubic**:
