@@ -427,11 +427,14 @@ def test_params_toml_round_trip_non_default() -> None:
     cfg = config.loads(config.params_toml(p, run))
     assert cfg.params == p and cfg.run == run
     empty = config.loads("")
-    assert empty.params == cablers.Params.paper() and empty.run == config.RunOptions()
+    # A run file without `formulation` gets the physical model (the default Params()).
+    assert empty.params == cablers.Params() and empty.run == config.RunOptions()
 
 
 def test_run_reproduces_paper(tmp_path: Path, paper_dir: Path, summary: dict[str, Any]) -> None:
-    text = config.params_toml().replace("monte_carlo = false", "monte_carlo = true")
+    text = config.params_toml(cablers.Params.paper()).replace(
+        "monte_carlo = false", "monte_carlo = true"
+    )
     text = text.replace("mc_paths = 2000", f"mc_paths = {MC_PATHS}")
     path = tmp_path / "p.toml"
     path.write_text(text, encoding="utf-8")
@@ -529,4 +532,4 @@ def test_missing_file_and_usage_errors(tmp_path: Path, capsys: pytest.CaptureFix
 
 def test_params_command_in_process(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["params"]) == 0
-    assert config.loads(capsys.readouterr().out).params == cablers.Params.paper()
+    assert config.loads(capsys.readouterr().out).params == cablers.Params()

@@ -381,6 +381,8 @@ STUDY = """\
 [params]
 initial_length_m = 100.0
 duration_s = 30.0
+formulation = "paper"
+mode_count = 1
 
 [sweep]
 grid = { tmd_stiffness_n_per_m = [100, 200, 4], tmd_damping_n_s_per_m = { values = [30, 60, 90] } }

@@ -98,17 +98,22 @@ def relative_deviation(new: np.ndarray, pin: np.ndarray) -> tuple[float, tuple[i
 
 
 def _assert_pinned(
-    what: str, new: np.ndarray, pin: np.ndarray, labels: list[str], t: np.ndarray
+    what: str,
+    new: np.ndarray,
+    pin: np.ndarray,
+    labels: list[str],
+    t: np.ndarray,
+    rtol: float = RTOL,
 ) -> None:
     worst, where = relative_deviation(new, pin)
-    if worst <= RTOL:
+    if worst <= rtol:
         return
     k, *component = where
     names = ", ".join(labels[i] for i in component) if component else ""
     pytest.fail(
         f"{what}[{names}] at t = {t[k]} s: {float(new[where])!r} vs pinned "
         f"{float(pin[where])!r}, "
-        f"{worst:.3g} of the component's max-abs (allowed {RTOL:g})"
+        f"{worst:.3g} of the component's max-abs (allowed {rtol:g})"
     )
 
 
@@ -142,7 +147,10 @@ def test_manifest_describes_every_case_and_todays_defaults() -> None:
             if overrides.get("formulation") == "consistent":
                 overrides["formulation"] = "frozen"
             rebuilt = cablers.Params.paper(**overrides).to_dict()
-            assert {k: rebuilt.get(k) for k in spec["params"]} == spec["params"], (kind, case)
+            stored = dict(spec["params"])
+            if stored["formulation"] == "consistent":
+                stored["formulation"] = "frozen"
+            assert {k: rebuilt.get(k) for k in stored} == stored, (kind, case)
             assert _params(kind, case).to_dict() == rebuilt
     assert MANIFEST["cases"]["moments"]["n1_paper"]["solver"] == {
         "rtol": cablers.DEFAULT_MOMENT_RTOL,
@@ -170,8 +178,11 @@ def test_moments_match_pin(case: str) -> None:
     t = _pin("moments", case, "t_s")
     assert np.array_equal(sol.t_s, t)
     _assert_pinned("mean", sol.mean, _pin("moments", case, "mean"), labels, t)
-    _assert_pinned("cov", sol.cov, _pin("moments", case, "cov"), labels, t)
-    _assert_pinned("std", sol.std, _pin("moments", case, "std"), labels, t)
+    # The covariances are more sensitive to round-off than 1e-12: an ulp in one parameter moves
+    # them by up to 7e-12 of this norm (manifest.json, ulp_sensitivity), so a change of operation
+    # order is allowed that much.
+    _assert_pinned("cov", sol.cov, _pin("moments", case, "cov"), labels, t, rtol=1e-11)
+    _assert_pinned("std", sol.std, _pin("moments", case, "std"), labels, t, rtol=1e-11)
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -201,6 +212,22 @@ def test_monte_carlo_is_thread_independent_and_matches_pin(case: str) -> None:
     assert list(one.labels) == spec["labels"]
     assert np.array_equal(one.t_s, t)
     assert one.n_paths == int(_pin("monte_carlo", case, "n_paths"))
-    for field in ("mean", "cov", "mean_stderr"):
-        pin = _pin("monte_carlo", case, field)
-        _assert_pinned(field, getattr(one, field), pin, spec["labels"], t)
+    if p.mode_count == 1:
+        # The single-mode path's random streams and arithmetic are those of the pins.
+        for field in ("mean", "cov", "mean_stderr"):
+            pin = _pin("monte_carlo", case, field)
+            _assert_pinned(field, getattr(one, field), pin, spec["labels"], t)
+        return
+    # N > 1 ran a scalar path before the generic core; it now runs on the SIMD lanes, whose
+    # vectorised ziggurat takes the normals of a step in another order (docs/model §8), so the
+    # paths differ and the pins hold only statistically: means within 5 combined standard
+    # errors, variances within 5 standard errors of a sample variance, √(2/(n − 1)) each.
+    mean_pin = _pin("monte_carlo", case, "mean")
+    se_pin = _pin("monte_carlo", case, "mean_stderr")
+    combined = np.hypot(one.mean_stderr, se_pin)[1:]
+    z = np.abs(one.mean - mean_pin)[1:] / np.where(combined > 0, combined, np.inf)
+    assert float(np.max(z)) < 5.0, float(np.max(z))
+    var_new = np.diagonal(one.cov, axis1=1, axis2=2)[1:]
+    var_pin = np.diagonal(_pin("monte_carlo", case, "cov"), axis1=1, axis2=2)[1:]
+    rel = np.abs(var_new - var_pin) / np.where(var_pin > 0, var_pin, np.inf)
+    assert float(np.max(rel)) < 5.0 * np.sqrt(2.0 / (one.n_paths - 1)) * np.sqrt(2.0)

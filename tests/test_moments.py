@@ -142,7 +142,9 @@ def _fixed_length_lyapunov(p: cablers.Params) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_lyapunov_solution_is_a_fixed_point() -> None:
-    p = cablers.Params.paper(speed_m_per_s=0.0, rope_axial_stiffness_n=0.0, filter_damping_ratio=0.05)
+    p = cablers.Params.paper(
+        speed_m_per_s=0.0, rope_axial_stiffness_n=0.0, filter_damping_ratio=0.05
+    )
     sub, keep = _fixed_length_lyapunov(p)
     cov = np.zeros((9, 9))
     cov[np.ix_(keep, keep)] = sub

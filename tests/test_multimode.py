@@ -97,7 +97,9 @@ def test_deterministic_convergence_model_md_section_9_8(formulation: str) -> Non
     extremes = {}
     for n in (1, 2, 4, 6):
         # Every accepted step (the u_M peaks are narrow; a coarse grid would clip them).
-        sol = cablers.solve_deterministic(cablers.Params.paper(mode_count=n, formulation=formulation))
+        sol = cablers.solve_deterministic(
+            cablers.Params.paper(mode_count=n, formulation=formulation)
+        )
         extremes[n] = np.array(
             [
                 np.abs(sol.q).max(),

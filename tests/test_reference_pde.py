@@ -78,7 +78,7 @@ def n_mode_harmonic_response(length: float, n_modes: int) -> tuple[complex, comp
     """(v̄_M, z_d) complex amplitudes of the N-mode frozen-consistent model (docs/model §9.4)
     at fixed L, V = 0, ζ_r = 0, to v₀ = Re(A₀ e^{iΩ₀t})."""
     p = reference.P(
-        mode_count=n_modes, formulation="consistent", speed_m_per_s=0.0, cable_damping_ratio=0.0
+        mode_count=n_modes, formulation="frozen", speed_m_per_s=0.0, cable_damping_ratio=0.0
     )
     c = multimode.coefficients(p, length)
     w, A = reference.omega0(p), p.sway_amplitude_m

@@ -491,7 +491,7 @@ def test_accepts_frozen_dataclass() -> None:
         [(k, type(v), dataclasses.field(default=v)) for k, v in ref.DEFAULTS.items()],
         frozen=True,
     )
-    pd = Params.paper()
+    pd = Params()
     pn = ref.P()
     assert ref.modal_closed(pd, 161.0) == ref.modal_closed(pn, 161.0)
     y = np.arange(6.0) * 1e-3

@@ -297,7 +297,9 @@ def test_partial_solution_of_moments_is_a_moment_solution() -> None:
 
 
 def test_batch_solvers_match_single_solves() -> None:
-    configs = [cablers.Params.paper(filter_damping_ratio=z, duration_s=30.0) for z in (0.05, 0.01, 0.001)]
+    configs = [
+        cablers.Params.paper(filter_damping_ratio=z, duration_s=30.0) for z in (0.05, 0.01, 0.001)
+    ]
     t = np.linspace(0, 30, 61)
     for threads in (1, 2, None):
         moments = cablers.solve_moments_batch(configs, t_eval_s=t, threads=threads)
@@ -317,7 +319,8 @@ def test_batch_errors() -> None:
         cablers.solve_deterministic_batch([cablers.Params.paper(duration_s=10.0)], t_eval_s=[20.0])
     with pytest.raises(cablers.IntegrationError, match="configuration 1") as info:
         cablers.solve_moments_batch(
-            [cablers.Params.paper(duration_s=5.0), cablers.Params.paper(duration_s=80.0)], max_steps=3000
+            [cablers.Params.paper(duration_s=5.0), cablers.Params.paper(duration_s=80.0)],
+            max_steps=3000,
         )
     assert len(info.value.partial) == 2
 

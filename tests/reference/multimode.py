@@ -63,11 +63,13 @@ def coefficients(p: Any, length: float) -> dict[str, Any]:
         e1 = 4 * p.speed_m_per_s / (modes * np.pi) * w * (parity - 1)
         e2 = 2 / (modes * np.pi) * (parity * W_L - 1)
         sq = w * U
-    else:
+    elif p.formulation == "frozen":
         e0 = -m * g * w * i1 - tension * w * U - p.tmd_stiffness_n_per_m * W_L * U
         e1 = -2 * m * p.speed_m_per_s * w * i1 - p.tmd_damping_n_s_per_m * W_L * U
         e2 = -m * (i1 + w * i2) - p.car_mass_kg * W_L * U
         sq = w * U / length
+    else:
+        raise ValueError(f"the reference has no moving terms: formulation {p.formulation!r}")
     return {
         "n": n,
         "L": length,

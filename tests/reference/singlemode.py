@@ -296,13 +296,15 @@ def _modal_closed_cached(key: tuple[Any, ...], L: float, r: int) -> tuple[tuple[
     if formulation == "paper":
         e0, e1, e2 = b0, b1, b2
         s_qv = wv * UL
-    elif formulation == "consistent":
+    elif formulation == "frozen":
         e0 = -m * g * wv * I1 - T * wv * UL - kd * WL * UL
         e1 = -2.0 * m * V * wv * I1 - cd * WL * UL
         e2 = -m * (I1 + wv * I2) - M * WL * UL
         s_qv = wv * UL / L
     else:
-        raise ValueError(f"formulation must be 'paper' or 'consistent', got {formulation!r}")
+        raise ValueError(
+            f"formulation must be 'paper' or 'frozen' (the reference has no moving terms), got {formulation!r}"
+        )
 
     out = {
         "lam": lam,
