@@ -14,10 +14,11 @@ from functools import cache
 
 import numpy as np
 import pytest
-from reference.pde import paper_run_reference
 
 import cablers
 from cablers.params import Formulation
+
+from reference.pde import paper_run_reference
 
 
 def _params(direction: str, formulation: Formulation, n: int) -> cablers.Params:

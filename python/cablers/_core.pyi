@@ -10,6 +10,7 @@ _F: TypeAlias = NDArray[np.float64]
 __all__ = [
     "DEFAULT_MOMENT_ATOL",
     "DEFAULT_MOMENT_RTOL",
+    "MAX_MODES",
     "MC_CHUNK_PATHS",
     "MC_MAX_OUTPUTS",
     "MC_MAX_STEPS",
@@ -35,6 +36,8 @@ __all__ = [
     "solve_deterministic_batch",
     "solve_moments",
     "solve_moments_batch",
+    "state_labels",
+    "state_layout",
     "stationary_v0_variance",
     "tune_tmd",
     "validate_params",
@@ -47,10 +50,13 @@ DEFAULT_MOMENT_RTOL: float
 DEFAULT_MOMENT_ATOL: float
 PSD_TOLERANCE: float
 MC_CHUNK_PATHS: int
+MAX_MODES: int
 MC_MAX_STEPS: int
 MC_MAX_OUTPUTS: int
 
 def validate_params(params_: Any, stochastic: bool) -> None: ...
+def state_layout(params_: Any, stochastic: bool) -> tuple[list[str], list[str]]: ...
+def state_labels(mode_count: int, stochastic: bool) -> list[str]: ...
 def eigenvalue(params_: Any, length_m: float, n: int) -> float: ...
 def frequency_function(params_: Any, length_m: float, lambda_per_m: float) -> float: ...
 def modal_properties(params_: Any, length_m: _F) -> dict[str, _F]: ...

@@ -104,7 +104,10 @@ impl DeterministicSway {
                         "a recorded sway needs K + 1 breakpoints for K ≥ 1 pieces",
                     ));
                 }
-                if let Some(w) = breaks.windows(2).find(|w| !(w[1] > w[0])) {
+                if let Some(w) = breaks
+                    .windows(2)
+                    .find(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+                {
                     return Err(CablersError::invalid(
                         "sway.times_s",
                         w[1],
@@ -294,7 +297,7 @@ impl Filter {
         if let Some(ev) = a
             .complex_eigenvalues()
             .iter()
-            .find(|e| !(e.re < 0.0))
+            .find(|e| e.re.is_nan() || e.re >= 0.0)
             .copied()
         {
             return Err(CablersError::invalid(

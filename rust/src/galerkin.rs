@@ -466,6 +466,7 @@ impl ModeSet {
 }
 
 #[cfg(test)]
+#[allow(clippy::type_complexity, clippy::approx_constant)]
 mod tests {
     use super::*;
 

@@ -161,7 +161,7 @@ mod tests {
                 assert_eq!(l.packed_index(i, j), l.dim() + k);
                 assert_eq!(l.packed_index(j, i), l.dim() + k);
             }
-            assert_eq!(l.labels(&["a".into(); 0]).len(), l.mechanical_dim());
+            assert_eq!(l.labels(&[]).len(), l.mechanical_dim());
         }
         let l = Layout::stochastic(1, 3);
         let labels = l.labels(&["v0".into(), "v0_dot".into(), "X".into()]);

@@ -237,9 +237,7 @@ impl Stochastic {
         let length = ms.kinematics.length_m;
         // The mean and the covariances of z = [q, v₀] and u_M (v₀ = c₀ᵀx_f).
         let sway_mean = filter.outputs(&mean[f0..]);
-        for i in 0..n {
-            s.mz[i] = mean[i];
-        }
+        s.mz[..n].copy_from_slice(&mean[..n]);
         s.mz[n] = sway_mean.v0;
         for i in 0..nz {
             let row_i = if i < n { i } else { usize::MAX };

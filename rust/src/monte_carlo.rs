@@ -9,6 +9,8 @@
 //! fixed chunks, each with its own random streams, and the chunk statistics are merged in chunk
 //! order, so the result is bitwise the same for any number of threads and instruction set.
 
+#![allow(clippy::needless_range_loop)] // index loops read like the statistics they compute
+
 use crate::error::{CablersError, Result};
 use crate::layout::Layout;
 use crate::model::{mechanical_rhs_nonlinear, Coefficients};
@@ -307,10 +309,10 @@ impl Plan {
             for i in 0..fdim {
                 let mut acc = f[0] * phi[i * fdim];
                 for j in 1..fdim {
-                    acc = acc + f[j] * phi[i * fdim + j];
+                    acc += f[j] * phi[i * fdim + j];
                 }
                 for j in 0..fdim {
-                    acc = acc + Lanes(xi[j]) * lq[i * fdim + j];
+                    acc += Lanes(xi[j]) * lq[i * fdim + j];
                 }
                 out[i] = acc;
             }

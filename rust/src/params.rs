@@ -399,14 +399,14 @@ impl Params {
     fn validate_travel(&self, travel: &Travel) -> Result<()> {
         let ((l_min, t_min), (l_max, t_max), (a_min, ta_min), (a_max, ta_max)) =
             travel.extremes(self.duration_s);
-        if !(l_min > 0.0) {
+        if l_min.is_nan() || l_min <= 0.0 {
             return Err(CablersError::invalid(
                 "travel",
                 format!("L = {l_min} m at t = {t_min:.6} s"),
                 "the cable length must stay > 0 over the run",
             ));
         }
-        if !(l_max < self.building_height_m) {
+        if l_max.is_nan() || l_max >= self.building_height_m {
             return Err(CablersError::invalid(
                 "travel",
                 format!("L = {l_max} m at t = {t_max:.6} s"),
@@ -418,7 +418,7 @@ impl Params {
         }
         let g = self.gravity_m_per_s2;
         for (a, t) in [(a_min, ta_min), (a_max, ta_max)] {
-            if !(a.abs() < g) {
+            if a.is_nan() || a.abs() >= g {
                 return Err(CablersError::invalid(
                     "travel",
                     format!("a = {a} m/s² at t = {t:.6} s"),
