@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 import cablers
 from cablers import config, paper, plot
 from cablers.cli import format_summary, main
+from cablers.output import MANIFEST_NAME
 
 MC_PATHS = 200
 ZETAS = ("0.05", "0.01", "0.005", "0.001")
@@ -163,10 +164,13 @@ def figures() -> dict[str, Figure]:
 
 def test_paper_writes_every_file(paper_dir: Path, summary: dict[str, Any]) -> None:
     found = {p.name for p in paper_dir.iterdir()}
-    assert found == EXPECTED_FILES
+    assert found == EXPECTED_FILES | {MANIFEST_NAME}
     assert set(summary["files"]) == EXPECTED_FILES
     for name in EXPECTED_FILES:
         assert (paper_dir / name).stat().st_size > 0, name
+    manifest = json.loads((paper_dir / MANIFEST_NAME).read_text(encoding="utf-8"))
+    assert set(manifest["files"]) == EXPECTED_FILES
+    assert {e["command"] for e in manifest["files"].values()} == {"paper"}
     for name in found:
         if name.endswith(".png"):
             assert (paper_dir / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

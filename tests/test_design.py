@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 import cablers
 from cablers import design
 from cablers.cli import main
+from cablers.output import MANIFEST_NAME
 
 SHORT = cablers.Params(initial_length_m=100.0, duration_s=30.0)
 GRID = {
@@ -402,9 +403,14 @@ def test_cli_sweep(
     path.write_text(STUDY, encoding="utf-8")
     assert main(["sweep", str(path)]) == 0
     out = tmp_path / "study"
-    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "sweep.csv", "sweep.png"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        MANIFEST_NAME,
+        "sweep.csv",
+        "sweep.json",
+        "sweep.png",
+    ]
     assert "peak_std(q) over 4 x 3 = 12 configurations" in capsys.readouterr().out
-    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    s = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
     assert s["kind"] == "sweep" and s["dims"] == [K, C] and s["shape"] == [4, 3]
     assert s["minimum"]["value"] == float(local.values.min())
     with (out / "sweep.csv").open(encoding="utf-8") as fh:
@@ -425,7 +431,7 @@ def test_cli_sweep_1d_log_grid(tmp_path: Path) -> None:
         encoding="utf-8",
     )
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 0
-    s = json.loads((tmp_path / "o" / "summary.json").read_text(encoding="utf-8"))
+    s = json.loads((tmp_path / "o" / "sweep.json").read_text(encoding="utf-8"))
     assert s["coords"]["filter_damping_ratio"] == pytest.approx([0.001, math.sqrt(5e-5), 0.05])
     assert s["units"] == "m^2" and "sweep.png" in s["files"]
 
@@ -436,9 +442,10 @@ def test_cli_optimize(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     out = tmp_path / "opt"
     assert main(["optimize", str(path), "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "convergence.png",
-        "history.csv",
+        MANIFEST_NAME,
         "optimize.json",
+        "optimize.png",
+        "optimize_history.csv",
     ]
     text = capsys.readouterr().out
     assert "classic tuning" in text and "improvement" in text
@@ -446,7 +453,7 @@ def test_cli_optimize(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert s["kind"] == "optimize"
     assert s["optimum"]["objective"] <= s["classic_tuning"]["objective"]
     assert s["bounds"][K] == [50.0, 400.0]
-    with (out / "history.csv").open(encoding="utf-8") as fh:
+    with (out / "optimize_history.csv").open(encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
     assert rows[0] == ["evaluation", "run", K, C, "peak_std_q"]
     assert len(rows) - 1 == s["n_evaluations"] - 3

@@ -2,15 +2,29 @@
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
-from collections.abc import Sequence
-from typing import Any, Literal
+from collections.abc import Callable, Sequence
+from typing import Any, Literal, ParamSpec, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from cablers import _core
 from cablers.errors import IntegrationError
+from cablers.limits import (
+    MAX_BATCH_SIZE,
+    MAX_PATHS,
+    MAX_STEPS,
+    check_atol,
+    check_output_size,
+    check_rtol,
+    check_threads,
+    fmt,
+    moment_row_values,
+    tidy_message,
+)
 from cablers.params import Params
 from cablers.results import (
     DeterministicSolution,
@@ -33,6 +47,31 @@ DEFAULT_MOMENT_ATOL: float = _core.DEFAULT_MOMENT_ATOL
 #: Allowed negative eigenvalue of the correlation matrix before a solve fails as not PSD.
 PSD_TOLERANCE: float = _core.PSD_TOLERANCE
 
+#: Lengths per call of the core in :func:`modal_properties` (Ctrl-C is seen between calls).
+_MODAL_CHUNK = 1 << 16
+#: Arrays of a :class:`ModalProperties` per length and mode.
+_MODAL_FIELDS = 27
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _tidy_errors(fn: Callable[_P, _R]) -> Callable[_P, _R]:
+    """Rewrite overlong numbers in the messages of the errors ``fn`` raises (``%g`` style; the
+    Rust core prints floats in full positional form). The exception keeps its type and
+    attributes."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        try:
+            return fn(*args, **kwargs)
+        except (ValueError, TypeError, RuntimeError) as exc:
+            if exc.args and isinstance(exc.args[0], str):
+                exc.args = (tidy_message(exc.args[0]), *exc.args[1:])
+            raise
+
+    return wrapper
+
 
 def _check_params(params: Any) -> Params:
     if not isinstance(params, Params):
@@ -41,17 +80,25 @@ def _check_params(params: Any) -> Params:
 
 
 def _real(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+    if isinstance(value, bool | np.bool_) or not isinstance(
+        value, int | float | np.floating | np.integer
+    ):
         raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:  # an int beyond the float range
+        raise ValueError(f"invalid `{name}` = {fmt(value)}: must be finite") from None
 
 
-def _int(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+def _int(name: str, value: Any, minimum: int, maximum: int | None = None, cap: str = "") -> int:
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
         raise TypeError(f"{name} must be an int, got {type(value).__name__}")
-    if value < minimum:
-        raise ValueError(f"invalid `{name}` = {value}: must be ≥ {minimum}")
-    return int(value)
+    n = int(value)
+    if n < minimum:
+        raise ValueError(f"invalid `{name}` = {fmt(n)}: must be ≥ {minimum}")
+    if maximum is not None and n > maximum:
+        raise ValueError(f"invalid `{name}` = {fmt(n)}: must be ≤ {maximum:.3g} ({cap})")
+    return n
 
 
 def _float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
@@ -76,24 +123,58 @@ def _times(params: Params, t_eval_s: ArrayLike | None) -> FloatArray | None:
     if t.size and (t[0] < 0.0 or t[-1] > params.duration_s):
         bad = t[0] if t[0] < 0.0 else t[-1]
         raise ValueError(
-            f"invalid `t_eval_s` entry {bad}: every time must lie in "
-            f"[0, duration_s = {params.duration_s}]"
+            f"invalid `t_eval_s` entry {fmt(bad)}: every time must lie in "
+            f"[0, duration_s = {fmt(params.duration_s)}]"
         )
     if np.any(np.diff(t) < 0):
         raise ValueError("invalid `t_eval_s`: must be sorted ascending")
     return t
 
 
+def _deterministic_row(params: Params) -> int:
+    """Values per output time of a deterministic solution: time, state, v₀ and L."""
+    return 2 * params.mode_count + 7
+
+
+def _moment_row(params: Params) -> int:
+    return moment_row_values(2 * params.mode_count + 7)
+
+
+def _check_output(t: FloatArray | None, row: int, n_configs: int = 1) -> None:
+    """The size check of a solve's output at the times ``t`` (``None``: every accepted step, not
+    known in advance; bounded by ``max_steps``)."""
+    if t is None:
+        return
+    if n_configs == 1:
+        what = f"`t_eval_s`: {t.size} output times × {row} values"
+    else:
+        what = (
+            f"output of {n_configs} configurations (`params_list`) × {t.size} output times "
+            f"(`t_eval_s`) × {row} values"
+        )
+    check_output_size(what, float(t.size) * row * n_configs)
+
+
+def _rtol(value: Any) -> float:
+    return check_rtol("rtol", value)
+
+
 def _atol(value: Any) -> float | FloatArray:
-    if isinstance(value, int | float | np.floating | np.integer) and not isinstance(value, bool):
-        return float(value)
+    if isinstance(value, int | float | np.floating | np.integer) and not isinstance(
+        value, bool | np.bool_
+    ):
+        return check_atol("atol", value)
     return _float_array("atol", value, 1)
+
+
+def _threads(value: Any) -> int | None:
+    return check_threads("threads", value)
 
 
 def _step_limits(max_steps: Any, first_step: Any, max_step: Any) -> tuple[int, float | None, float]:
     """The checked (max_steps, first_step, max_step) every solver passes to the core."""
     return (
-        _int("max_steps", max_steps, 1),
+        _int("max_steps", max_steps, 1, MAX_STEPS, "cablers.limits.MAX_STEPS"),
         None if first_step is None else _real("first_step", first_step),
         _real("max_step", max_step),
     )
@@ -103,6 +184,7 @@ def _stats(d: dict[str, Any]) -> SolverStats:
     return SolverStats(**d)
 
 
+@_tidy_errors
 def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
     """Modal properties of mode ``params.mode`` at one or many cable lengths (MODEL.md §3).
 
@@ -116,20 +198,41 @@ def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
     ModalProperties whose attributes have the shape of ``length_m`` (floats for a scalar).
     """
     _check_params(params)
-    lengths = np.asarray(length_m, dtype=np.float64)
+    try:
+        raw_lengths = np.asarray(length_m)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise TypeError(f"length_m must be an array of real numbers: {exc}") from None
+    if raw_lengths.dtype.kind not in "iuf":
+        raise TypeError(f"length_m must be an array of real numbers, got dtype {raw_lengths.dtype}")
+    n_modes = params.mode_count
+    check_output_size(
+        f"`length_m`: {raw_lengths.size} lengths × {n_modes} modes × {_MODAL_FIELDS} values",
+        float(raw_lengths.size) * n_modes * _MODAL_FIELDS,
+    )
+    lengths = raw_lengths.astype(np.float64)
     flat = _float_array("length_m", lengths.reshape(-1), 1)
-    if params.mode_count == 1:
-        raw = _core.modal_properties(params, flat)
+
+    def one_mode(p: Params) -> dict[str, Any]:
+        # Chunks of lengths, so that Ctrl-C is seen between calls of the core.
+        if flat.size <= _MODAL_CHUNK:
+            return _core.modal_properties(p, flat)
+        parts = [
+            _core.modal_properties(p, flat[k : k + _MODAL_CHUNK])
+            for k in range(0, flat.size, _MODAL_CHUNK)
+        ]
+        return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+
+    if n_modes == 1:
+        raw = one_mode(params)
         shape: tuple[int, ...] = lengths.shape
     else:
         # One column per mode r = mode .. mode + N − 1 (the diagonal quantities of §9.3).
         per_mode = [
-            _core.modal_properties(params.replace(mode=params.mode + i, mode_count=1), flat)
-            for i in range(params.mode_count)
+            one_mode(params.replace(mode=params.mode + i, mode_count=1)) for i in range(n_modes)
         ]
         raw = {key: np.stack([m[key] for m in per_mode], axis=-1) for key in per_mode[0]}
         raw["length_m"] = per_mode[0]["length_m"]
-        shape = (*lengths.shape, params.mode_count)
+        shape = (*lengths.shape, n_modes)
     shaped: dict[str, Any] = {}
     for key, value in raw.items():
         target = lengths.shape if key == "length_m" else shape
@@ -138,6 +241,7 @@ def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
     return ModalProperties(**shaped)
 
 
+@_tidy_errors
 def modal_matrices(params: Params, length_m: float) -> ModalMatrices:
     """The N-mode Galerkin matrices of MODEL.md §9.3 (S, κ, W, X, H, Γ, J, C, K) and the mass and
     string-stiffness matrices at length L [m], for modes ``mode .. mode + mode_count − 1``."""
@@ -147,12 +251,14 @@ def modal_matrices(params: Params, length_m: float) -> ModalMatrices:
     return ModalMatrices(length_m=float(length_m), **raw)
 
 
+@_tidy_errors
 def eigenvalue(params: Params, length_m: float, n: int = 1) -> float:
     """λ_n [1/m], the n-th positive root of the frequency equation (eq. 9) at length L [m]."""
     _check_params(params)
     return float(_core.eigenvalue(params, _real("length_m", length_m), _int("n", n, 1)))
 
 
+@_tidy_errors
 def tune_tmd(
     params: Params,
     length_m: float,
@@ -172,6 +278,7 @@ def tune_tmd(
     return TmdTuning(**raw)
 
 
+@_tidy_errors
 def resonance_length(params: Params, frequency: Frequency = "omega_tilde") -> float:
     """The shortest cable length L [m] at which ω̃_r (or ω_r) equals the sway frequency Ω₀."""
     _check_params(params)
@@ -183,6 +290,7 @@ def _raise_on_failure(raw: dict[str, Any], partial: Any) -> None:
         raise IntegrationError(raw["failure"], partial=partial, time_s=raw["failure_time_s"])
 
 
+@_tidy_errors
 def solve_deterministic(
     params: Params,
     t_eval_s: ArrayLike | None = None,
@@ -217,10 +325,12 @@ def solve_deterministic(
     IntegrationError : the solve stopped early; ``.partial`` holds the solution so far.
     """
     _check_params(params)
+    t = _times(params, t_eval_s)
+    _check_output(t, _deterministic_row(params))
     raw = _core.solve_deterministic(
         params,
-        _times(params, t_eval_s),
-        _real("rtol", rtol),
+        t,
+        _rtol(rtol),
         _atol(atol),
         *_step_limits(max_steps, first_step, max_step),
     )
@@ -256,7 +366,17 @@ def _moments(raw: dict[str, Any], params: Params) -> MomentSolution:
 def _params_list(params_list: Any) -> list[Params]:
     if isinstance(params_list, Params) or not hasattr(params_list, "__iter__"):
         raise TypeError("params_list must be a sequence of cablers.Params")
-    items = list(params_list)
+    if hasattr(params_list, "__len__") and len(params_list) > MAX_BATCH_SIZE:
+        raise ValueError(
+            f"invalid `params_list` with {len(params_list)} configurations: a batch holds at "
+            f"most {MAX_BATCH_SIZE} (cablers.limits.MAX_BATCH_SIZE)"
+        )
+    items = list(itertools.islice(params_list, MAX_BATCH_SIZE + 1))
+    if len(items) > MAX_BATCH_SIZE:
+        raise ValueError(
+            f"invalid `params_list` with more than {MAX_BATCH_SIZE} configurations: a batch "
+            f"holds at most {MAX_BATCH_SIZE} (cablers.limits.MAX_BATCH_SIZE)"
+        )
     for i, p in enumerate(items):
         if not isinstance(p, Params):
             raise TypeError(f"params_list[{i}] must be a cablers.Params, got {type(p).__name__}")
@@ -283,6 +403,7 @@ def _raise_on_batch_failure(raws: list[dict[str, Any]], results: list[Any]) -> N
             )
 
 
+@_tidy_errors
 def solve_deterministic_batch(
     params_list: Sequence[Params],
     t_eval_s: ArrayLike | None = None,
@@ -303,19 +424,21 @@ def solve_deterministic_batch(
     """
     items = _params_list(params_list)
     t_eval = _batch_times(items, t_eval_s)
+    _check_output(t_eval, max((_deterministic_row(p) for p in items), default=0), len(items))
     raws = _core.solve_deterministic_batch(
         items,
         t_eval,
-        _real("rtol", rtol),
+        _rtol(rtol),
         _atol(atol),
         *_step_limits(max_steps, first_step, max_step),
-        None if threads is None else _int("threads", threads, 1),
+        _threads(threads),
     )
     results = [_deterministic(raw, p) for raw, p in zip(raws, items, strict=True)]
     _raise_on_batch_failure(raws, results)
     return results
 
 
+@_tidy_errors
 def solve_moments_batch(
     params_list: Sequence[Params],
     t_eval_s: ArrayLike | None = None,
@@ -332,25 +455,28 @@ def solve_moments_batch(
     """
     items = _params_list(params_list)
     t_eval = _batch_times(items, t_eval_s)
+    _check_output(t_eval, max((_moment_row(p) for p in items), default=0), len(items))
     raws = _core.solve_moments_batch(
         items,
         t_eval,
-        _real("rtol", rtol),
+        _rtol(rtol),
         DEFAULT_MOMENT_ATOL if atol is None else _atol(atol),
         *_step_limits(max_steps, first_step, max_step),
-        None if threads is None else _int("threads", threads, 1),
+        _threads(threads),
     )
     results = [_moments(raw, p) for raw, p in zip(raws, items, strict=True)]
     _raise_on_batch_failure(raws, results)
     return results
 
 
+@_tidy_errors
 def deterministic_rhs(params: Params, t_s: float, y: ArrayLike) -> FloatArray:
     """The right-hand side of MODEL.md §4 at time t [s] and state y (6,)."""
     _check_params(params)
     return np.asarray(_core.deterministic_rhs(params, _real("t_s", t_s), _float_array("y", y, 1)))
 
 
+@_tidy_errors
 def filter_alpha(params: Params) -> float:
     """α [1/s] of eq. 14: the filter pole that makes the stationary Var[v₀] equal A₀²/2.
 
@@ -360,6 +486,7 @@ def filter_alpha(params: Params) -> float:
     return float(_core.filter_alpha(params))
 
 
+@_tidy_errors
 def stationary_v0_variance(params: Params, alpha: float | None = None) -> float:
     """Stationary Var[v₀] [m²] of the filtered-noise sway for α (default: eq. 14's)."""
     _check_params(params)
@@ -367,18 +494,21 @@ def stationary_v0_variance(params: Params, alpha: float | None = None) -> float:
     return float(_core.stationary_v0_variance(params, a))
 
 
+@_tidy_errors
 def drift(params: Params, t_s: float, y: ArrayLike) -> FloatArray:
     """The drift c(Y, t) of the 9-state Itô system (eq. 17)."""
     _check_params(params)
     return np.asarray(_core.drift(params, _real("t_s", t_s), _float_array("y", y, 1)))
 
 
+@_tidy_errors
 def diffusion(params: Params) -> FloatArray:
     """The diffusion vector b = [0, …, 0, α√(2πS₀)] of the Itô system."""
     _check_params(params)
     return np.asarray(_core.diffusion(params))
 
 
+@_tidy_errors
 def linearize(
     params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
@@ -390,6 +520,7 @@ def linearize(
     return np.asarray(e), np.asarray(b)
 
 
+@_tidy_errors
 def moment_rhs(
     params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
@@ -402,6 +533,7 @@ def moment_rhs(
     return np.asarray(dm), np.asarray(dc)
 
 
+@_tidy_errors
 def solve_moments(
     params: Params,
     t_eval_s: ArrayLike | None = None,
@@ -441,10 +573,12 @@ def solve_moments(
     IntegrationError : the solve stopped early (``.partial`` holds the solution so far).
     """
     _check_params(params)
+    t = _times(params, t_eval_s)
+    _check_output(t, _moment_row(params))
     raw = _core.solve_moments(
         params,
-        _times(params, t_eval_s),
-        _real("rtol", rtol),
+        t,
+        _rtol(rtol),
         DEFAULT_MOMENT_ATOL if atol is None else _atol(atol),
         None if mean0 is None else _float_array("mean0", mean0, 1),
         None if cov0 is None else _float_array("cov0", cov0, 2),
@@ -455,6 +589,7 @@ def solve_moments(
     return sol
 
 
+@_tidy_errors
 def monte_carlo(
     params: Params,
     n_paths: int,
@@ -493,17 +628,20 @@ def monte_carlo(
         ``.partial`` holds the statistics of the paths completed before it (or ``None``).
     """
     _check_params(params)
-    n = _int("n_paths", n_paths, 2)
+    n = _int("n_paths", n_paths, 2, MAX_PATHS, "cablers.limits.MAX_PATHS")
     s = _int("seed", seed, 0)
     if s >= 2**64:
-        raise ValueError(f"invalid `seed` = {s}: must be < 2**64")
+        raise ValueError(f"invalid `seed` = {fmt(s)}: must be < 2**64")
     h = _real("step_s", step_s)
     if not (math.isfinite(h) and 0.0 < h <= params.duration_s):
-        raise ValueError(f"invalid `step_s` = {h}: must be finite and in (0, duration_s]")
+        raise ValueError(
+            f"invalid `step_s` = {fmt(h)}: must be finite and in "
+            f"(0, duration_s = {fmt(params.duration_s)}]"
+        )
     n_steps = params.duration_s / h
     if n_steps > _core.MC_MAX_STEPS:
         raise ValueError(
-            f"invalid `step_s` = {h}: gives {n_steps:.3g} steps over duration_s; at most "
+            f"invalid `step_s` = {fmt(h)}: gives {n_steps:.3g} steps over duration_s; at most "
             f"{_core.MC_MAX_STEPS} are allowed"
         )
     if t_eval_s is None:
@@ -514,9 +652,18 @@ def monte_carlo(
         checked = _times(params, t_eval_s)
         assert checked is not None
         times = checked
-    raw = _core.monte_carlo(
-        params, n, s, times, h, None if threads is None else _int("threads", threads, 1)
-    )
+    # Repeated output times are reported once by the core and copied here, as the other
+    # solvers report them.
+    unique, where = np.unique(times, return_inverse=True)
+    if unique.size > _core.MC_MAX_OUTPUTS:
+        raise ValueError(
+            f"invalid `t_eval_s`: {unique.size} distinct output times; Monte Carlo reports at "
+            f"most {_core.MC_MAX_OUTPUTS}"
+        )
+    _check_output(times, _moment_row(params))
+    raw = _core.monte_carlo(params, n, s, unique, h, _threads(threads))
+    if unique.size != times.size and raw["n_paths"] > 0:
+        raw = {**raw, **{key: raw[key][where] for key in ("t_s", "mean", "cov", "mean_stderr")}}
     result = None
     if raw["n_paths"] > 0:
         cov = raw["cov"]

@@ -2,34 +2,43 @@
 
 Subcommands:
 
-- ``cablers paper [--out DIR] [--svg] [--quiet] [--mc-paths N]``: reproduce the paper's figures and
-  numbers with the default parameters (see :func:`cablers.paper.run_paper`);
-- ``cablers run CONFIG.toml [--out DIR] [--svg] [--quiet]``: the same for a run file
+- ``cablers paper [--out DIR] [--svg] [--quiet] [--mc-paths N] [--force]``: reproduce the paper's
+  figures and numbers with the default parameters (see :func:`cablers.paper.run_paper`);
+- ``cablers run CONFIG.toml [--out DIR] [--svg] [--quiet] [--force]``: the same for a run file
   (see :mod:`cablers.config`);
 - ``cablers params``: print the defaults as a commented run file that ``cablers run`` accepts;
-- ``cablers convergence [CONFIG.toml] [--max-modes N] [--out DIR]``: extremes and peak variances
-  against the number of Galerkin modes (convergence.csv, convergence.png).
-- ``cablers sweep CONFIG.toml [--out DIR] [--quiet]``: a parameter sweep of a study file (heat map
-  or line plot, CSV, summary.json; see :func:`cablers.design.load_study`);
-- ``cablers optimize CONFIG.toml [--out DIR] [--quiet]``: the TMD optimisation of a study file
-  (convergence plot, history CSV, optimize.json).
+- ``cablers convergence [CONFIG.toml] [--max-modes N] [--out DIR] [--force]``: extremes and peak
+  variances against the number of Galerkin modes (convergence.csv, convergence.png).
+- ``cablers sweep CONFIG.toml [--out DIR] [--quiet] [--force]``: a parameter sweep of a study
+  file (sweep.png, sweep.csv, sweep.json; see :func:`cablers.design.load_study`);
+- ``cablers optimize CONFIG.toml [--out DIR] [--quiet] [--force]``: the TMD optimisation of a
+  study file (optimize.png, optimize_history.csv, optimize.json).
 
-Exit status: 0 on success, 2 for a usage or run-file error (one line on stderr, nothing written),
-1 if a solve failed.
+Every command that writes files checks its output folder before computing, writes into a
+temporary folder beside it and moves the files into place only when everything succeeded
+(:mod:`cablers.output`): a failure or Ctrl-C leaves the folder as it was. A folder holding files
+cablers did not write is refused unless ``--force``; the run file is never replaced; links are
+never written through.
+
+Exit status: 0 on success; 1 if a solve failed; 2 for a usage, run-file, output-folder or
+resource error (one line on stderr, nothing written): an out-of-range value, a folder that cannot
+be used, a full disk, an out-of-memory error, a broken pipe; 130 if interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 import unicodedata
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
-from cablers.config import ConfigError, load, params_toml
+from cablers.config import load, params_toml
 from cablers.errors import IntegrationError
+from cablers.output import OutputDir
 
 __all__ = ["format_summary", "main"]
 
@@ -81,6 +90,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--svg", action="store_true", help="also write the figures as SVG")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    _force(p)
     p.add_argument(
         "--mc-paths",
         type=_positive_paths,
@@ -104,6 +114,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--svg", action="store_true", help="also write the figures as SVG")
     r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    _force(r)
 
     sub.add_parser(
         "params",
@@ -127,6 +138,7 @@ def _parser() -> argparse.ArgumentParser:
         "--out", default="cablers-convergence", metavar="DIR", help="default: %(default)s"
     )
     c.add_argument("--quiet", action="store_true", help="no table")
+    _force(c)
 
     for name, help_text, description in (
         (
@@ -135,7 +147,7 @@ def _parser() -> argparse.ArgumentParser:
             (
                 "Evaluate a peak response measure on the grid of the [sweep] table of a TOML "
                 "study file ([params] as in `cablers run`); writes sweep.csv, sweep.png (1-D and "
-                "2-D grids) and summary.json."
+                "2-D grids) and sweep.json."
             ),
         ),
         (
@@ -144,7 +156,8 @@ def _parser() -> argparse.ArgumentParser:
             (
                 "Choose k_d, c_d (optionally m_d) minimising a peak response, as set by the "
                 "[optimize] table of a TOML study file ([params] as in `cablers run`), against "
-                "the classic tuning; writes optimize.json, history.csv and convergence.png."
+                "the classic tuning; writes optimize.json, optimize_history.csv and "
+                "optimize.png."
             ),
         ),
     ):
@@ -157,17 +170,33 @@ def _parser() -> argparse.ArgumentParser:
             help="output directory (default: the study file's name without .toml)",
         )
         s.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+        _force(s)
     return parser
+
+
+def _force(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a folder that holds files cablers did not write (those with the name "
+        "of an output file are replaced; the run file never is)",
+    )
 
 
 def _error(message: str, stream: TextIO) -> None:
     print(f"{_PROG}: error: {' '.join(message.split())}", file=stream)
 
 
-def _check_out_dir(out: Path) -> str | None:
-    if out.exists() and not out.is_dir():
-        return f"--out {out}: exists and is not a directory"
-    return None
+def _out_dir(path: str | Path, command: str, args: argparse.Namespace, config: Any) -> OutputDir:
+    """The checked output folder of a command (before any computing); raises OutputError."""
+    protect = [config] if config is not None else []
+    return OutputDir(path, command, force=args.force, protect=protect, label="--out").prepare()
+
+
+def _default_out(config: str) -> Path:
+    """The output folder of a run or study file: its name without ``.toml``."""
+    out = Path(config).with_suffix("")
+    return Path(f"{config}.out") if out == Path(config) else out
 
 
 # --------------------------------------------------------------------------------------------
@@ -297,58 +326,52 @@ def format_summary(s: dict[str, Any], out_dir: str | Path) -> str:
 # --------------------------------------------------------------------------------------------
 
 
-def _print_summary(summary: dict[str, Any], out: Path, quiet: bool) -> None:
-    if quiet:
-        return
-    text = format_summary(summary, out)
+def _print(text: str) -> None:
     try:
         print(text)
     except UnicodeEncodeError:  # a terminal that cannot show ζ, ω̃, ²
         print(text.encode("ascii", "replace").decode("ascii"))
 
 
+def _print_summary(summary: dict[str, Any], out: Path, quiet: bool) -> None:
+    if not quiet:
+        _print(format_summary(summary, out))
+
+
 def _convergence(args: argparse.Namespace) -> int:
     from cablers.convergence import convergence
     from cablers.params import Params
 
-    params = Params()
-    if args.config is not None:
-        try:
-            params = load(args.config).params
-        except ConfigError as exc:
-            _error(str(exc), sys.stderr)
-            return 2
-    out = Path(args.out)
-    problem = _check_out_dir(out)
-    if problem:
-        _error(problem, sys.stderr)
-        return 2
-    try:
+    params = Params() if args.config is None else load(args.config).params
+    with _out_dir(args.out, "convergence", args, args.config) as out:
         result = convergence(params, args.max_modes)
-    except IntegrationError as exc:
-        _error(f"the solve failed at t = {exc.time_s} s: {exc}", sys.stderr)
-        return 1
-    except (ValueError, TypeError) as exc:
-        _error(str(exc), sys.stderr)
-        return 2
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "convergence.csv").write_text(result.to_csv())
-    result.figure().savefig(out / "convergence.png", dpi=110)
+        out.write_text("convergence.csv", result.to_csv())
+        out.savefig(result.figure(), "convergence.png", dpi=110)
+        out.commit()
     if not args.quiet:
-        print(f"cablers convergence: N = 1 … {args.max_modes}, files in {out}\n")
-        print(result.table())
+        _print(f"cablers convergence: N = 1 … {args.max_modes}, files in {args.out}\n")
+        _print(result.table())
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``cablers`` command with ``argv`` (default ``sys.argv[1:]``); returns the exit
-    status."""
-    parser = _parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # usage errors (status 2) and --help/--version (status 0)
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+def _run(args: argparse.Namespace) -> int:
+    from cablers import paper
 
+    if args.command == "paper":
+        with _out_dir(args.out, "paper", args, None) as out:
+            summary = paper.run_paper(out, svg=args.svg, quiet=args.quiet, mc_paths=args.mc_paths)
+        _print_summary(summary, out.target, args.quiet)
+        return 0
+    cfg = load(args.config)
+    target = Path(args.out) if args.out is not None else _default_out(args.config)
+    with _out_dir(target, "run", args, args.config) as out:
+        options = dataclasses.replace(cfg.run, svg=cfg.run.svg or args.svg)
+        summary = paper.run(cfg.params, options, out, quiet=args.quiet, source=cfg.path)
+    _print_summary(summary, target, args.quiet)
+    return 0
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "params":
         sys.stdout.write(params_toml())
         return 0
@@ -356,43 +379,54 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _study(args)
     if args.command == "convergence":
         return _convergence(args)
+    return _run(args)
 
-    from cablers import paper
 
+def _silence_stdout() -> None:
+    """After a broken pipe: send what is left of stdout to /dev/null (no second error at exit)."""
     try:
-        if args.command == "paper":
-            out = Path(args.out)
-            problem = _check_out_dir(out)
-            if problem:
-                _error(problem, sys.stderr)
-                return 2
-            summary = paper.run_paper(out, svg=args.svg, quiet=args.quiet, mc_paths=args.mc_paths)
-        else:
-            try:
-                cfg = load(args.config)
-            except ConfigError as exc:
-                _error(str(exc), sys.stderr)
-                return 2
-            out = Path(args.out) if args.out is not None else Path(args.config).with_suffix("")
-            if args.out is None and out == Path(args.config):
-                out = Path(f"{args.config}.out")
-            problem = _check_out_dir(out)
-            if problem:
-                _error(problem, sys.stderr)
-                return 2
-            options = dataclasses.replace(cfg.run, svg=cfg.run.svg or args.svg)
-            summary = paper.run(cfg.params, options, out, quiet=args.quiet, source=cfg.path)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``cablers`` command with ``argv`` (default ``sys.argv[1:]``); returns the exit
+    status (see the module docstring). Every error is one line on stderr."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage errors (status 2) and --help/--version (status 0)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    try:
+        status = _dispatch(args)
+        sys.stdout.flush()
+        return status
+    except BrokenPipeError:
+        _silence_stdout()
+        _error("the output stream was closed (broken pipe)", sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        _error("interrupted; nothing was written", sys.stderr)
+        return 130
     except IntegrationError as exc:
         _error(f"the solve failed at t = {exc.time_s} s: {exc}", sys.stderr)
         return 1
-    except (ValueError, TypeError) as exc:
+    except (ValueError, TypeError, ImportError) as exc:  # ConfigError and OutputError included
         _error(str(exc), sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        _error("interrupted", sys.stderr)
-        return 130
-    _print_summary(summary, out, args.quiet)
-    return 0
+    except MemoryError:
+        _error("out of memory; nothing was written (ask for fewer outputs)", sys.stderr)
+        return 2
+    except RecursionError:
+        _error("input nested too deeply; nothing was written", sys.stderr)
+        return 2
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        _error(f"{where}{exc.strerror or exc}; nothing was written", sys.stderr)
+        return 2
 
 
 # --------------------------------------------------------------------------------------------
@@ -447,37 +481,14 @@ def _study_lines(summary: dict[str, Any], out: Path) -> list[str]:
 def _study(args: argparse.Namespace) -> int:
     from cablers import design
 
-    try:
-        study = design.load_study(args.config, args.command)
-    except ConfigError as exc:
-        _error(str(exc), sys.stderr)
-        return 2
-    out = Path(args.out) if args.out is not None else Path(args.config).with_suffix("")
-    if args.out is None and out == Path(args.config):
-        out = Path(f"{args.config}.out")
-    problem = _check_out_dir(out)
-    if problem:
-        _error(problem, sys.stderr)
-        return 2
-    try:
+    study = design.load_study(args.config, args.command)
+    target = Path(args.out) if args.out is not None else _default_out(args.config)
+    with _out_dir(target, args.command, args, args.config) as out:
         if isinstance(study, design.SweepStudy):
             study = dataclasses.replace(study, progress=False if args.quiet else None)
             summary = design.run_sweep_study(study, out)
         else:
             summary = design.run_optimize_study(study, out)
-    except IntegrationError as exc:
-        _error(f"the solve failed at t = {exc.time_s} s: {exc}", sys.stderr)
-        return 1
-    except (ValueError, TypeError, ImportError) as exc:
-        _error(str(exc), sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        _error("interrupted", sys.stderr)
-        return 130
     if not args.quiet:
-        text = "\n".join(_study_lines(summary, out))
-        try:
-            print(text)
-        except UnicodeEncodeError:
-            print(text.encode("ascii", "replace").decode("ascii"))
+        _print("\n".join(_study_lines(summary, target)))
     return 0

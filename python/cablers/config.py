@@ -27,10 +27,24 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from cablers import _core
 from cablers.api import DEFAULT_MOMENT_ATOL, DEFAULT_MOMENT_RTOL, filter_alpha
+from cablers.limits import (
+    MAX_PATHS,
+    check_atol,
+    check_output_size,
+    check_rtol,
+    check_threads,
+    fmt,
+    moment_row_values,
+)
+from cablers.output import read_input_file
 from cablers.params import Params
 
 __all__ = [
+    "MAX_TOML_DEPTH",
     "PAPER_FILTER_DAMPING_RATIOS",
     "PAPER_RUN",
     "PARAM_DOCS",
@@ -41,6 +55,7 @@ __all__ = [
     "load",
     "loads",
     "params_toml",
+    "parse_toml",
 ]
 
 #: The filter damping ratios of the paper's Fig. 2–4.
@@ -303,7 +318,7 @@ def _load_params(ctx: _Ctx, table: dict[str, Any]) -> Params:
             raise ctx.error("params", key, f"`{key}` must be a number, got {_describe(value)}")
         if kind not in ("int", "float") and not isinstance(value, str):
             raise ctx.error("params", key, f"`{key}` must be a string, got {_describe(value)}")
-        kwargs[key] = float(value) if kind == "float" else value
+        kwargs[key] = value
     try:
         return Params(**kwargs)
     except (ValueError, TypeError) as exc:
@@ -333,7 +348,10 @@ def _real_option(
 ) -> float:
     if not _is_real(value):
         raise ctx.error("run", key, f"`{key}` must be a number, got {_describe(value)}")
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the float range
+        x = math.inf
     bad = not math.isfinite(x)
     if lo is not None:
         bad |= x <= lo if lo_open else x < lo
@@ -348,19 +366,36 @@ def _real_option(
         raise ctx.error(
             "run",
             key,
-            (f"invalid entry {value!r} of `{key}`" if entry else f"invalid `{key}` = {value!r}")
+            (
+                f"invalid entry {fmt(value)} of `{key}`"
+                if entry
+                else f"invalid `{key}` = {fmt(value)}"
+            )
             + ": must be finite"
             + (f" and {' and '.join(rule)}" if rule else ""),
         )
     return x
 
 
-def _int_option(ctx: _Ctx, key: str, value: Any, *, lo: int) -> int:
+def _int_option(ctx: _Ctx, key: str, value: Any, *, lo: int, hi: int, cap: str = "") -> int:
     if not _is_int(value):
         raise ctx.error("run", key, f"`{key}` must be an integer, got {_describe(value)}")
     if value < lo:
-        raise ctx.error("run", key, f"invalid `{key}` = {value}: must be ≥ {lo}")
+        raise ctx.error("run", key, f"invalid `{key}` = {fmt(value)}: must be ≥ {lo}")
+    if value > hi:
+        where = f" ({cap})" if cap else ""
+        raise ctx.error("run", key, f"invalid `{key}` = {fmt(value)}: must be ≤ {fmt(hi)}{where}")
     return int(value)
+
+
+def _checked(ctx: _Ctx, key: str, check: Any, value: Any) -> Any:
+    """``check(key, value)`` (a rule of :mod:`cablers.limits`), its error as a ConfigError."""
+    if not (_is_real(value) or value is None):
+        raise ctx.error("run", key, f"`{key}` must be a number, got {_describe(value)}")
+    try:
+        return check(key, value)
+    except (ValueError, TypeError) as exc:
+        raise ctx.error("run", key, str(exc)) from None
 
 
 def _list_option(ctx: _Ctx, key: str, value: Any, check: Any) -> tuple[float, ...]:
@@ -392,17 +427,21 @@ def _load_run(ctx: _Ctx, table: dict[str, Any], params: Params) -> RunOptions:
                 )
             opts[key] = value
         elif key in ("rtol", "moment_rtol"):
-            opts[key] = _real_option(ctx, key, value, lo=0.0, hi=1.0)
+            opts[key] = _checked(ctx, key, check_rtol, value)
         elif key in ("atol", "moment_atol"):
-            opts[key] = _real_option(ctx, key, value, lo=0.0)
+            opts[key] = _checked(ctx, key, check_atol, value)
         elif key in ("output_step_s", "mc_step_s", "mc_output_step_s"):
             opts[key] = _real_option(ctx, key, value, lo=0.0, hi=t_end, hi_open=False)
         elif key == "mc_paths":
-            opts[key] = _int_option(ctx, key, value, lo=2)
+            opts[key] = _int_option(
+                ctx, key, value, lo=2, hi=MAX_PATHS, cap="cablers.limits.MAX_PATHS"
+            )
         elif key == "mc_seed":
-            opts[key] = _int_option(ctx, key, value, lo=0)
+            opts[key] = _int_option(ctx, key, value, lo=0, hi=2**64 - 1)
         elif key == "mc_threads":
-            opts[key] = _int_option(ctx, key, value, lo=1)
+            if not _is_int(value):
+                raise ctx.error("run", key, f"`{key}` must be an integer, got {_describe(value)}")
+            opts[key] = _checked(ctx, key, check_threads, value)
         elif key == "mc_filter_damping_ratio":
             opts[key] = _real_option(ctx, key, value, lo=0.0, lo_open=False)
         elif key == "tmd_tuning_length_m":
@@ -432,6 +471,7 @@ def _load_run(ctx: _Ctx, table: dict[str, Any], params: Params) -> RunOptions:
             raise AssertionError(key)
     run = RunOptions(**opts)
     # cross-checks
+    _check_sizes(ctx, table, params, run)
     ratio = run.mc_output_step_s / run.mc_step_s
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
         raise ctx.error(
@@ -455,13 +495,75 @@ def _load_run(ctx: _Ctx, table: dict[str, Any], params: Params) -> RunOptions:
     return run
 
 
-def loads(text: str, path: str = "<string>") -> RunConfig:
-    """Parse and validate the text of a run file (see the module docstring).
+def _check_sizes(ctx: _Ctx, table: dict[str, Any], params: Params, run: RunOptions) -> None:
+    """The outputs a run file asks for, against the caps of :mod:`cablers.limits` (before any
+    solve allocates them)."""
+    state = 2 * params.mode_count + 7
+    n_t = max(1, round(params.duration_s / run.output_step_s)) + 1
+    rows = []
+    if run.deterministic:
+        rows.append(state)
+    if run.moments:
+        rows.append(moment_row_values(state))
+    for row in rows:
+        try:
+            check_output_size(
+                f"`output_step_s` = {run.output_step_s:g} s: {n_t} output times × {row} values",
+                float(n_t) * row,
+            )
+        except ValueError as exc:
+            raise ctx.error("run", "output_step_s", str(exc)) from None
+    if run.monte_carlo:
+        key = "mc_step_s"
+        n_steps = params.duration_s / run.mc_step_s
+        if n_steps > _core.MC_MAX_STEPS:
+            raise ctx.error(
+                "run",
+                key,
+                f"invalid `{key}` = {run.mc_step_s:g}: gives {n_steps:.3g} steps over "
+                f"duration_s; at most {_core.MC_MAX_STEPS} are allowed",
+            )
+        key = "mc_output_step_s"
+        n_mc = math.floor(params.duration_s / run.mc_output_step_s + 1e-9) + 1
+        if n_mc > _core.MC_MAX_OUTPUTS:
+            raise ctx.error(
+                "run",
+                key,
+                f"invalid `{key}` = {run.mc_output_step_s:g}: gives {n_mc} output times; "
+                f"Monte Carlo reports at most {_core.MC_MAX_OUTPUTS}",
+            )
+        try:
+            row = moment_row_values(state)
+            check_output_size(
+                f"`{key}` = {run.mc_output_step_s:g} s: {n_mc} output times × {row} values",
+                float(n_mc) * row,
+            )
+        except ValueError as exc:
+            raise ctx.error("run", key, str(exc)) from None
 
-    Raises
-    ------
-    ConfigError : with a one-line message ``path:line: ...`` naming the key.
-    """
+
+#: Deepest nesting of arrays and tables a run or study file may have.
+MAX_TOML_DEPTH: int = 100
+
+
+def _depth_ok(value: Any) -> bool:
+    """Whether ``value`` (parsed TOML) nests at most :data:`MAX_TOML_DEPTH` deep."""
+    stack = [(value, 0)]
+    while stack:
+        v, d = stack.pop()
+        if d > MAX_TOML_DEPTH:
+            return False
+        if isinstance(v, dict):
+            stack.extend((x, d + 1) for x in v.values())
+        elif isinstance(v, list):
+            stack.extend((x, d + 1) for x in v)
+    return True
+
+
+def parse_toml(text: str, path: str) -> dict[str, Any]:
+    """``tomllib.loads(text)`` with every failure as a one-line :class:`ConfigError` (a syntax
+    error with its line; numbers beyond Python's limits; nesting deeper than
+    :data:`MAX_TOML_DEPTH`)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -474,6 +576,34 @@ def loads(text: str, path: str = "<string>") -> RunConfig:
             line = text.count("\n") + 1
             msg = msg.replace("(at end of document)", "").rstrip()
         raise ConfigError(f"malformed TOML: {msg}", path=path, line=line, key=None) from None
+    except RecursionError:
+        raise ConfigError(
+            f"malformed TOML: arrays or tables nested too deeply (at most {MAX_TOML_DEPTH})",
+            path=path,
+            line=None,
+            key=None,
+        ) from None
+    except (ValueError, MemoryError) as exc:  # e.g. an integer of more than 4300 digits
+        msg = str(exc).split(";")[0] if isinstance(exc, ValueError) else "out of memory"
+        raise ConfigError(f"malformed TOML: {msg}", path=path, line=None, key=None) from None
+    if not _depth_ok(data):
+        raise ConfigError(
+            f"malformed TOML: arrays or tables nested too deeply (at most {MAX_TOML_DEPTH})",
+            path=path,
+            line=None,
+            key=None,
+        )
+    return data
+
+
+def loads(text: str, path: str = "<string>") -> RunConfig:
+    """Parse and validate the text of a run file (see the module docstring).
+
+    Raises
+    ------
+    ConfigError : with a one-line message ``path:line: ...`` naming the key.
+    """
+    data = parse_toml(text, path)
     ctx = _Ctx(text, path)
     for key, value in data.items():
         if key in ("params", "run"):
@@ -490,17 +620,20 @@ def loads(text: str, path: str = "<string>") -> RunConfig:
     return RunConfig(params=params, run=run, path=path)
 
 
-def load(path: str | Path) -> RunConfig:
-    """Read and validate a run file. Raises :class:`ConfigError` (also for unreadable files)."""
-    name = str(path)
+def read_text(path: str | Path, what: str = "run file") -> str:
+    """The text of a run or study file: a regular UTF-8 file of at most
+    :data:`cablers.limits.MAX_RUN_FILE_BYTES` bytes (a FIFO or a device is refused without
+    blocking). Raises :class:`ConfigError`."""
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise ConfigError(
-            f"cannot read the run file: {reason}", path=name, line=None, key=None
-        ) from None
-    return loads(text, name)
+        return read_input_file(path, what)
+    except ValueError as exc:
+        raise ConfigError(str(exc), path=str(path), line=None, key=None) from None
+
+
+def load(path: str | Path) -> RunConfig:
+    """Read and validate a run file. Raises :class:`ConfigError` (also for unreadable files,
+    FIFOs, devices and files larger than :data:`cablers.limits.MAX_RUN_FILE_BYTES`)."""
+    return loads(read_text(path), str(path))
 
 
 # --------------------------------------------------------------------------------------------
@@ -509,14 +642,16 @@ def load(path: str | Path) -> RunConfig:
 
 
 def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
+    """``value`` as TOML; NumPy scalars are written as the plain numbers they hold."""
+    if isinstance(value, bool | np.bool_):
         return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
-        return repr(value)
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        x = float(value)
+        if not math.isfinite(x):
+            return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+        return repr(x)
     if isinstance(value, str):
         return json.dumps(value, ensure_ascii=False)
     if isinstance(value, tuple | list):

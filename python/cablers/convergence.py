@@ -10,7 +10,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cablers.api import solve_deterministic_batch, solve_moments_batch
+from cablers.limits import MAX_COUNT, MAX_MODES, fmt
 from cablers.params import Params
+from cablers.results import ReadOnlyArrays
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -27,7 +29,7 @@ QUANTITIES: tuple[tuple[str, str], ...] = (
 
 
 @dataclass(frozen=True)
-class ConvergenceResult:
+class ConvergenceResult(ReadOnlyArrays):
     """Extremes of the deterministic response and peak variances of the linearized stochastic
     response against the number of modes N = 1 … max_modes.
 
@@ -125,6 +127,11 @@ def convergence(params: Params, max_modes: int = 6, **solver_options: Any) -> Co
     v̄_M = Σ U_n(L) q_n and their peak variances (MODEL.md §9.8)."""
     if isinstance(max_modes, bool) or not isinstance(max_modes, int) or max_modes < 1:
         raise ValueError(f"invalid `max_modes` = {max_modes!r}: must be an int ≥ 1")
+    if params.mode + max_modes - 1 > MAX_COUNT or max_modes > MAX_MODES:
+        raise ValueError(
+            f"invalid `max_modes` = {fmt(max_modes)}: must be ≤ {MAX_MODES} "
+            "(cablers.limits.MAX_MODES)"
+        )
     configs = [dataclasses.replace(params, mode_count=n) for n in range(1, max_modes + 1)]
     dets = solve_deterministic_batch(configs, **solver_options)
     moms = solve_moments_batch(configs)

@@ -33,7 +33,6 @@ import math
 import re
 import sys
 import time
-import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,8 +52,18 @@ from cablers.api import (
     solve_moments_batch,
     tune_tmd,
 )
-from cablers.config import PARAM_DOCS, ConfigError
+from cablers.config import PARAM_DOCS, ConfigError, parse_toml, read_text
 from cablers.errors import IntegrationError
+from cablers.limits import (
+    MAX_SWEEP_POINTS,
+    check_atol,
+    check_output_size,
+    check_rtol,
+    check_threads,
+    fmt,
+    moment_row_values,
+)
+from cablers.output import OutputDir
 from cablers.params import _INT_FIELDS, Params
 from cablers.results import (
     STATE_LABELS,
@@ -62,7 +71,9 @@ from cablers.results import (
     DeterministicSolution,
     FloatArray,
     MomentSolution,
+    ReadOnlyArrays,
     TmdTuning,
+    component_index,
     state_labels,
 )
 
@@ -172,22 +183,13 @@ class _Measure:
         return _QUANTITY_TEXT[self.quantity].format(c=self.component)
 
 
-#: "q" is the first modal coordinate whatever the number of modes (labelled q1 for N > 1).
-_COMPONENT_ALIASES: dict[str, str] = {"q": "q1", "q_dot": "q1_dot", "q1": "q", "q1_dot": "q_dot"}
-
-
 def _labels(model: str, mode_count: int) -> tuple[str, ...]:
     labels = state_labels(mode_count, stochastic=model == "moments")
     return labels if model == "moments" else (*labels, "v0")
 
 
 def _component_index(labels: Sequence[str], component: str) -> int | None:
-    if component in labels:
-        return list(labels).index(component)
-    alias = _COMPONENT_ALIASES.get(component)
-    if alias is not None and alias in labels:
-        return list(labels).index(alias)
-    return None
+    return component_index(list(labels), component)
 
 
 def _measure(
@@ -414,8 +416,20 @@ def _field_values(name: str, values: Any) -> NDArray[Any]:
     if name in _INT_FIELDS:
         if np.any(arr != np.round(arr)):
             raise ValueError(f"invalid grid values for `{name}`: must be integers")
+        if np.any(np.abs(arr) > 2**53):
+            raise ValueError(f"invalid grid values for `{name}`: must be integers below 2**53")
         return arr.astype(np.int64)
     return arr.astype(np.float64)
+
+
+def _check_grid_size(sizes: Mapping[str, int]) -> None:
+    total = math.prod(sizes.values())
+    if total > MAX_SWEEP_POINTS:
+        shape = " × ".join(f"{n} ({k})" for k, n in sizes.items())
+        raise ValueError(
+            f"invalid `grid` of {shape} = {total:.3g} points: a sweep has at most "
+            f"{MAX_SWEEP_POINTS:.3g} (cablers.limits.MAX_SWEEP_POINTS)"
+        )
 
 
 def _normalize_grid(grid: Any) -> tuple[tuple[str, ...], dict[str, NDArray[Any]]]:
@@ -430,6 +444,7 @@ def _normalize_grid(grid: Any) -> tuple[tuple[str, ...], dict[str, NDArray[Any]]
             raise _unknown_field(name, "grid")
         dims.append(name)
         coords[name] = _field_values(name, values)
+    _check_grid_size({d: coords[d].size for d in dims})
     return tuple(dims), coords
 
 
@@ -482,11 +497,27 @@ def _tolerances(
     a: float | FloatArray | None
     if atol is None:
         a = DEFAULT_MOMENT_ATOL if model == "moments" else 1e-10
-    elif isinstance(atol, int | float):
-        a = float(atol)
+    elif isinstance(atol, int | float | np.integer | np.floating):
+        a = check_atol("atol", atol)
     else:
         a = np.asarray(atol, dtype=np.float64)
-    return float(r), a
+    return check_rtol("rtol", r), a
+
+
+def _check_chunk_output(
+    solver: _Solver, items: list[Params], size: int, t_eval_given: bool
+) -> None:
+    """The output of one batch call (``size`` configurations like ``items``), against
+    :data:`cablers.limits.MAX_OUTPUT_VALUES`, naming the argument that sets it."""
+    state = 2 * max(p.mode_count for p in items) + 7
+    row = moment_row_values(state) if solver.measure.model == "moments" else state
+    n_t = max(solver.times(p).size for p in items) if items else 0
+    what = "`t_eval_s`" if t_eval_given else f"`output_step_s` = {solver.output_step_s:g} s"
+    check_output_size(
+        f"{what}: {n_t} output times × {row} values × {size} configurations per batch "
+        "(`chunk_size`)",
+        float(n_t) * row * size,
+    )
 
 
 def _check_times(items: list[Params], t_eval_s: ArrayLike | None) -> FloatArray | None:
@@ -505,7 +536,7 @@ def _check_times(items: list[Params], t_eval_s: ArrayLike | None) -> FloatArray 
 
 
 @dataclass(frozen=True)
-class SweepResult:
+class SweepResult(ReadOnlyArrays):
     """A sweep's values on its grid, without xarray.
 
     Attributes
@@ -523,11 +554,6 @@ class SweepResult:
     dims: tuple[str, ...]
     attrs: dict[str, Any]
     name: str = "value"
-
-    def __post_init__(self) -> None:
-        self.values.setflags(write=False)
-        for v in self.coords.values():
-            v.setflags(write=False)
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -704,15 +730,12 @@ def sweep(
     if on_failure not in ("raise", "nan"):
         raise ValueError(f"invalid `on_failure` = {on_failure!r}: must be 'raise' or 'nan'")
     if not (isinstance(output_step_s, int | float) and 0.0 < output_step_s < math.inf):
-        raise ValueError(f"invalid `output_step_s` = {output_step_s!r}: must be > 0")
+        raise ValueError(f"invalid `output_step_s` = {fmt(output_step_s)}: must be > 0")
     if executor is not None and not isinstance(executor, concurrent.futures.Executor):
         raise TypeError(
             f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}"
         )
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)):
-        raise TypeError(f"threads must be an int, got {type(threads).__name__}")
-    if threads is not None and threads < 1:
-        raise ValueError(f"invalid `threads` = {threads}: must be ≥ 1")
+    threads = check_threads("threads", threads)
     dims, coords = _normalize_grid(grid)
     points = _grid_points(dims, coords)
     items = _grid_params(params, points, stochastic=model == "moments")
@@ -731,6 +754,7 @@ def sweep(
         raise ValueError(f"invalid `chunk_size` = {chunk_size!r}: must be an int ≥ 1")
     else:
         size = chunk_size
+    _check_chunk_output(solver, items, min(size, n), t_eval_s is not None)
     stop = on_failure == "raise"
     chunks = [_Chunk(tuple(items[k : k + size]), solver, stop) for k in range(0, n, size)]
     bar = _Bar(_isatty() and len(chunks) > 3 if progress is None else progress, n, "cablers sweep")
@@ -801,7 +825,7 @@ class OptimizerRun:
 
 
 @dataclass(frozen=True)
-class TmdOptimum:
+class TmdOptimum(ReadOnlyArrays):
     """The result of :func:`optimize_tmd`. Objective values are in ``units``.
 
     Attributes
@@ -854,10 +878,6 @@ class TmdOptimum:
     n_evaluations: int
     method: str
     elapsed_s: float
-
-    def __post_init__(self) -> None:
-        for arr in (self.history_x, self.history_objective, self.history_run):
-            arr.setflags(write=False)
 
     @property
     def stiffness_n_per_m(self) -> float:
@@ -939,11 +959,13 @@ def _objective_spec(objective: Any) -> tuple[Any, Any]:
 
 
 def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise TypeError(f"invalid `{name}` = {value!r}: must be a number")
-    x = float(value)
+    if isinstance(value, bool | np.bool_) or not isinstance(
+        value, int | float | np.floating | np.integer
+    ):
+        raise TypeError(f"invalid `{name}` = {fmt(value)}: must be a number")
+    x = _to_float(value)
     if not (math.isfinite(x) and x > 0.0):
-        raise ValueError(f"invalid `{name}` = {value!r}: must be finite and > 0")
+        raise ValueError(f"invalid `{name}` = {fmt(value)}: must be finite and > 0")
     return x
 
 
@@ -1285,9 +1307,17 @@ def optimize_tmd(
     if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int):
         raise TypeError(f"invalid `max_evaluations` = {max_evaluations!r}: must be an int")
     r, a = _tolerances("moments", rtol, atol)
+    if not (isinstance(output_step_s, int | float) and 0.0 < output_step_s < math.inf):
+        raise ValueError(f"invalid `output_step_s` = {fmt(output_step_s)}: must be > 0")
     solver = _Solver(
-        setup.measure, _check_times([params], t_eval_s), float(output_step_s), r, a, threads
+        setup.measure,
+        _check_times([params], t_eval_s),
+        float(output_step_s),
+        r,
+        a,
+        check_threads("threads", threads),
     )
+    _check_chunk_output(solver, [params], 4 ** len(setup.variables) + 2, t_eval_s is not None)
     ev = _Evaluator(params, setup, solver)
     # the reference designs, and the screening of the starts: one batch call
     references = [setup.classic_params, setup.printed_params, params]
@@ -1687,6 +1717,14 @@ def _is_num(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
 
+def _to_float(v: Any) -> float:
+    """``float(v)``, with an integer beyond the float range as ±inf (rejected as not finite)."""
+    try:
+        return float(v)
+    except OverflowError:
+        return math.inf if v > 0 else -math.inf
+
+
 def _grid_entry(name: str, spec: Any) -> NDArray[Any]:
     """``[start, stop, count]``, ``{start, stop, count, log}`` or ``{values = [...]}``."""
     if isinstance(spec, list):
@@ -1711,8 +1749,13 @@ def _grid_entry(name: str, spec: Any) -> NDArray[Any]:
     start, stop, count, log = spec["start"], spec["stop"], spec["count"], spec.get("log", False)
     if not (_is_num(start) and _is_num(stop)):
         raise ValueError(f"`{name}`: start and stop must be numbers")
+    try:
+        start, stop = float(start), float(stop)
+    except OverflowError:
+        raise ValueError(f"`{name}`: start and stop must be finite") from None
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise ValueError(f"`{name}`: count must be an integer ≥ 1, got {count!r}")
+        raise ValueError(f"`{name}`: count must be an integer ≥ 1, got {fmt(count)}")
+    _check_grid_size({name: count})
     if not isinstance(log, bool):
         raise TypeError(f"`{name}`: log must be true or false")
     if log and not (start > 0 and stop > 0):
@@ -1723,22 +1766,8 @@ def _grid_entry(name: str, spec: Any) -> NDArray[Any]:
 
 def _study_text(path: str | Path) -> tuple[str, dict[str, Any]]:
     name = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise ConfigError(
-            f"cannot read the study file: {reason}", path=name, line=None, key=None
-        ) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        m = re.search(r"\(at line (\d+), column \d+\)", msg)
-        line = int(m.group(1)) if m else None
-        msg = msg[: m.start()].rstrip() if m else msg
-        raise ConfigError(f"malformed TOML: {msg}", path=name, line=line, key=None) from None
-    return text, data
+    text = read_text(path, "study file")
+    return text, parse_toml(text, name)
 
 
 def load_study(path: str | Path, kind: Literal["sweep", "optimize"]) -> SweepStudy | OptimizeStudy:
@@ -1828,16 +1857,43 @@ def _opt_real(
     data: Mapping[str, Any],
     key: str,
     default: float | None,
-    *,
-    below_one: bool = False,
 ) -> float | None:
     if key not in data:
         return default
     v = data[key]
-    if not _is_num(v) or not math.isfinite(v) or v <= 0 or (below_one and v >= 1):
-        rule = "in (0, 1)" if below_one else "finite and > 0"
-        raise err(table, key, f"invalid `{key}` = {v!r}: must be a number {rule}")
-    return float(v)
+    if not _is_num(v):
+        raise err(table, key, f"invalid `{key}` = {fmt(v)}: must be a number finite and > 0")
+    try:
+        x = float(v)
+    except OverflowError:
+        x = math.inf
+    if not (math.isfinite(x) and x > 0):
+        raise err(table, key, f"invalid `{key}` = {fmt(v)}: must be a number finite and > 0")
+    return x
+
+
+def _opt_checked(
+    err: Callable[[str, str | None, str], ConfigError],
+    table: str,
+    data: Mapping[str, Any],
+    key: str,
+    check: Callable[[str, Any], Any],
+    *,
+    integer: bool = False,
+) -> Any:
+    """``check(key, value)`` (a rule of :mod:`cablers.limits`, as the API applies it), or
+    ``None`` if the key is absent; its error as a ConfigError."""
+    if key not in data:
+        return None
+    v = data[key]
+    ok = (isinstance(v, int) and not isinstance(v, bool)) if integer else _is_num(v)
+    if not ok:
+        kind = "an integer" if integer else "a number"
+        raise err(table, key, f"invalid `{key}` = {fmt(v)}: must be {kind}")
+    try:
+        return check(key, v)
+    except (ValueError, TypeError) as exc:
+        raise err(table, key, str(exc)) from None
 
 
 def _opt_int(
@@ -1851,7 +1907,7 @@ def _opt_int(
         return default
     v = data[key]
     if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-        raise err(table, key, f"invalid `{key}` = {v!r}: must be an integer ≥ 1")
+        raise err(table, key, f"invalid `{key}` = {fmt(v)}: must be an integer ≥ 1")
     return int(v)
 
 
@@ -1904,26 +1960,35 @@ def _load_sweep(
         bad = next((k for k in ("model", "quantity", "component") if f"`{k}`" in str(exc)), None)
         raise err("sweep", bad, str(exc)) from None
     try:
+        _check_grid_size({k: v.size for k, v in grid.items()})
         points = _grid_points(tuple(grid), grid)
         items = _grid_params(params, points, stochastic=model == "moments")
-        _measure(model, quantity, component, {p.mode_count for p in items})
+        measure = _measure(model, quantity, component, {p.mode_count for p in items})
     except ValueError as exc:
         raise err("sweep", "grid", str(exc)) from None
     step = _opt_real(err, "sweep", table, "output_step_s", DEFAULT_OUTPUT_STEP_S)
     assert step is not None
-    return SweepStudy(
+    study = SweepStudy(
         params=params,
         grid=grid,
         quantity=quantity,
         component=component,
         model=model,
         output_step_s=step,
-        rtol=_opt_real(err, "sweep", table, "rtol", None, below_one=True),
-        atol=_opt_real(err, "sweep", table, "atol", None),
-        threads=_opt_int(err, "sweep", table, "threads", None),
+        rtol=_opt_checked(err, "sweep", table, "rtol", check_rtol),
+        atol=_opt_checked(err, "sweep", table, "atol", check_atol),
+        threads=_opt_checked(err, "sweep", table, "threads", check_threads, integer=True),
         chunk_size=_opt_int(err, "sweep", table, "chunk_size", None),
         path=path,
     )
+    try:
+        solver = _Solver(measure, None, step, 1e-8, None, None)
+        size = study.chunk_size if study.chunk_size is not None else 64
+        _check_chunk_output(solver, items, min(size, len(items)), False)
+    except ValueError as exc:
+        bad = "chunk_size" if "chunk_size" in table and "output_step_s" not in table else None
+        raise err("sweep", bad or "output_step_s", str(exc)) from None
+    return study
 
 
 def _load_optimize(
@@ -1961,7 +2026,7 @@ def _load_optimize(
         for k, v in raw.items():
             if not (isinstance(v, list) and len(v) == 2 and all(_is_num(x) for x in v)):
                 raise err("optimize", "bounds", f"`bounds.{k}` must be [low, high], got {v!r}")
-            bounds[k] = (float(v[0]), float(v[1]))
+            bounds[k] = (_to_float(v[0]), _to_float(v[1]))
     optimize_mass = table.get("optimize_mass", False)
     if not isinstance(optimize_mass, bool):
         raise err("optimize", "optimize_mass", "`optimize_mass` must be true or false")
@@ -1974,7 +2039,7 @@ def _load_optimize(
             and all(isinstance(s, list) and all(_is_num(x) for x in s) for s in raw)
         ):
             raise err("optimize", "starts", "`starts` must be an array of [k_d, c_d(, m_d)] arrays")
-        starts = tuple(tuple(float(x) for x in s) for s in raw)
+        starts = tuple(tuple(_to_float(x) for x in s) for s in raw)
     method = table.get("method", "Nelder-Mead")
     if not isinstance(method, str):
         raise err("optimize", "method", f"`method` must be a string, got {method!r}")
@@ -2024,14 +2089,20 @@ def _load_optimize(
         classic_length_m=length,
         classic_mass_ratio=ratio,
         output_step_s=step,
-        threads=_opt_int(err, "optimize", table, "threads", None),
+        threads=_opt_checked(err, "optimize", table, "threads", check_threads, integer=True),
         max_evaluations=max_ev,
         path=path,
     )
 
 
-def _write_json(path: Path, data: Mapping[str, Any]) -> None:
-    path.write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+def _json_text(data: Mapping[str, Any]) -> str:
+    return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
+
+
+def _output(out_dir: str | Path | OutputDir, command: str, study_path: str) -> OutputDir:
+    if isinstance(out_dir, OutputDir):
+        return out_dir
+    return OutputDir(out_dir, command, protect=[study_path] if Path(study_path).exists() else [])
 
 
 def _tmd_markers(res: SweepResult, params: Params) -> dict[str, dict[str, float]]:
@@ -2052,9 +2123,20 @@ def _tmd_markers(res: SweepResult, params: Params) -> dict[str, dict[str, float]
     return markers
 
 
-def run_sweep_study(study: SweepStudy, out_dir: str | Path) -> dict[str, Any]:
+def run_sweep_study(study: SweepStudy, out_dir: str | Path | OutputDir) -> dict[str, Any]:
     """``cablers sweep``: run the sweep, write ``sweep.csv``, ``sweep.png`` (1-D and 2-D sweeps)
-    and ``summary.json`` into ``out_dir``; return the summary. Nothing is written if it fails."""
+    and ``sweep.json`` (the summary) into ``out_dir``; return the summary.
+
+    ``out_dir`` is a folder (checked before the sweep starts, see :class:`cablers.output.
+    OutputDir`; a folder holding files cablers did not write is refused) or an ``OutputDir``.
+    Nothing is written if the sweep fails or is interrupted."""
+    with _output(out_dir, "sweep", study.path) as out:
+        summary = _sweep_files(study, out)
+        out.commit()
+    return summary
+
+
+def _sweep_files(study: SweepStudy, out: OutputDir) -> dict[str, Any]:
     res = sweep(
         study.params,
         study.grid,
@@ -2072,10 +2154,8 @@ def run_sweep_study(study: SweepStudy, out_dir: str | Path) -> dict[str, Any]:
     fig = None
     if len(res.dims) <= 2 and "formulation" not in res.dims:
         fig = sweep_figure(res, markers=_tmd_markers(res, study.params))
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    files = ["sweep.csv", "summary.json"]
-    with (out / "sweep.csv").open("w", newline="", encoding="utf-8") as fh:
+    files = ["sweep.csv", "sweep.json"]
+    with out.open("sweep.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow([*res.dims, res.name])
         for point, value in zip(
@@ -2083,7 +2163,7 @@ def run_sweep_study(study: SweepStudy, out_dir: str | Path) -> dict[str, Any]:
         ):
             w.writerow([*point.values(), repr(float(value))])
     if fig is not None:
-        fig.savefig(out / "sweep.png", dpi=150)
+        out.savefig(fig, "sweep.png", dpi=150)
         files.append("sweep.png")
     finite = bool(np.any(np.isfinite(res.values)))
     summary: dict[str, Any] = {
@@ -2108,13 +2188,21 @@ def run_sweep_study(study: SweepStudy, out_dir: str | Path) -> dict[str, Any]:
         "elapsed_s": res.attrs["elapsed_s"],
         "files": sorted(files),
     }
-    _write_json(out / "summary.json", summary)
+    out.write_text("sweep.json", _json_text(summary))
     return summary
 
 
-def run_optimize_study(study: OptimizeStudy, out_dir: str | Path) -> dict[str, Any]:
-    """``cablers optimize``: run :func:`optimize_tmd`, write ``optimize.json``, ``history.csv``
-    and ``convergence.png`` into ``out_dir``; return the summary."""
+def run_optimize_study(study: OptimizeStudy, out_dir: str | Path | OutputDir) -> dict[str, Any]:
+    """``cablers optimize``: run :func:`optimize_tmd`, write ``optimize.json`` (the summary),
+    ``optimize_history.csv`` and ``optimize.png`` (the convergence plot) into ``out_dir``, as
+    :func:`run_sweep_study` does; return the summary."""
+    with _output(out_dir, "optimize", study.path) as out:
+        summary = _optimize_files(study, out)
+        out.commit()
+    return summary
+
+
+def _optimize_files(study: OptimizeStudy, out: OutputDir) -> dict[str, Any]:
     res = optimize_tmd(
         study.params,
         study.objective,
@@ -2131,17 +2219,15 @@ def run_optimize_study(study: OptimizeStudy, out_dir: str | Path) -> dict[str, A
         max_evaluations=study.max_evaluations,
     )
     fig = convergence_figure(res)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    with (out / "history.csv").open("w", newline="", encoding="utf-8") as fh:
+    with out.open("optimize_history.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["evaluation", "run", *res.variables, f"{res.quantity}_{res.component}"])
         for k, (run, x, f) in enumerate(
             zip(res.history_run, res.history_x, res.history_objective, strict=True), start=1
         ):
             w.writerow([k, int(run), *(repr(float(v)) for v in x), repr(float(f))])
-    fig.savefig(out / "convergence.png", dpi=150)
+    out.savefig(fig, "optimize.png", dpi=150)
     summary = {"kind": "optimize", "source": study.path, **res.to_dict()}
-    summary["files"] = sorted(["optimize.json", "history.csv", "convergence.png"])
-    _write_json(out / "optimize.json", summary)
+    summary["files"] = sorted(["optimize.json", "optimize_history.csv", "optimize.png"])
+    out.write_text("optimize.json", _json_text(summary))
     return summary

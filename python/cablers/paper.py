@@ -4,7 +4,9 @@
 response, the moment solutions for ζ_f ∈ {0.05, 0.01, 0.005, 0.001}, a Monte Carlo check at
 ζ_f = 0.001, the modal data along the run and the TMD tuning against the printed values.
 :func:`run` does the same for any parameters and :class:`~cablers.config.RunOptions`
-(``cablers run``). Both compute everything first and write only when every solve succeeded.
+(``cablers run``). Both check the output folder first, compute everything, write the files into
+a temporary folder beside it and move them into place only when everything succeeded
+(:class:`cablers.output.OutputDir`): a failure or Ctrl-C leaves the folder as it was.
 
 Files written to the output directory (those that the run's options make relevant):
 
@@ -40,6 +42,7 @@ from cablers.api import (
     tune_tmd,
 )
 from cablers.config import PAPER_RUN, RunOptions, params_toml
+from cablers.output import OutputDir
 from cablers.params import Params
 from cablers.results import (
     DeterministicSolution,
@@ -563,9 +566,10 @@ def summarize(res: RunResults) -> dict[str, Any]:
 # --------------------------------------------------------------------------------------------
 
 
-def _write_csv(path: Path, columns: dict[str, FloatArray]) -> None:
+def _write_csv(out: OutputDir, name: str, columns: dict[str, FloatArray]) -> None:
     data = np.column_stack([np.asarray(v, dtype=np.float64) for v in columns.values()])
-    np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+    with out.open(name, "w") as fh:
+        np.savetxt(fh, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
 
 
 def _csv_tables(res: RunResults) -> dict[str, dict[str, FloatArray]]:
@@ -618,7 +622,7 @@ def _csv_tables(res: RunResults) -> dict[str, dict[str, FloatArray]]:
 
 def write(
     res: RunResults,
-    out_dir: str | Path,
+    out_dir: str | Path | OutputDir,
     figures: dict[str, Figure],
     summary: dict[str, Any],
     *,
@@ -627,28 +631,32 @@ def write(
 ) -> list[str]:
     """Write the figures, CSV files, ``summary.json``, ``report.md`` and ``params.toml``.
 
-    Returns the names of the files written (relative to ``out_dir``).
+    ``out_dir`` is a folder (then the files are staged and moved into place here, see
+    :class:`cablers.output.OutputDir`) or an ``OutputDir`` (then its owner commits them).
+    Returns the names of the files written (relative to the folder).
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if not isinstance(out_dir, OutputDir):
+        with OutputDir(out_dir, "paper" if res.paper else "run") as staged:
+            written = write(res, staged, figures, summary, svg=svg, dpi=dpi)
+            staged.commit()
+        return written
+    out = out_dir
     names: list[str] = []
     for stem, fig in figures.items():
-        fig.savefig(out / f"{stem}.png", dpi=dpi)
+        out.savefig(fig, f"{stem}.png", dpi=dpi)
         names.append(f"{stem}.png")
         if svg:
-            fig.savefig(out / f"{stem}.svg")
+            out.savefig(fig, f"{stem}.svg")
             names.append(f"{stem}.svg")
     for stem, cols in _csv_tables(res).items():
-        _write_csv(out / f"{stem}.csv", cols)
+        _write_csv(out, f"{stem}.csv", cols)
         names.append(f"{stem}.csv")
-    (out / "params.toml").write_text(params_toml(res.params, res.options), encoding="utf-8")
+    out.write_text("params.toml", params_toml(res.params, res.options))
     names.append("params.toml")
     names += ["summary.json", "report.md"]
     summary["files"] = sorted(names)
-    (out / "report.md").write_text(report_markdown(summary, figures), encoding="utf-8")
-    (out / "summary.json").write_text(
-        json.dumps(summary, indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
-    )
+    out.write_text("report.md", report_markdown(summary, figures))
+    out.write_text("summary.json", json.dumps(summary, indent=2, ensure_ascii=False) + "\n")
     return summary["files"]  # type: ignore[no-any-return]
 
 
@@ -890,50 +898,59 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
 def run(
     params: Params,
     options: RunOptions,
-    out_dir: str | Path,
+    out_dir: str | Path | OutputDir,
     *,
     quiet: bool = False,
     paper: bool = False,
     source: str | None = None,
     on_figures: Callable[[dict[str, Figure]], None] | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
     """Compute, plot and write one run; returns the summary (also ``summary.json``).
 
-    Nothing is written if a solve fails. ``on_figures`` (if given) receives the Figure objects
-    before they are saved (tests inspect them).
+    The output folder is checked before anything is computed (:class:`cablers.output.
+    OutputDir`: a folder holding files cablers did not write is refused unless ``force``; the
+    run file ``source`` is never replaced). Nothing is written if a solve fails or Ctrl-C
+    interrupts. ``on_figures`` (if given) receives the Figure objects before they are saved
+    (tests inspect them).
     """
+    if isinstance(out_dir, OutputDir):
+        out = out_dir
+    else:
+        protect = [source] if source is not None and Path(source).exists() else []
+        out = OutputDir(out_dir, "paper" if paper else "run", force=force, protect=protect)
     t_start = time.perf_counter()
-    progress = _Progress(_n_stages(options, params), _progress_enabled(quiet))
-    try:
-        res = compute(params, options, paper=paper, progress=progress)
-        res.source = source
-        with _timed(res.timings_s, "figures", progress):
-            figures = build_figures(res)
-        if on_figures is not None:
-            on_figures(figures)
-        summary = summarize(res)
-        with _timed(res.timings_s, "files", progress):
-            write(res, out_dir, figures, summary, svg=options.svg)
-        res.timings_s["total"] = time.perf_counter() - t_start
-        summary["timings_s"] = dict(res.timings_s)
-        # rewrite the two files that carry the run times, now complete
-        out = Path(out_dir)
-        (out / "report.md").write_text(report_markdown(summary, figures), encoding="utf-8")
-        (out / "summary.json").write_text(
-            json.dumps(summary, indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
-        )
-    finally:
-        progress.close()
+    with out:
+        progress = _Progress(_n_stages(options, params), _progress_enabled(quiet))
+        try:
+            res = compute(params, options, paper=paper, progress=progress)
+            res.source = source
+            with _timed(res.timings_s, "figures", progress):
+                figures = build_figures(res)
+            if on_figures is not None:
+                on_figures(figures)
+            summary = summarize(res)
+            with _timed(res.timings_s, "files", progress):
+                write(res, out, figures, summary, svg=options.svg)
+            res.timings_s["total"] = time.perf_counter() - t_start
+            summary["timings_s"] = dict(res.timings_s)
+            # rewrite the two files that carry the run times, now complete
+            out.write_text("report.md", report_markdown(summary, figures))
+            out.write_text("summary.json", json.dumps(summary, indent=2, ensure_ascii=False) + "\n")
+        finally:
+            progress.close()
+        out.commit()
     return summary
 
 
 def run_paper(
-    out_dir: str | Path,
+    out_dir: str | Path | OutputDir,
     *,
     svg: bool = False,
     quiet: bool = False,
     mc_paths: int = 2000,
     on_figures: Callable[[dict[str, Figure]], None] | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
     """``cablers paper``: reproduce Fig. 2–4 of the paper and its numbers into ``out_dir``.
 
@@ -944,4 +961,6 @@ def run_paper(
     Fig. 3 and Fig. 4 maxima; run times. Returns the summary dict (``summary.json``).
     """
     options = dataclasses.replace(PAPER_RUN, mc_paths=mc_paths, svg=svg)
-    return run(Params(), options, out_dir, quiet=quiet, paper=True, on_figures=on_figures)
+    return run(
+        Params(), options, out_dir, quiet=quiet, paper=True, on_figures=on_figures, force=force
+    )

@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numpy as np
+
 from cablers import _core
+from cablers.limits import MAX_COUNT, MAX_MODES, fmt, tidy_message
 
 Formulation = Literal["paper", "consistent"]
 
@@ -21,7 +25,11 @@ class Params:
     The defaults are those of the paper (Weber, Kaczmarczyk & Iwankiewicz, Meccanica 2020, §5).
     Constructing an instance validates it (MODEL.md §1) and raises ``ValueError`` naming the field,
     its value and the rule; the stochastic rule π S₀ > ζ_f Ω₀³ A₀² (eq. 14) is checked by the
-    stochastic functions.
+    stochastic functions. The fields hold plain Python numbers: NumPy scalars (``np.float64``,
+    ``np.float32``, ``np.int64``, ...) are converted, ``bool`` is rejected where a number is
+    expected, and a number too large for a float (``10**400``) is a ``ValueError``. Counts are
+    capped: ``rope_count`` and ``mode + mode_count − 1`` ≤ :data:`cablers.limits.MAX_COUNT`
+    (10⁶), ``mode_count`` ≤ :data:`cablers.limits.MAX_MODES` (32).
 
     Attributes
     ----------
@@ -56,7 +64,8 @@ class Params:
     mode : int
         The mode r kept (≥ 1).
     mode_count : int
-        Number of modes N (the solvers implement N = 1, the paper's model).
+        Number of Galerkin modes N kept, ``mode`` … ``mode + N − 1`` (MODEL.md §9); 1 is the
+        paper's model, at most :data:`cablers.limits.MAX_MODES` (32).
     duration_s : float
         End of the run t_end [s].
     filter_damping_ratio : float
@@ -92,24 +101,17 @@ class Params:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.name == "formulation":
-                if not isinstance(value, str):
-                    raise TypeError(f"Params.formulation must be a str, got {type(value).__name__}")
-            elif f.name in _INT_FIELDS:
-                if isinstance(value, bool) or not isinstance(value, int):
-                    raise TypeError(
-                        f"Params.{f.name} must be an int, got {type(value).__name__} ({value!r})"
-                    )
-            elif isinstance(value, bool) or not isinstance(value, int | float):
-                raise TypeError(
-                    f"Params.{f.name} must be a real number, got {type(value).__name__} ({value!r})"
-                )
-            elif isinstance(value, int):
-                object.__setattr__(self, f.name, float(value))
-            elif not math.isfinite(value):
-                raise ValueError(f"invalid `{f.name}` = {value}: must be finite")
-        _core.validate_params(self, False)
+            object.__setattr__(self, f.name, _plain(f.name, getattr(self, f.name)))
+        if self.mode + self.mode_count - 1 > MAX_COUNT:
+            raise ValueError(
+                f"invalid `mode` = {fmt(self.mode)}: with mode_count = {self.mode_count} the "
+                f"highest mode number mode + mode_count − 1 must be ≤ {MAX_COUNT} "
+                "(cablers.limits.MAX_COUNT)"
+            )
+        try:
+            _core.validate_params(self, False)
+        except ValueError as exc:
+            raise ValueError(_params_message(str(exc), self.mode)) from None
 
     def replace(self, **changes: Any) -> Params:
         """A copy with some fields changed (validated like a new instance)."""
@@ -131,3 +133,55 @@ class Params:
     def to_dict(self) -> dict[str, Any]:
         """The fields as a plain dict."""
         return dataclasses.asdict(self)
+
+
+_COUNT_CAPS: dict[str, tuple[int, str]] = {
+    "rope_count": (MAX_COUNT, "cablers.limits.MAX_COUNT"),
+    "mode": (MAX_COUNT, "cablers.limits.MAX_COUNT"),
+    "mode_count": (MAX_MODES, "cablers.limits.MAX_MODES"),
+}
+
+
+def _plain(name: str, value: Any) -> Any:
+    """The checked value of field ``name`` as a plain ``str``, ``int`` or ``float``."""
+    if name == "formulation":
+        if not isinstance(value, str):
+            raise TypeError(f"Params.formulation must be a str, got {type(value).__name__}")
+        return str(value)
+    if name in _INT_FIELDS:
+        if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+            raise TypeError(
+                f"Params.{name} must be an int, got {type(value).__name__} ({fmt(value)})"
+            )
+        n = int(value)
+        cap, where = _COUNT_CAPS[name]
+        if not 1 <= n <= cap:
+            raise ValueError(
+                f"invalid `{name}` = {fmt(n)}: must be an integer ≥ 1 and ≤ {cap} ({where})"
+            )
+        return n
+    if isinstance(value, bool | np.bool_) or not isinstance(
+        value, int | float | np.integer | np.floating
+    ):
+        raise TypeError(
+            f"Params.{name} must be a real number, got {type(value).__name__} ({fmt(value)})"
+        )
+    try:
+        x = float(value)
+    except OverflowError:  # an int beyond the float range
+        raise ValueError(f"invalid `{name}` = {fmt(value)}: must be finite") from None
+    if not math.isfinite(x):
+        raise ValueError(f"invalid `{name}` = {fmt(x)}: must be finite")
+    return x
+
+
+_PARAMETERS = re.compile(r"^invalid `parameters` = (.*?): ")
+
+
+def _params_message(message: str, mode: int) -> str:
+    """The core's message with numbers in ``%g`` style, and its rule on the whole set of
+    parameters (the mode must exist along the run) attributed to the field ``mode``."""
+    message = _PARAMETERS.sub(
+        lambda m: f"invalid `mode` = {mode} with the other parameters at {m.group(1)}: ", message
+    )
+    return tidy_message(message)

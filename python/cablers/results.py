@@ -53,11 +53,64 @@ def _end_values(params: Any, t_s: FloatArray) -> FloatArray:
     return out
 
 
+def _freeze_value(value: Any) -> None:
+    if isinstance(value, np.ndarray):
+        value.setflags(write=False)
+    elif isinstance(value, dict):
+        for v in value.values():
+            _freeze_value(v)
+    elif isinstance(value, list | tuple):
+        for v in value:
+            _freeze_value(v)
+
+
 def _freeze(obj: Any) -> None:
+    """Make every array held by ``obj`` (in its fields, in dicts and sequences among them, and
+    in cached properties) read-only."""
+    values = vars(obj).values() if hasattr(obj, "__dict__") else ()
+    for value in values:
+        _freeze_value(value)
     for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if isinstance(value, np.ndarray):
-            value.setflags(write=False)
+        _freeze_value(getattr(obj, f.name))
+
+
+def _frozen(arr: Any) -> FloatArray:
+    out = np.asarray(arr, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+class ReadOnlyArrays:
+    """Base of the result types: their arrays are read-only when built, and again after
+    ``pickle`` and ``copy.deepcopy`` (which rebuild the arrays as writeable ones)."""
+
+    def __post_init__(self) -> None:
+        _freeze(self)
+
+    def __setstate__(self, state: Any) -> None:
+        slots: dict[str, Any] = {}
+        if isinstance(state, tuple):  # (dict, slots) of the default protocol
+            state, slots = state[0] or {}, state[1] or {}
+        for key, value in {**(state or {}), **slots}.items():
+            object.__setattr__(self, key, value)
+        _freeze(self)
+
+
+#: Other names of state components: "q" is the first modal coordinate whatever the number of
+#: modes (labelled q1 for N > 1), and the other way round.
+COMPONENT_ALIASES: dict[str, str] = {"q": "q1", "q_dot": "q1_dot", "q1": "q", "q1_dot": "q_dot"}
+
+
+def component_index(labels: tuple[str, ...] | list[str], component: str) -> int | None:
+    """The position of ``component`` (or of its alias, see :data:`COMPONENT_ALIASES`) in
+    ``labels``, or ``None``."""
+    labels = list(labels)
+    if component in labels:
+        return labels.index(component)
+    alias = COMPONENT_ALIASES.get(component)
+    if alias is not None and alias in labels:
+        return labels.index(alias)
+    return None
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,10 +142,11 @@ class TmdTuning:
 
 
 @dataclass(frozen=True)
-class ModalProperties:
+class ModalProperties(ReadOnlyArrays):
     """Modal properties of mode ``params.mode`` at each requested length (MODEL.md §3).
 
-    Every attribute has the shape of the requested lengths (a float for a scalar length).
+    Every attribute has the shape of the requested lengths (a float for a scalar length), with a
+    last axis over the modes for ``mode_count`` N > 1.
     """
 
     length_m: Any
@@ -149,11 +203,8 @@ class ModalProperties:
     strain_qv: Any
     """Strain coefficient s_qv of the chosen formulation."""
 
-    def __post_init__(self) -> None:
-        _freeze(self)
 
-
-class _Tabular:
+class _Tabular(ReadOnlyArrays):
     """Export helpers shared by the time-series results."""
 
     t_s: FloatArray
@@ -201,12 +252,14 @@ class _Gaussian(_Modal):
     cov: FloatArray
     labels: tuple[str, ...]
 
-    def __post_init__(self) -> None:
-        _freeze(self)
-
     def variance(self, label: str) -> FloatArray:
-        """Variance of one component over time."""
-        i = self.labels.index(label)
+        """Variance of one component over time; ``label`` is one of :attr:`labels` (``"q"`` and
+        ``"q1"`` both name the first modal coordinate, as in :func:`cablers.sweep`)."""
+        i = component_index(self.labels, label) if isinstance(label, str) else None
+        if i is None:
+            raise ValueError(
+                f"invalid `label` = {label!r}: must be one of {', '.join(self.labels)}"
+            )
         return self.cov[:, i, i]
 
     @property
@@ -218,14 +271,14 @@ class _Gaussian(_Modal):
     def v_bar_M_mean(self) -> FloatArray:
         """E[v̄_M] = Σ U_n(L) E[q_n] [m]."""
         n = self.mode_count
-        return np.asarray(np.einsum("kn,kn->k", self.end_values, self.mean[:, :n]))
+        return _frozen(np.einsum("kn,kn->k", self.end_values, self.mean[:, :n]))
 
     @property
     def v_bar_M_variance(self) -> FloatArray:
         """Var[v̄_M] = Uᵀ Σ_qq U [m²]."""
         n = self.mode_count
         u = self.end_values
-        return np.asarray(np.einsum("ki,kij,kj->k", u, self.cov[:, :n, :n], u))
+        return _frozen(np.einsum("ki,kij,kj->k", u, self.cov[:, :n, :n], u))
 
 
 @dataclass(frozen=True)
@@ -249,9 +302,6 @@ class DeterministicSolution(_Modal):
     labels: tuple[str, ...] = DETERMINISTIC_LABELS
     params: Any = dataclasses.field(default=None, repr=False, compare=False)
     """The parameters solved for (used for the mode shapes at the car)."""
-
-    def __post_init__(self) -> None:
-        _freeze(self)
 
     @property
     def mode_count(self) -> int:
@@ -281,7 +331,7 @@ class DeterministicSolution(_Modal):
     @property
     def v_bar_M(self) -> FloatArray:
         """Car's lateral displacement relative to the building, v̄_M = Σ U_n(L) q_n [m]."""
-        return np.asarray(np.einsum("kn,kn->k", self.end_values, self.q_modes))
+        return _frozen(np.einsum("kn,kn->k", self.end_values, self.q_modes))
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
         units = state_units(self.labels)
@@ -361,7 +411,7 @@ class MonteCarloResult(_Gaussian):
 
 
 @dataclass(frozen=True)
-class ModalMatrices:
+class ModalMatrices(ReadOnlyArrays):
     """The N-mode Galerkin matrices at one length (MODEL.md §9.3); row r = test function,
     column n = trial function. Units: S [m], κ, Γ, C [1/m], W, H, J [-], X [m²], K and the
     string-stiffness matrix [N/m], the mass matrix m S + M U Uᵀ [kg] (diagonal, §9.2)."""
@@ -395,6 +445,3 @@ class ModalMatrices:
     strain_qv: FloatArray
     bending_at_car: float
     w_per_m: float
-
-    def __post_init__(self) -> None:
-        _freeze(self)
