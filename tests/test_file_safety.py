@@ -256,16 +256,16 @@ def test_read_only_folder_fails_before_computing(
 
 
 def _fail_on_third_file(monkeypatch: pytest.MonkeyPatch, exc: BaseException) -> None:
-    real = OutputDir.write_bytes
+    real = OutputDir._path
     calls = {"n": 0}
 
-    def write_bytes(self: OutputDir, name: str, data: bytes) -> None:
+    def path(self: OutputDir, name: str) -> Path:
         calls["n"] += 1
         if calls["n"] == 3:
             raise exc
-        real(self, name, data)
+        return real(self, name)
 
-    monkeypatch.setattr(OutputDir, "write_bytes", write_bytes)
+    monkeypatch.setattr(OutputDir, "_path", path)
 
 
 @pytest.mark.parametrize(
@@ -294,6 +294,7 @@ def test_a_failure_while_writing_leaves_the_target_as_it_was(
     assert snapshot(out) == before
     assert no_staging_left(tmp_path)
     fresh = tmp_path / "fresh"
+    _fail_on_third_file(monkeypatch, exc)
     assert run("run", str(quick), "--out", str(fresh)) == status
     assert not fresh.exists()
     assert no_staging_left(tmp_path)
@@ -395,6 +396,7 @@ def test_a_file_size_limit_fails_cleanly(tmp_path: Path, quick: Path) -> None:
 
     proc = subprocess.run(
         [sys.executable, "-m", "cablers", "run", str(quick), "--out", str(out), "--quiet"],
+        check=False,
         capture_output=True,
         text=True,
         timeout=120,
@@ -415,6 +417,7 @@ def test_a_file_size_limit_fails_cleanly(tmp_path: Path, quick: Path) -> None:
 def _cli(argv: list[str], **kwargs: Any) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "cablers", *argv],
+        check=False,
         capture_output=True,
         text=True,
         timeout=60,
@@ -476,6 +479,7 @@ def test_broken_pipe_is_one_line() -> None:
     try:
         proc = subprocess.run(
             [sys.executable, "-m", "cablers", "params"],
+            check=False,
             stdout=write,
             stderr=subprocess.PIPE,
             text=True,
@@ -530,7 +534,7 @@ def test_library_functions_refuse_foreign_folders(tmp_path: Path) -> None:
 
 def test_output_dir_rejects_names_of_other_commands(tmp_path: Path) -> None:
     with OutputDir(tmp_path / "o", "sweep") as out:
-        with pytest.raises(ValueError, match="summary.json"):
+        with pytest.raises(ValueError, match=r"summary\.json"):
             out.write_text("summary.json", "{}")
         for bad in ("../x", "a/b", MANIFEST_NAME, ""):
             with pytest.raises(ValueError):

@@ -15,6 +15,7 @@ from cablers import _core
 from cablers.errors import IntegrationError
 from cablers.limits import (
     MAX_BATCH_SIZE,
+    MAX_OUTPUT_VALUES,
     MAX_PATHS,
     MAX_STEPS,
     check_atol,
@@ -108,6 +109,11 @@ def _float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
         raise TypeError(f"{name} must be an array of real numbers: {exc}") from None
     if raw.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
+    if raw.size > MAX_OUTPUT_VALUES:  # its float64 copy alone would pass the cap
+        raise ValueError(
+            f"invalid `{name}` with {raw.size:.3g} entries: an array argument holds at most "
+            f"{MAX_OUTPUT_VALUES:.3g} values (cablers.limits.MAX_OUTPUT_VALUES)"
+        )
     arr = raw.astype(np.float64, copy=False)
     if arr.ndim != ndim:
         raise ValueError(f"invalid `{name}` with shape {arr.shape}: must be {ndim}-dimensional")
@@ -116,10 +122,18 @@ def _float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
     return np.ascontiguousarray(arr)
 
 
-def _times(params: Params, t_eval_s: ArrayLike | None) -> FloatArray | None:
+def _times(
+    params: Params, t_eval_s: ArrayLike | None, row: int | None = None, n_configs: int = 1
+) -> FloatArray | None:
+    """The checked output times; with ``row`` (values per output time), the size of the
+    output too, before the times are copied (a huge broadcast array costs nothing until then)."""
     if t_eval_s is None:
         return None
+    if row is not None and isinstance(t_eval_s, np.ndarray):
+        _check_output(t_eval_s, row, n_configs)
     t = _float_array("t_eval_s", t_eval_s, 1)
+    if row is not None:
+        _check_output(t, row, n_configs)
     if t.size and (t[0] < 0.0 or t[-1] > params.duration_s):
         bad = t[0] if t[0] < 0.0 else t[-1]
         raise ValueError(
@@ -140,19 +154,20 @@ def _moment_row(params: Params) -> int:
     return moment_row_values(2 * params.mode_count + 7)
 
 
-def _check_output(t: FloatArray | None, row: int, n_configs: int = 1) -> None:
-    """The size check of a solve's output at the times ``t`` (``None``: every accepted step, not
-    known in advance; bounded by ``max_steps``)."""
+def _check_output(t: Any, row: int, n_configs: int = 1) -> None:
+    """The size check of a solve's output at the times ``t`` (an array; ``None``: every
+    accepted step, not known in advance, bounded by ``max_steps``)."""
     if t is None:
         return
+    size = int(t.size)
     if n_configs == 1:
-        what = f"`t_eval_s`: {t.size} output times × {row} values"
+        what = f"`t_eval_s`: {size} output times × {row} values"
     else:
         what = (
-            f"output of {n_configs} configurations (`params_list`) × {t.size} output times "
+            f"output of {n_configs} configurations (`params_list`) × {size} output times "
             f"(`t_eval_s`) × {row} values"
         )
-    check_output_size(what, float(t.size) * row * n_configs)
+    check_output_size(what, float(size) * row * n_configs)
 
 
 def _rtol(value: Any) -> float:
@@ -310,13 +325,14 @@ def solve_deterministic(
     ----------
     params : the model parameters (``formulation`` chooses §4 or §5).
     t_eval_s : output times [s], sorted, in [0, duration_s]; ``None`` reports every accepted step.
-    rtol, atol : relative and absolute tolerances (atol: a scalar or 6 values).
+    rtol, atol : relative tolerance in [``cablers.limits.MIN_RTOL``, 1) and absolute tolerance
+        ≥ 0 (a scalar or one value per state component, 2N + 4), the rule of run files too.
     max_steps : limit on step attempts.
     first_step, max_step : initial step (``None``: automatic) and largest step [s].
 
     Returns
     -------
-    DeterministicSolution with ``t_s`` (n,), ``state`` (n, 6) = [q, q̇, z_d, ż_d, u_M, u̇_M],
+    DeterministicSolution with ``t_s`` (k,), ``state`` (k, 2N + 4) = [q, q̇, z_d, ż_d, u_M, u̇_M],
     ``v0`` (n,), ``length_m`` (n,) and ``stats``.
 
     Raises
@@ -325,8 +341,7 @@ def solve_deterministic(
     IntegrationError : the solve stopped early; ``.partial`` holds the solution so far.
     """
     _check_params(params)
-    t = _times(params, t_eval_s)
-    _check_output(t, _deterministic_row(params))
+    t = _times(params, t_eval_s, _deterministic_row(params))
     raw = _core.solve_deterministic(
         params,
         t,
@@ -383,11 +398,15 @@ def _params_list(params_list: Any) -> list[Params]:
     return items
 
 
-def _batch_times(items: list[Params], t_eval_s: ArrayLike | None) -> FloatArray | None:
-    """The output times, checked against every configuration's run."""
+def _batch_times(items: list[Params], t_eval_s: ArrayLike | None, row: int) -> FloatArray | None:
+    """The output times, checked against every configuration's run, and the size of the
+    output (``row`` values per time and configuration)."""
     if t_eval_s is None:
         return None
+    if isinstance(t_eval_s, np.ndarray):
+        _check_output(t_eval_s, row, len(items))
     t_eval = _float_array("t_eval_s", t_eval_s, 1)
+    _check_output(t_eval, row, len(items))
     for p in items:
         _times(p, t_eval)
     return t_eval
@@ -417,14 +436,14 @@ def solve_deterministic_batch(
 ) -> list[DeterministicSolution]:
     """:func:`solve_deterministic` for many configurations, solved in parallel in Rust.
 
-    ``threads`` workers (default: all cores) share the configurations; the GIL is released and
-    Ctrl-C is checked between blocks. Returns the solutions in the order of ``params_list``.
+    ``threads`` workers (default: all cores; at most ``cablers.limits.MAX_THREADS``) share the
+    configurations (at most ``cablers.limits.MAX_BATCH_SIZE``); the GIL is released and Ctrl-C
+    is checked between blocks. Returns the solutions in the order of ``params_list``.
     Raises ``IntegrationError`` naming the first failed configuration; its ``partial`` is the
     list of all solutions (the failed ones up to their failure).
     """
     items = _params_list(params_list)
-    t_eval = _batch_times(items, t_eval_s)
-    _check_output(t_eval, max((_deterministic_row(p) for p in items), default=0), len(items))
+    t_eval = _batch_times(items, t_eval_s, max((_deterministic_row(p) for p in items), default=0))
     raws = _core.solve_deterministic_batch(
         items,
         t_eval,
@@ -454,8 +473,7 @@ def solve_moments_batch(
     solved in parallel in Rust; see :func:`solve_deterministic_batch` for threads and errors.
     """
     items = _params_list(params_list)
-    t_eval = _batch_times(items, t_eval_s)
-    _check_output(t_eval, max((_moment_row(p) for p in items), default=0), len(items))
+    t_eval = _batch_times(items, t_eval_s, max((_moment_row(p) for p in items), default=0))
     raws = _core.solve_moments_batch(
         items,
         t_eval,
@@ -512,7 +530,8 @@ def diffusion(params: Params) -> FloatArray:
 def linearize(
     params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
-    """E[c(Y)] (9,) and B = E[∂c/∂Y] (9, 9) for Y ~ N(mean, cov) at time t (MODEL.md §7)."""
+    """E[c(Y)] (n,) and B = E[∂c/∂Y] (n, n) for Y ~ N(mean, cov) at time t (MODEL.md §7), with
+    n = 2N + 7 state components (9 for the paper's single mode)."""
     _check_params(params)
     e, b = _core.linearize(
         params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)
@@ -548,7 +567,8 @@ def solve_moments(
 ) -> MomentSolution:
     """Mean and covariance of the response by equivalent (Gaussian) linearization (MODEL.md §7).
 
-    Integrates μ̇ = E[c(Y)], Σ̇ = BΣ + ΣBᵀ + bbᵀ (9 means, 45 distinct covariances, so Σ stays
+    Integrates μ̇ = E[c(Y)], Σ̇ = BΣ + ΣBᵀ + bbᵀ (n = 2N + 7 means, n(n + 1)/2 distinct
+    covariances: 9 and 45 for one mode, so Σ stays
     exactly symmetric) by the Rust Dormand–Prince 5(4) stepper, with ζ_f and S₀ from ``params``.
     After each accepted step Σ is checked for positive semi-definiteness.
 
@@ -556,15 +576,16 @@ def solve_moments(
     ----------
     params : the model parameters; must satisfy π S₀ > ζ_f Ω₀³ A₀² (eq. 14).
     t_eval_s : output times [s], sorted, in [0, duration_s]; ``None`` reports every accepted step.
-    rtol : relative tolerance, default 1e-8.
-    atol : absolute tolerance, a scalar or 54 values (9 means, then the upper triangle of Σ row by
-        row); default 1e-13, which resolves covariances of order 1e-9 to about 1e-4 relative.
-    mean0, cov0 : initial mean (9,) and covariance (9, 9); default MODEL.md §7:
+    rtol : relative tolerance in [``cablers.limits.MIN_RTOL``, 1), default 1e-8.
+    atol : absolute tolerance ≥ 0, a scalar or n + n(n + 1)/2 values (the n means, then the upper
+        triangle of Σ row by row; 54 for one mode); default 1e-13, which resolves covariances of
+        order 1e-9 to about 1e-4 relative.
+    mean0, cov0 : initial mean (n,) and covariance (n, n); default MODEL.md §7:
         μ(0) = [0, 0, 0, 0, 0, 0, 0, A₀Ω₀, 0], Σ(0) = 0.
 
     Returns
     -------
-    MomentSolution with ``t_s``, ``mean`` (n, 9), ``cov`` (n, 9, 9), ``std`` (n, 9), ``labels``
+    MomentSolution with ``t_s``, ``mean`` (k, n), ``cov`` (k, n, n), ``std`` (k, n), ``labels``
     and ``stats``.
 
     Raises
@@ -573,8 +594,7 @@ def solve_moments(
     IntegrationError : the solve stopped early (``.partial`` holds the solution so far).
     """
     _check_params(params)
-    t = _times(params, t_eval_s)
-    _check_output(t, _moment_row(params))
+    t = _times(params, t_eval_s, _moment_row(params))
     raw = _core.solve_moments(
         params,
         t,
@@ -612,13 +632,15 @@ def monte_carlo(
     params : the model parameters (as for :func:`solve_moments`).
     n_paths : number of sample paths (≥ 2).
     seed : seed of the random streams (0 ≤ seed < 2⁶⁴).
-    t_eval_s : output times [s], multiples of ``step_s`` in [0, duration_s]; default every 0.1 s.
+    t_eval_s : output times [s], sorted, multiples of ``step_s`` in [0, duration_s] (a repeated
+        time is reported twice, as by the other solvers); default every 0.1 s.
     step_s : RK4 step h [s].
-    threads : number of worker threads (default: all cores).
+    threads : number of worker threads (default: all cores; at most
+        ``cablers.limits.MAX_THREADS``).
 
     Returns
     -------
-    MonteCarloResult with ``mean``, ``cov`` (divisor n − 1), ``mean_stderr`` (n, 9), ``std``,
+    MonteCarloResult with ``mean``, ``cov`` (divisor n_paths − 1), ``mean_stderr`` (k, n), ``std``,
     ``n_paths``.
 
     Raises
@@ -649,7 +671,7 @@ def monte_carlo(
         count = math.floor(n_steps / stride + 1e-9)
         times = np.arange(count + 1, dtype=np.float64) * (stride * h)
     else:
-        checked = _times(params, t_eval_s)
+        checked = _times(params, t_eval_s, _moment_row(params))
         assert checked is not None
         times = checked
     # Repeated output times are reported once by the core and copied here, as the other

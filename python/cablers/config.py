@@ -39,6 +39,7 @@ from cablers.limits import (
     check_threads,
     fmt,
     moment_row_values,
+    short,
 )
 from cablers.output import read_input_file
 from cablers.params import Params
@@ -281,7 +282,7 @@ def _describe(value: Any) -> str:
         list: "array",
         dict: "table",
     }.get(type(value), type(value).__name__)
-    shown = repr(value) if not isinstance(value, dict) else "{…}"
+    shown = short(value)
     if len(shown) > 40:
         shown = shown[:37] + "..."
     return f"{kind} {shown}"
@@ -458,7 +459,7 @@ def _load_run(ctx: _Ctx, table: dict[str, Any], params: Params) -> RunOptions:
                 ),
             )
             if len(set(vals)) != len(vals):
-                raise ctx.error("run", key, f"invalid `{key}` = {value!r}: values must differ")
+                raise ctx.error("run", key, f"invalid `{key}` = {short(value)}: values must differ")
             opts[key] = vals
         elif key == "modal_lengths_m":
             opts[key] = _list_option(

@@ -109,6 +109,8 @@ class ConvergenceResult(ReadOnlyArrays):
             n, c = self.mode_counts[:-1], change[k][:-1]
             top.semilogy(n, np.maximum(c, 1e-12), "o-", label="extremes vs N_max")
             top.axhline(0.01, color="0.5", ls=":", lw=1, label="1 %")
+            if n.size == 0:  # a single N: nothing to compare yet
+                top.set_ylim(1e-6, 1.0)
             top.set_title(k.replace("v_bar_M", "v̄_M"))
             top.set_ylabel("relative change of extreme [-]")
             top.grid(alpha=0.3, which="both")
@@ -126,7 +128,7 @@ def convergence(params: Params, max_modes: int = 6, **solver_options: Any) -> Co
     parallel, through the batch API) and collect the extremes of q₁, z_d, u_M and
     v̄_M = Σ U_n(L) q_n and their peak variances (MODEL.md §9.8)."""
     if isinstance(max_modes, bool) or not isinstance(max_modes, int) or max_modes < 1:
-        raise ValueError(f"invalid `max_modes` = {max_modes!r}: must be an int ≥ 1")
+        raise ValueError(f"invalid `max_modes` = {fmt(max_modes)}: must be an int ≥ 1")
     if params.mode + max_modes - 1 > MAX_COUNT or max_modes > MAX_MODES:
         raise ValueError(
             f"invalid `max_modes` = {fmt(max_modes)}: must be ≤ {MAX_MODES} "

@@ -62,6 +62,7 @@ from cablers.limits import (
     check_threads,
     fmt,
     moment_row_values,
+    short,
 )
 from cablers.output import OutputDir
 from cablers.params import _INT_FIELDS, Params
@@ -196,7 +197,7 @@ def _measure(
     model: Any, quantity: Any, component: Any, mode_counts: Iterable[int] = (1,)
 ) -> _Measure:
     if model not in _DEFAULT_QUANTITY:
-        raise ValueError(f"invalid `model` = {model!r}: must be 'moments' or 'deterministic'")
+        raise ValueError(f"invalid `model` = {short(model)}: must be 'moments' or 'deterministic'")
     if quantity is None:
         quantity = _DEFAULT_QUANTITY[model]
     allowed = MOMENT_QUANTITIES if model == "moments" else DETERMINISTIC_QUANTITIES
@@ -205,7 +206,7 @@ def _measure(
             " (the deterministic model has no standard deviation)" if quantity == "peak_std" else ""
         )
         raise ValueError(
-            f"invalid `quantity` = {quantity!r} for model {model!r}: must be one of "
+            f"invalid `quantity` = {short(quantity)} for model {short(model)}: must be one of "
             f"{', '.join(allowed)}{extra}"
         )
     for n in sorted(set(mode_counts)):
@@ -213,7 +214,7 @@ def _measure(
         if not isinstance(component, str) or _component_index(labels, component) is None:
             modes = f", mode_count = {n}" if n != 1 else ""
             raise ValueError(
-                f"invalid `component` = {component!r} for model {model!r}{modes}: must be one "
+                f"invalid `component` = {short(component)} for model {short(model)}{modes}: must be one "
                 f"of {', '.join(labels)}"
             )
     return _Measure(model=model, quantity=quantity, component=component)
@@ -403,6 +404,7 @@ def _field_values(name: str, values: Any) -> NDArray[Any]:
             f"invalid grid values for `{name}`: must be a non-empty 1-D sequence, got shape "
             f"{arr.shape}"
         )
+    _check_grid_size({name: arr.size})
     if name == "formulation":
         if arr.dtype.kind not in "UO" or not all(isinstance(v, str) for v in arr.tolist()):
             raise ValueError("invalid grid values for `formulation`: must be strings")
@@ -458,7 +460,8 @@ def _python_value(name: str, value: Any) -> Any:
 
 def _describe_point(point: Mapping[str, Any]) -> str:
     return ", ".join(
-        f"{k} = {v:g}" if isinstance(v, int | float) else f"{k} = {v!r}" for k, v in point.items()
+        f"{k} = {v:g}" if isinstance(v, int | float) else f"{k} = {short(v)}"
+        for k, v in point.items()
     )
 
 
@@ -728,7 +731,7 @@ def sweep(
         raise TypeError(f"params must be a cablers.Params, got {type(params).__name__}")
     measure = _measure(model, quantity, component, ())  # the component: once the grid is known
     if on_failure not in ("raise", "nan"):
-        raise ValueError(f"invalid `on_failure` = {on_failure!r}: must be 'raise' or 'nan'")
+        raise ValueError(f"invalid `on_failure` = {short(on_failure)}: must be 'raise' or 'nan'")
     if not (isinstance(output_step_s, int | float) and 0.0 < output_step_s < math.inf):
         raise ValueError(f"invalid `output_step_s` = {fmt(output_step_s)}: must be > 0")
     if executor is not None and not isinstance(executor, concurrent.futures.Executor):
@@ -751,7 +754,7 @@ def sweep(
     if chunk_size is None:
         size = 64 if executor is None else min(64, max(1, math.ceil(n / 64)))
     elif isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
-        raise ValueError(f"invalid `chunk_size` = {chunk_size!r}: must be an int ≥ 1")
+        raise ValueError(f"invalid `chunk_size` = {short(chunk_size)}: must be an int ≥ 1")
     else:
         size = chunk_size
     _check_chunk_output(solver, items, min(size, n), t_eval_s is not None)
@@ -953,7 +956,7 @@ def _objective_spec(objective: Any) -> tuple[Any, Any]:
     if isinstance(objective, Sequence) and len(objective) == 2:
         return objective[0], objective[1]
     raise ValueError(
-        f"invalid `objective` = {objective!r}: must be a quantity or (quantity, component), "
+        f"invalid `objective` = {short(objective)}: must be a quantity or (quantity, component), "
         "e.g. ('peak_std', 'q')"
     )
 
@@ -988,10 +991,10 @@ def _setup(
     filter_alpha(params)  # eq. 14
     if method not in ("Nelder-Mead", "Powell", "L-BFGS-B"):
         raise ValueError(
-            f"invalid `method` = {method!r}: must be 'Nelder-Mead', 'Powell' or 'L-BFGS-B'"
+            f"invalid `method` = {short(method)}: must be 'Nelder-Mead', 'Powell' or 'L-BFGS-B'"
         )
     if isinstance(n_starts, bool) or not isinstance(n_starts, int) or n_starts < 1:
-        raise ValueError(f"invalid `n_starts` = {n_starts!r}: must be an int ≥ 1")
+        raise ValueError(f"invalid `n_starts` = {short(n_starts)}: must be an int ≥ 1")
     variables = _TMD_FIELDS if optimize_mass else _TMD_FIELDS[:2]
     if mass_budget_kg is not None:
         if not optimize_mass:
@@ -1024,10 +1027,10 @@ def _setup(
                 "(or k_d, c_d, m_d)"
             )
         if isinstance(pair, str) or not isinstance(pair, Sequence) or len(pair) != 2:
-            raise ValueError(f"invalid bound `{key}` = {pair!r}: must be (low, high)")
+            raise ValueError(f"invalid bound `{key}` = {short(pair)}: must be (low, high)")
         low, high = _positive(f"{key} low", pair[0]), _positive(f"{key} high", pair[1])
         if not low < high:
-            raise ValueError(f"invalid bound `{key}` = {pair!r}: must have low < high")
+            raise ValueError(f"invalid bound `{key}` = {short(pair)}: must have low < high")
         given[name] = (low, high)
     ref = {
         "tmd_stiffness_n_per_m": classic.stiffness_n_per_m,
@@ -1305,7 +1308,7 @@ def optimize_tmd(
         classic_mass_ratio,
     )
     if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int):
-        raise TypeError(f"invalid `max_evaluations` = {max_evaluations!r}: must be an int")
+        raise TypeError(f"invalid `max_evaluations` = {short(max_evaluations)}: must be an int")
     r, a = _tolerances("moments", rtol, atol)
     if not (isinstance(output_step_s, int | float) and 0.0 < output_step_s < math.inf):
         raise ValueError(f"invalid `output_step_s` = {fmt(output_step_s)}: must be > 0")
@@ -1730,11 +1733,11 @@ def _grid_entry(name: str, spec: Any) -> NDArray[Any]:
     if isinstance(spec, list):
         if len(spec) != 3 or not all(_is_num(v) for v in spec):
             raise ValueError(
-                f"`{name}` must be [start, stop, count] (or {{ values = [...] }}), got {spec!r}"
+                f"`{name}` must be [start, stop, count] (or {{ values = [...] }}), got {short(spec)}"
             )
         spec = {"start": spec[0], "stop": spec[1], "count": spec[2]}
     if not isinstance(spec, dict):
-        raise TypeError(f"`{name}` must be [start, stop, count] or a table, got {spec!r}")
+        raise TypeError(f"`{name}` must be [start, stop, count] or a table, got {short(spec)}")
     if "values" in spec:
         if set(spec) != {"values"}:
             raise ValueError(f"`{name}`: `values` cannot be combined with other keys")
@@ -1953,7 +1956,7 @@ def _load_sweep(
     component = table.get("component", "q")
     for key, value in (("model", model), ("quantity", quantity), ("component", component)):
         if value is not None and not isinstance(value, str):
-            raise err("sweep", key, f"`{key}` must be a string, got {value!r}")
+            raise err("sweep", key, f"`{key}` must be a string, got {short(value)}")
     try:
         _measure(model, quantity, component, () if "mode_count" in grid else [params.mode_count])
     except ValueError as exc:
@@ -2013,10 +2016,12 @@ def _load_optimize(
         raise err(
             "optimize",
             "objective",
-            f'`objective` must be "quantity" or [quantity, component], got {obj!r}',
+            f'`objective` must be "quantity" or [quantity, component], got {short(obj)}',
         )
     if not isinstance(objective[1], str):
-        raise err("optimize", "component", f"`component` must be a string, got {objective[1]!r}")
+        raise err(
+            "optimize", "component", f"`component` must be a string, got {short(objective[1])}"
+        )
     bounds: dict[str, tuple[float, float]] | None = None
     if "bounds" in table:
         raw = table["bounds"]
@@ -2025,7 +2030,7 @@ def _load_optimize(
         bounds = {}
         for k, v in raw.items():
             if not (isinstance(v, list) and len(v) == 2 and all(_is_num(x) for x in v)):
-                raise err("optimize", "bounds", f"`bounds.{k}` must be [low, high], got {v!r}")
+                raise err("optimize", "bounds", f"`bounds.{k}` must be [low, high], got {short(v)}")
             bounds[k] = (_to_float(v[0]), _to_float(v[1]))
     optimize_mass = table.get("optimize_mass", False)
     if not isinstance(optimize_mass, bool):
@@ -2042,7 +2047,7 @@ def _load_optimize(
         starts = tuple(tuple(_to_float(x) for x in s) for s in raw)
     method = table.get("method", "Nelder-Mead")
     if not isinstance(method, str):
-        raise err("optimize", "method", f"`method` must be a string, got {method!r}")
+        raise err("optimize", "method", f"`method` must be a string, got {short(method)}")
     budget = _opt_real(err, "optimize", table, "mass_budget_kg", None)
     n_starts = _opt_int(err, "optimize", table, "n_starts", 3)
     length = _opt_real(err, "optimize", table, "classic_length_m", 161.0)

@@ -40,6 +40,7 @@ __all__ = [
     "check_threads",
     "fmt",
     "moment_row_values",
+    "short",
     "tidy_message",
 ]
 
@@ -68,8 +69,8 @@ MIN_RTOL: float = 100.0 * float(np.finfo(np.float64).eps)
 def fmt(value: Any) -> str:
     """A number for a message, ``%g`` style: never hundreds of digits, whatever its size or type.
 
-    Integers up to 15 digits are shown exactly; larger ones and every float with ``%g``; an
-    integer too large for a float as ``~10**k``.
+    Integers up to 15 digits and floats whose shortest form has at most 20 characters are shown
+    exactly; larger ones with ``%g``; an integer too large for a float as ``~10**k``.
     """
     if isinstance(value, bool | np.bool_):
         return str(bool(value))
@@ -83,8 +84,29 @@ def fmt(value: Any) -> str:
             digits = int(v.bit_length() * math.log10(2.0))
             return f"{'-' if v < 0 else ''}~10**{digits}"
     if isinstance(value, float | np.floating):
-        return f"{float(value):g}"
+        text = repr(float(value))  # shortest round trip: 1e+300, 80.00000000000001
+        return text if len(text) <= 20 else f"{float(value):g}"
     text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def short(value: Any, depth: int = 0) -> str:
+    """A short form of a user's value for a message: numbers by :func:`fmt`, at most 3 items of
+    a sequence, tables as ``{…}``, at most 40 characters."""
+    if isinstance(value, dict):
+        text = "{…}"
+    elif isinstance(value, list | tuple):
+        if depth > 2:
+            text = "[…]"
+        else:
+            items = [short(v, depth + 1) for v in value[:3]]
+            text = "[" + ", ".join(items) + (", …]" if len(value) > 3 else "]")
+    elif isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    ):
+        text = fmt(value)
+    else:
+        text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
 
 
@@ -93,19 +115,17 @@ _LONG_NUMBER = re.compile(r"-?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 
 def _tidy_number(m: re.Match[str]) -> str:
     text = m.group(0)
-    digits = sum(c.isdigit() for c in text.split("e")[0].split("E")[0])
-    is_float = any(c in text for c in ".eE")
-    if (is_float and digits > 12) or digits > 20:
-        try:
-            return f"{float(text):g}"
-        except (OverflowError, ValueError):
-            return text
-    return text
+    if len(text) <= 20:  # 17 significant digits and an exponent still fit: keep them
+        return text
+    try:
+        return f"{float(text):g}"
+    except (OverflowError, ValueError):  # pragma: no cover - the pattern is a number
+        return text
 
 
 def tidy_message(message: str) -> str:
-    """``message`` with every overlong number (a float printed with more than 12 significant
-    digits, or more than 20 digits in all, as Rust prints 1e300) rewritten in ``%g`` style."""
+    """``message`` with every overlong number (more than 20 characters, as Rust prints 1e300 in
+    full positional form) rewritten in ``%g`` style."""
     return _LONG_NUMBER.sub(_tidy_number, message)
 
 

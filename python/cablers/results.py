@@ -287,8 +287,9 @@ class DeterministicSolution(_Modal):
 
     Attributes
     ----------
-    t_s : (n,) output times [s].
-    state : (n, 6) [q, q̇, z_d, ż_d, u_M, u̇_M] (units -, 1/s, m, m/s, m, m/s).
+    t_s : (k,) output times [s].
+    state : (k, 2N + 4) [q, q̇, z_d, ż_d, u_M, u̇_M] for one mode (units -, 1/s, m, m/s, m, m/s);
+        for N modes [q1..qN, q1_dot..qN_dot, z_d, ...] as named by ``labels``.
     v0 : (n,) sway at the top A₀ sin(Ω₀t) [m].
     length_m : (n,) cable length L(t) [m].
     stats : solver counters.
@@ -345,14 +346,15 @@ class DeterministicSolution(_Modal):
 
 @dataclass(frozen=True)
 class MomentSolution(_Gaussian):
-    """Mean and covariance of the 9-state response by equivalent linearization (MODEL.md §7).
+    """Mean and covariance of the response by equivalent linearization (MODEL.md §7); its
+    n = 2N + 7 states (9 for one mode) are named by ``labels``.
 
     Attributes
     ----------
-    t_s : (n,) output times [s].
-    mean : (n, 9) E[Y] in :data:`STATE_LABELS` order.
-    cov : (n, 9, 9) covariance of Y (exactly symmetric).
-    std : (n, 9) standard deviations √diag(cov).
+    t_s : (k,) output times [s] (a repeated time is reported twice).
+    mean : (k, n) E[Y] in ``labels`` order (:data:`STATE_LABELS` for one mode).
+    cov : (k, n, n) covariance of Y (exactly symmetric).
+    std : (k, n) standard deviations √diag(cov).
     labels : the state names.
     stats : solver counters.
     """
@@ -382,11 +384,11 @@ class MonteCarloResult(_Gaussian):
 
     Attributes
     ----------
-    t_s : (n,) output times [s].
-    mean : (n, 9) sample mean.
-    cov : (n, 9, 9) sample covariance (divisor n_paths − 1).
-    mean_stderr : (n, 9) standard error of the mean, √(diag(cov)/n_paths).
-    std : (n, 9) sample standard deviations.
+    t_s : (k,) output times [s] (a repeated time is reported twice).
+    mean : (k, n) sample mean, n = 2N + 7 states named by ``labels``.
+    cov : (k, n, n) sample covariance (divisor n_paths − 1).
+    mean_stderr : (k, n) standard error of the mean, √(diag(cov)/n_paths).
+    std : (k, n) sample standard deviations.
     n_paths : number of paths.
     """
 
