@@ -490,6 +490,10 @@ BAD_FILES = {
     ),
     "eq. 14": ("[params]\nnoise_intensity_m2_per_s3 = 1e-9\n", 2, "noise_intensity_m2_per_s3"),
     "length rule": ("[params]\nmode = 1\nduration_s = 200.0\n", 3, "duration_s"),
+    "array of tables": ("[[params]]\ncar_mass_kg = 1.0\n", 1, "params"),
+    "huge float": ("[params]\ncar_mass_kg = 1" + "0" * 400 + "\n", 2, "car_mass_kg"),
+    "huge count": ("[params]\n\nrope_count = " + "9" * 25 + "\n", 3, "rope_count"),
+    "mc paths": ("[run]\nmc_paths = " + "9" * 25 + "\n", 2, "mc_paths"),
 }
 
 

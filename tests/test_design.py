@@ -478,6 +478,15 @@ BAD_STUDIES = {
     ),
     "unknown table": ("[run]\nmoments = true\n", 1, "[run]"),
     "malformed": ("[sweep]\ngrid = {\n", 2, "malformed"),
+    "array of tables": ("[[sweep.grid]]\ntmd_mass_kg = [1, 2, 2]\n", 1, "grid"),
+    "huge count": ("[sweep]\ngrid = { tmd_mass_kg = [1, 2, 1000000000] }\n", 2, "MAX_SWEEP"),
+    "tiny step": (
+        "[sweep]\ngrid = { tmd_mass_kg = [1, 2, 2] }\noutput_step_s = 1e-7\n",
+        3,
+        "output_step_s",
+    ),
+    "threads": ("[sweep]\ngrid = { tmd_mass_kg = [1, 2, 2] }\nthreads = 1000\n", 3, "threads"),
+    "rtol": ("[sweep]\ngrid = { tmd_mass_kg = [1, 2, 2] }\n\nrtol = 1.5\n", 4, "rtol"),
 }
 
 

@@ -38,6 +38,7 @@ from typing import Any, TextIO
 
 from cablers.config import load, params_toml
 from cablers.errors import IntegrationError
+from cablers.limits import MAX_PATHS, fmt, short
 from cablers.output import OutputDir
 
 __all__ = ["format_summary", "main"]
@@ -49,9 +50,9 @@ def _positive_int(text: str) -> int:
     try:
         n = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+        raise argparse.ArgumentTypeError(f"invalid int value: {short(text)}") from None
     if n < 1:
-        raise argparse.ArgumentTypeError(f"must be ≥ 1, got {n}")
+        raise argparse.ArgumentTypeError(f"must be ≥ 1, got {fmt(n)}")
     return n
 
 
@@ -59,9 +60,11 @@ def _positive_paths(text: str) -> int:
     try:
         n = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
-    if n < 2:
-        raise argparse.ArgumentTypeError(f"must be ≥ 2, got {n}")
+        raise argparse.ArgumentTypeError(f"invalid int value: {short(text)}") from None
+    if not 2 <= n <= MAX_PATHS:
+        raise argparse.ArgumentTypeError(
+            f"must be ≥ 2 and ≤ {MAX_PATHS:.0e} (cablers.limits.MAX_PATHS), got {fmt(n)}"
+        )
     return n
 
 

@@ -218,6 +218,7 @@ _BOOL_RUN = ("deterministic", "moments", "monte_carlo", "svg")
 # --------------------------------------------------------------------------------------------
 
 _HEADER = re.compile(r"^\s*\[\s*([^\[\]]+?)\s*\]\s*(#.*)?$")
+_ARRAY_HEADER = re.compile(r"^\s*\[\[\s*([^\[\]]+?)\s*\]\]\s*(#.*)?$")
 _KEY = re.compile(
     r"^\s*((?:[A-Za-z0-9_\-]+|\"[^\"]*\"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_\-]+|\"[^\"]*\"|'[^']*'))*)\s*="
 )
@@ -236,7 +237,10 @@ def _line_index(text: str) -> dict[tuple[str, ...], int]:
     index: dict[tuple[str, ...], int] = {}
     table: tuple[str, ...] = ()
     for n, line in enumerate(text.splitlines(), start=1):
-        if line.lstrip().startswith("[["):
+        m = _ARRAY_HEADER.match(line)  # [[table]]: its first occurrence
+        if m:
+            table = tuple(_split_key(m.group(1)))
+            index.setdefault(table, n)
             continue
         m = _HEADER.match(line)
         if m:

@@ -107,10 +107,13 @@ class ConvergenceResult(ReadOnlyArrays):
         for j, (k, u) in enumerate(QUANTITIES):
             top, bottom = axes[0, j], axes[1, j]
             n, c = self.mode_counts[:-1], change[k][:-1]
-            top.semilogy(n, np.maximum(c, 1e-12), "o-", label="extremes vs N_max")
-            top.axhline(0.01, color="0.5", ls=":", lw=1, label="1 %")
-            if n.size == 0:  # a single N: nothing to compare yet
+            if n.size:
+                top.semilogy(n, np.maximum(c, 1e-12), "o-", label="extremes vs N_max")
+            else:  # a single N: nothing to compare yet
+                top.set_yscale("log")
                 top.set_ylim(1e-6, 1.0)
+                top.autoscale(enable=False, axis="y")
+            top.axhline(0.01, color="0.5", ls=":", lw=1, label="1 %")
             top.set_title(k.replace("v_bar_M", "v̄_M"))
             top.set_ylabel("relative change of extreme [-]")
             top.grid(alpha=0.3, which="both")
