@@ -415,7 +415,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error("interrupted; nothing was written", sys.stderr)
         return 130
     except IntegrationError as exc:
-        _error(f"the solve failed at t = {exc.time_s} s: {exc}", sys.stderr)
+        at = "?" if exc.time_s is None else f"{exc.time_s:g}"
+        _error(f"the solve failed at t = {at} s: {exc}", sys.stderr)
         return 1
     except (ValueError, TypeError, ImportError) as exc:  # ConfigError and OutputError included
         _error(str(exc), sys.stderr)
