@@ -514,7 +514,11 @@ def _check_chunk_output(
     :data:`cablers.limits.MAX_OUTPUT_VALUES`, naming the argument that sets it."""
     state = 2 * max(p.mode_count for p in items) + 7
     row = moment_row_values(state) if solver.measure.model == "moments" else state
-    n_t = max(solver.times(p).size for p in items) if items else 0
+    if solver.t_eval_s is not None:
+        n_t = int(solver.t_eval_s.size)
+    else:  # the size of _uniform_times, without building it
+        longest = max((p.duration_s for p in items), default=0.0)
+        n_t = max(1, round(longest / solver.output_step_s)) + 1 if items else 0
     what = "`t_eval_s`" if t_eval_given else f"`output_step_s` = {solver.output_step_s:g} s"
     check_output_size(
         f"{what}: {n_t} output times × {row} values × {size} configurations per batch "
