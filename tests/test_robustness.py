@@ -1,7 +1,7 @@
 """Robustness: hostile inputs, integrator failures, interrupts and threads (never a crash).
 
 The property-based part runs the hypothesis profile chosen by HYPOTHESIS_PROFILE ("ci": 200
-examples per property, the default; "long": 3000, about 25 000 cases over the API, the run and
+examples per property, the default; "long": 3000, about 27 000 cases over the API, the run and
 study files and the CLI; "dev": 50). The CLI property runs a twentieth of that (each case writes
 files).
 """

@@ -5,7 +5,7 @@ linearization, Monte Carlo) behind a typed Python API. SI units throughout. The 
 Weber, Kaczmarczyk & Iwankiewicz, Meccanica (2020); see ``docs/model.md``.
 """
 
-from cablers import _core
+from cablers import _core, limits
 from cablers.api import (
     DEFAULT_MOMENT_ATOL,
     DEFAULT_MOMENT_RTOL,
@@ -71,6 +71,7 @@ __all__ = [
     "drift",
     "eigenvalue",
     "filter_alpha",
+    "limits",
     "linearize",
     "modal_matrices",
     "modal_properties",

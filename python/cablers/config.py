@@ -286,10 +286,7 @@ def _describe(value: Any) -> str:
         list: "array",
         dict: "table",
     }.get(type(value), type(value).__name__)
-    shown = short(value)
-    if len(shown) > 40:
-        shown = shown[:37] + "..."
-    return f"{kind} {shown}"
+    return f"{kind} {short(value)}"
 
 
 def _is_int(v: Any) -> bool:

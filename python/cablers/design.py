@@ -427,7 +427,7 @@ def _field_values(name: str, values: Any) -> NDArray[Any]:
 def _check_grid_size(sizes: Mapping[str, int]) -> None:
     total = math.prod(sizes.values())
     if total > MAX_SWEEP_POINTS:
-        shape = " × ".join(f"{n} ({k})" for k, n in sizes.items())
+        shape = " × ".join(f"{fmt(n)} ({k})" for k, n in sizes.items())
         raise ValueError(
             f"invalid `grid` of {shape} = {total:.3g} points: a sweep has at most "
             f"{MAX_SWEEP_POINTS:.3g} (cablers.limits.MAX_SWEEP_POINTS)"

@@ -87,7 +87,7 @@ def fmt(value: Any) -> str:
         text = repr(float(value))  # shortest round trip: 1e+300, 80.00000000000001
         return text if len(text) <= 20 else f"{float(value):g}"
     text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
+    return text if len(text) <= 40 else text[:39] + "…"
 
 
 def short(value: Any, depth: int = 0) -> str:
@@ -107,7 +107,7 @@ def short(value: Any, depth: int = 0) -> str:
         text = fmt(value)
     else:
         text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
+    return text if len(text) <= 40 else text[:39] + "…"
 
 
 _LONG_NUMBER = re.compile(r"-?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
