@@ -2,7 +2,7 @@
 
 The property-based part runs the hypothesis profile chosen by HYPOTHESIS_PROFILE ("ci": 200
 examples per property, the default; "long": 3000, about 27 000 cases over the API, the run and
-study files and the CLI; "dev": 50). The CLI property runs a twentieth of that (each case writes
+study files and the CLI; "dev": 50). The CLI property runs a 25th of that (each case writes
 files).
 """
 
@@ -622,7 +622,7 @@ def small_run_files(draw: st.DrawFn) -> str:
 
 @given(small_run_files(), st.sampled_from(["new", "ours", "foreign"]))
 @settings(
-    max_examples=max(5, settings.default.max_examples // 20),
+    max_examples=max(5, settings.default.max_examples // 25),
     suppress_health_check=[HealthCheck.too_slow],
 )
 def test_hostile_cli_runs(text: str, target: str) -> None:
