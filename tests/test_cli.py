@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 import cablers
 from cablers import config, paper, plot
 from cablers.cli import format_summary, main
+from cablers.output import MANIFEST_NAME
 
 MC_PATHS = 200
 ZETAS = ("0.05", "0.01", "0.005", "0.001")
@@ -163,10 +164,13 @@ def figures() -> dict[str, Figure]:
 
 def test_paper_writes_every_file(paper_dir: Path, summary: dict[str, Any]) -> None:
     found = {p.name for p in paper_dir.iterdir()}
-    assert found == EXPECTED_FILES
+    assert found == EXPECTED_FILES | {MANIFEST_NAME}
     assert set(summary["files"]) == EXPECTED_FILES
     for name in EXPECTED_FILES:
         assert (paper_dir / name).stat().st_size > 0, name
+    manifest = json.loads((paper_dir / MANIFEST_NAME).read_text(encoding="utf-8"))
+    assert set(manifest["files"]) == EXPECTED_FILES
+    assert {e["command"] for e in manifest["files"].values()} == {"paper"}
     for name in found:
         if name.endswith(".png"):
             assert (paper_dir / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -489,6 +493,10 @@ BAD_FILES = {
     ),
     "eq. 14": ("[params]\nnoise_intensity_m2_per_s3 = 1e-9\n", 2, "noise_intensity_m2_per_s3"),
     "length rule": ("[params]\nmode = 1\nduration_s = 200.0\n", 3, "duration_s"),
+    "array of tables": ("[[params]]\ncar_mass_kg = 1.0\n", 1, "params"),
+    "huge float": ("[params]\ncar_mass_kg = 1" + "0" * 400 + "\n", 2, "car_mass_kg"),
+    "huge count": ("[params]\n\nrope_count = " + "9" * 25 + "\n", 3, "rope_count"),
+    "mc paths": ("[run]\nmc_paths = " + "9" * 25 + "\n", 2, "mc_paths"),
 }
 
 

@@ -5,7 +5,7 @@ linearization, Monte Carlo) behind a typed Python API. SI units throughout. The 
 Weber, Kaczmarczyk & Iwankiewicz, Meccanica (2020); see ``docs/model/`` (the numbered model pages) and the documentation site.
 """
 
-from cablers import _core, excitation, travel
+from cablers import _core, excitation, limits, travel
 from cablers.api import (
     DEFAULT_MOMENT_ATOL,
     DEFAULT_MOMENT_RTOL,
@@ -112,6 +112,7 @@ __all__ = [
     "eigenvalue",
     "excitation",
     "filter_alpha",
+    "limits",
     "linearize",
     "modal_matrices",
     "modal_properties",

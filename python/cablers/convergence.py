@@ -10,7 +10,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cablers.api import solve_deterministic_batch, solve_moments_batch
+from cablers.limits import MAX_COUNT, MAX_MODES, fmt
 from cablers.params import Params
+from cablers.results import ReadOnlyArrays
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -27,7 +29,7 @@ QUANTITIES: tuple[tuple[str, str], ...] = (
 
 
 @dataclass(frozen=True)
-class ConvergenceResult:
+class ConvergenceResult(ReadOnlyArrays):
     """Extremes of the deterministic response and peak variances of the linearized stochastic
     response against the number of modes N = 1 … max_modes.
 
@@ -105,7 +107,12 @@ class ConvergenceResult:
         for j, (k, u) in enumerate(QUANTITIES):
             top, bottom = axes[0, j], axes[1, j]
             n, c = self.mode_counts[:-1], change[k][:-1]
-            top.semilogy(n, np.maximum(c, 1e-12), "o-", label="extremes vs N_max")
+            if n.size:
+                top.semilogy(n, np.maximum(c, 1e-12), "o-", label="extremes vs N_max")
+            else:  # a single N: nothing to compare yet
+                top.set_yscale("log")
+                top.set_ylim(1e-6, 1.0)
+                top.autoscale(enable=False, axis="y")
             top.axhline(0.01, color="0.5", ls=":", lw=1, label="1 %")
             top.set_title(k.replace("v_bar_M", "v̄_M"))
             top.set_ylabel("relative change of extreme [-]")
@@ -124,7 +131,12 @@ def convergence(params: Params, max_modes: int = 6, **solver_options: Any) -> Co
     parallel, through the batch API) and collect the extremes of q₁, z_d, u_M and
     v̄_M = Σ U_n(L) q_n and their peak variances (docs/model §9.8)."""
     if isinstance(max_modes, bool) or not isinstance(max_modes, int) or max_modes < 1:
-        raise ValueError(f"invalid `max_modes` = {max_modes!r}: must be an int ≥ 1")
+        raise ValueError(f"invalid `max_modes` = {fmt(max_modes)}: must be an int ≥ 1")
+    if params.mode + max_modes - 1 > MAX_COUNT or max_modes > MAX_MODES:
+        raise ValueError(
+            f"invalid `max_modes` = {fmt(max_modes)}: must be ≤ {MAX_MODES} "
+            "(cablers.limits.MAX_MODES)"
+        )
     configs = [dataclasses.replace(params, mode_count=n) for n in range(1, max_modes + 1)]
     dets = solve_deterministic_batch(configs, **solver_options)
     moms = solve_moments_batch(configs)

@@ -48,11 +48,64 @@ def _end_values(params: Any, t_s: FloatArray) -> FloatArray:
     return out
 
 
+def _freeze_value(value: Any) -> None:
+    if isinstance(value, np.ndarray):
+        value.setflags(write=False)
+    elif isinstance(value, dict):
+        for v in value.values():
+            _freeze_value(v)
+    elif isinstance(value, list | tuple):
+        for v in value:
+            _freeze_value(v)
+
+
 def _freeze(obj: Any) -> None:
+    """Make every array held by ``obj`` (in its fields, in dicts and sequences among them, and
+    in cached properties) read-only."""
+    values = vars(obj).values() if hasattr(obj, "__dict__") else ()
+    for value in values:
+        _freeze_value(value)
     for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if isinstance(value, np.ndarray):
-            value.setflags(write=False)
+        _freeze_value(getattr(obj, f.name))
+
+
+def _frozen(arr: Any) -> FloatArray:
+    out = np.asarray(arr, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+class ReadOnlyArrays:
+    """Base of the result types: their arrays are read-only when built, and again after
+    ``pickle`` and ``copy.deepcopy`` (which rebuild the arrays as writeable ones)."""
+
+    def __post_init__(self) -> None:
+        _freeze(self)
+
+    def __setstate__(self, state: Any) -> None:
+        slots: dict[str, Any] = {}
+        if isinstance(state, tuple):  # (dict, slots) of the default protocol
+            state, slots = state[0] or {}, state[1] or {}
+        for key, value in {**(state or {}), **slots}.items():
+            object.__setattr__(self, key, value)
+        _freeze(self)
+
+
+#: Other names of state components: "q" is the first modal coordinate whatever the number of
+#: modes (labelled q1 for N > 1), and the other way round.
+COMPONENT_ALIASES: dict[str, str] = {"q": "q1", "q_dot": "q1_dot", "q1": "q", "q1_dot": "q_dot"}
+
+
+def component_index(labels: tuple[str, ...] | list[str], component: str) -> int | None:
+    """The position of ``component`` (or of its alias, see :data:`COMPONENT_ALIASES`) in
+    ``labels``, or ``None``."""
+    labels = list(labels)
+    if component in labels:
+        return labels.index(component)
+    alias = COMPONENT_ALIASES.get(component)
+    if alias is not None and alias in labels:
+        return labels.index(alias)
+    return None
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,10 +137,11 @@ class TmdTuning:
 
 
 @dataclass(frozen=True)
-class ModalProperties:
+class ModalProperties(ReadOnlyArrays):
     """Modal properties of mode ``params.mode`` at each requested length (docs/model §3).
 
-    Every attribute has the shape of the requested lengths (a float for a scalar length).
+    Every attribute has the shape of the requested lengths (a float for a scalar length), with a
+    last axis over the modes for ``mode_count`` N > 1.
     """
 
     length_m: Any
@@ -144,11 +198,8 @@ class ModalProperties:
     strain_qv: Any
     """Strain coefficient s_qv of the chosen formulation."""
 
-    def __post_init__(self) -> None:
-        _freeze(self)
 
-
-class _Tabular:
+class _Tabular(ReadOnlyArrays):
     """Export helpers shared by the time-series results."""
 
     t_s: FloatArray
@@ -196,12 +247,14 @@ class _Gaussian(_Modal):
     cov: FloatArray
     labels: tuple[str, ...]
 
-    def __post_init__(self) -> None:
-        _freeze(self)
-
     def variance(self, label: str) -> FloatArray:
-        """Variance of one component over time."""
-        i = self.labels.index(label)
+        """Variance of one component over time; ``label`` is one of :attr:`labels` (``"q"`` and
+        ``"q1"`` both name the first modal coordinate, as in :func:`cablers.sweep`)."""
+        i = component_index(self.labels, label) if isinstance(label, str) else None
+        if i is None:
+            raise ValueError(
+                f"invalid `label` = {label!r}: must be one of {', '.join(self.labels)}"
+            )
         return self.cov[:, i, i]
 
     @property
@@ -213,14 +266,14 @@ class _Gaussian(_Modal):
     def v_bar_M_mean(self) -> FloatArray:
         """E[v̄_M] = Σ U_n(L) E[q_n] [m]."""
         n = self.mode_count
-        return np.asarray(np.einsum("kn,kn->k", self.end_values, self.mean[:, :n]))
+        return _frozen(np.einsum("kn,kn->k", self.end_values, self.mean[:, :n]))
 
     @property
     def v_bar_M_variance(self) -> FloatArray:
         """Var[v̄_M] = Uᵀ Σ_qq U [m²]."""
         n = self.mode_count
         u = self.end_values
-        return np.asarray(np.einsum("ki,kij,kj->k", u, self.cov[:, :n, :n], u))
+        return _frozen(np.einsum("ki,kij,kj->k", u, self.cov[:, :n, :n], u))
 
 
 @dataclass(frozen=True)
@@ -229,8 +282,9 @@ class DeterministicSolution(_Modal):
 
     Attributes
     ----------
-    t_s : (n,) output times [s].
-    state : (n, 6) [q, q̇, z_d, ż_d, u_M, u̇_M] (units -, 1/s, m, m/s, m, m/s).
+    t_s : (k,) output times [s].
+    state : (k, 2N + 4) [q, q̇, z_d, ż_d, u_M, u̇_M] for one mode (units -, 1/s, m, m/s, m, m/s);
+        for N modes [q1..qN, q1_dot..qN_dot, z_d, ...] as named by ``labels``.
     v0 : (n,) sway at the top A₀ sin(Ω₀t) [m].
     length_m : (n,) cable length L(t) [m].
     stats : solver counters.
@@ -244,9 +298,6 @@ class DeterministicSolution(_Modal):
     labels: tuple[str, ...] = DETERMINISTIC_LABELS
     params: Any = dataclasses.field(default=None, repr=False, compare=False)
     """The parameters solved for (used for the mode shapes at the car)."""
-
-    def __post_init__(self) -> None:
-        _freeze(self)
 
     @property
     def mode_count(self) -> int:
@@ -276,7 +327,7 @@ class DeterministicSolution(_Modal):
     @property
     def v_bar_M(self) -> FloatArray:
         """Car's lateral displacement relative to the building, v̄_M = Σ U_n(L) q_n [m]."""
-        return np.asarray(np.einsum("kn,kn->k", self.end_values, self.q_modes))
+        return _frozen(np.einsum("kn,kn->k", self.end_values, self.q_modes))
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
         units = state_units(self.labels)
@@ -290,14 +341,15 @@ class DeterministicSolution(_Modal):
 
 @dataclass(frozen=True)
 class MomentSolution(_Gaussian):
-    """Mean and covariance of the 9-state response by equivalent linearization (docs/model §7).
+    """Mean and covariance of the response by equivalent linearization (docs/model §7); its
+    n = 2N + 7 states (9 for one mode) are named by ``labels``.
 
     Attributes
     ----------
-    t_s : (n,) output times [s].
-    mean : (n, 9) E[Y] in :data:`STATE_LABELS` order.
-    cov : (n, 9, 9) covariance of Y (exactly symmetric).
-    std : (n, 9) standard deviations √diag(cov).
+    t_s : (k,) output times [s] (a repeated time is reported twice).
+    mean : (k, n) E[Y] in ``labels`` order (:data:`STATE_LABELS` for one mode).
+    cov : (k, n, n) covariance of Y (exactly symmetric).
+    std : (k, n) standard deviations √diag(cov).
     labels : the state names.
     stats : solver counters.
     """
@@ -327,11 +379,11 @@ class MonteCarloResult(_Gaussian):
 
     Attributes
     ----------
-    t_s : (n,) output times [s].
-    mean : (n, 9) sample mean.
-    cov : (n, 9, 9) sample covariance (divisor n_paths − 1).
-    mean_stderr : (n, 9) standard error of the mean, √(diag(cov)/n_paths).
-    std : (n, 9) sample standard deviations.
+    t_s : (k,) output times [s] (a repeated time is reported twice).
+    mean : (k, n) sample mean, n = 2N + 7 states named by ``labels``.
+    cov : (k, n, n) sample covariance (divisor n_paths − 1).
+    mean_stderr : (k, n) standard error of the mean, √(diag(cov)/n_paths).
+    std : (k, n) sample standard deviations.
     n_paths : number of paths.
     """
 
@@ -356,7 +408,7 @@ class MonteCarloResult(_Gaussian):
 
 
 @dataclass(frozen=True)
-class ModalMatrices:
+class ModalMatrices(ReadOnlyArrays):
     """The N-mode Galerkin matrices at one length (docs/model §9.3); row r = test function,
     column n = trial function. Units: S [m], κ, Γ, C [1/m], W, H, J [-], X [m²], K and the
     string-stiffness matrix [N/m], the mass matrix m S + M U Uᵀ [kg] (diagonal, §9.2)."""
@@ -390,6 +442,3 @@ class ModalMatrices:
     strain_qv: FloatArray
     bending_at_car: float
     w_per_m: float
-
-    def __post_init__(self) -> None:
-        _freeze(self)
