@@ -16,7 +16,6 @@
 use crate::error::Result;
 use crate::excitation::Sway;
 use crate::galerkin::ModeSet;
-use crate::layout::Layout;
 use crate::params::{Formulation, Params};
 use crate::real::Real;
 use crate::travel::Kinematics;
@@ -208,46 +207,29 @@ impl Coefficients {
         }
         acc - v0 * (self.modes.w_per_m * self.modes.end_values[r])
     }
-
-    /// The stretching forces of a definite state: EA e (G z)_r on mode r (into `modal`) and EA e
-    /// on the car (returned) [N].
-    #[inline(always)]
-    pub fn stretch_forces<T: Real, const N: usize>(
-        &self,
-        q: &[T],
-        u_m: T,
-        v0: T,
-        modal: &mut [T],
-    ) -> T {
-        let n = mode_count::<N>(self);
-        let axial = self.strain::<T, N>(q, u_m, v0) * self.axial_stiffness_n;
-        for r in 0..n {
-            modal[r] = axial * self.strain_projection::<T, N>(q, v0, r);
-        }
-        axial
-    }
 }
 
-/// The accelerations of the mechanical state x = [q₁..q_N, q̇₁..q̇_N, z_d, ż_d, u_M, u̇_M] into
-/// `acc` = [q̈₁..q̈_N, z̈_d, ü_M] (docs/model §9.4):
+/// The accelerations of the mechanical state x = [q₁..q_N, q̇₁..q̇_N, z_d, ż_d, u_M, u̇_M]
+/// (docs/model §9.4, §10.2), handed to `store(i, value)` for i = 0..N (q̈_r), N (z̈_d), N + 1
+/// (ü_M):
 ///
 /// ```text
-/// m_r q̈_r = −c̃_r q̇_r − Σ_n (k_r δ_rn + K_rn) q_n + U_r(L) F_d + EA e (G z)_r
-///           + e⁰_r v₀ + e¹_r v̇₀ + e²_r v̈₀,
-/// F_d = k_d (z_d − Σ U_n q_n) + c_d (ż_d − Σ U_n q̇_n),
-/// m_d z̈_d = −F_d + k_d W_L v₀ + c_d W_L v̇₀,      (M + m_d) ü_M = −EA e.
+/// m_r q̈_r = −Σ_n (c̃_r δ_rn + G_rn) q̇_n − Σ_n (k_r δ_rn + K_rn + K^mov_rn) q_n + U_r(L) F_d
+///           + EA e (G z)_r + e⁰_r v₀ + e¹_r v̇₀ + e²_r v̈₀,
+/// F_d = k_d (z_d − Σ U_n q_n) + c_d (ż_d − Σ U_n q̇_n − V(Σ a_n′ q_n + W_L′ v₀)),
+/// m_d z̈_d = −F_d + k_d W_L v₀ + c_d W_L v̇₀,      (M + m_d) ü_M = −EA e
 /// ```
 ///
-/// `modal` [N] are the stretching forces on the modes and `axial` [N] EA e (or their Gaussian
-/// expectations).
+/// (G, K^mov, Q^mov in e⁰, e¹ and the V(…) term only for `"consistent"`). `modal(r)` [N] is the
+/// stretching force on mode r and `axial` [N] EA e (or their Gaussian expectations).
 #[inline(always)]
 pub fn accelerations<T: Real, const N: usize>(
     c: &Coefficients,
     x: &[T],
     sway: Sway<T>,
-    modal: &[T],
+    modal: impl Fn(usize) -> T,
     axial: T,
-    acc: &mut [T],
+    mut store: impl FnMut(usize, T),
 ) {
     let n = mode_count::<N>(c);
     let ms = &c.modes;
@@ -277,14 +259,20 @@ pub fn accelerations<T: Real, const N: usize>(
         for j in 0..n {
             force = force - x[j] * c.stiffness[r * n + j];
         }
-        acc[r] = (force + modal[r] + sway.v0 * e0[r] + sway.v0_dot * e1[r] + sway.v0_ddot * e2[r])
-            * c.inv_modal_mass[r];
+        store(
+            r,
+            (force + modal(r) + sway.v0 * e0[r] + sway.v0_dot * e1[r] + sway.v0_ddot * e2[r])
+                * c.inv_modal_mass[r],
+        );
     }
-    acc[n] = (sway.v0 * (c.tmd_stiffness_n_per_m * ms.bending_at_car)
-        + sway.v0_dot * (c.tmd_damping_n_s_per_m * ms.bending_at_car)
-        - tmd_force)
-        * c.inv_tmd_mass;
-    acc[n + 1] = -(axial * c.inv_suspended_mass);
+    store(
+        n,
+        (sway.v0 * (c.tmd_stiffness_n_per_m * ms.bending_at_car)
+            + sway.v0_dot * (c.tmd_damping_n_s_per_m * ms.bending_at_car)
+            - tmd_force)
+            * c.inv_tmd_mass,
+    );
+    store(n + 1, -(axial * c.inv_suspended_mass));
 }
 
 /// The time derivative of the mechanical state (2N + 4) for given sway and stretching forces.
@@ -293,25 +281,20 @@ pub fn mechanical_rhs<T: Real, const N: usize>(
     c: &Coefficients,
     x: &[T],
     sway: Sway<T>,
-    modal: &[T],
+    modal: impl Fn(usize) -> T,
     axial: T,
     dx: &mut [T],
 ) {
     let n = mode_count::<N>(c);
-    let (kin, dyn_) = dx.split_at_mut(n);
-    kin.copy_from_slice(&x[n..2 * n]);
-    let mut acc = [T::splat(0.0); MAX_STACK_MODES + 2];
-    let acc = &mut acc[..n + 2];
-    accelerations::<T, N>(c, x, sway, modal, axial, acc);
-    dyn_[..n].copy_from_slice(&acc[..n]);
-    dyn_[n] = x[2 * n + 1];
-    dyn_[n + 1] = acc[n];
-    dyn_[n + 2] = x[2 * n + 3];
-    dyn_[n + 3] = acc[n + 1];
+    dx[..n].copy_from_slice(&x[n..2 * n]);
+    dx[2 * n] = x[2 * n + 1];
+    dx[2 * n + 2] = x[2 * n + 3];
+    accelerations::<T, N>(c, x, sway, modal, axial, |i, v| {
+        // q̈_r → n + r, z̈_d → 2n + 1, ü_M → 2n + 3.
+        let k = if i < n { n + i } else { 2 * i + 1 };
+        dx[k] = v;
+    });
 }
-
-/// Largest mode count any kernel supports (stack buffers are sized by it).
-pub const MAX_STACK_MODES: usize = Layout::MAX_MODES;
 
 /// The mechanical right-hand side with the stretching forces of the state itself.
 #[inline(always)]
@@ -322,9 +305,16 @@ pub fn mechanical_rhs_nonlinear<T: Real, const N: usize>(
     dx: &mut [T],
 ) {
     let n = mode_count::<N>(c);
-    let mut modal = [T::splat(0.0); MAX_STACK_MODES];
-    let axial = c.stretch_forces::<T, N>(&x[..n], x[2 * n + 2], sway.v0, &mut modal[..n]);
-    mechanical_rhs::<T, N>(c, x, sway, &modal[..n], axial, dx);
+    let q = &x[..n];
+    let axial = c.strain::<T, N>(q, x[2 * n + 2], sway.v0) * c.axial_stiffness_n;
+    mechanical_rhs::<T, N>(
+        c,
+        x,
+        sway,
+        |r| axial * c.strain_projection::<T, N>(q, sway.v0, r),
+        axial,
+        dx,
+    );
 }
 
 /// Evaluates [`Coefficients`] along a run. Consecutive right-hand-side stages are at nearby

@@ -157,7 +157,8 @@ impl Stochastic {
         let c = self.coefficients(t_s)?;
         let mut s = Scratch::for_layout(l);
         s.sigma.copy_from_slice(cov);
-        crate::with_mode_count!(l.n_modes, |N, K| self.linearized::<N, K>(&c, mean, &mut s));
+        crate::with_mode_count!(l.n_modes, |N, K| self
+            .linearized::<N, K, 0>(&c, mean, &mut s));
         let mut b = vec![0.0; d * d];
         self.structural_rows(&mut b);
         let n = l.n_modes;
@@ -185,7 +186,7 @@ impl Stochastic {
         let mut dy = vec![0.0; y.len()];
         let mut s = Scratch::for_layout(l);
         crate::with_mode_count!(l.n_modes, |N, K| self
-            .moment_derivative::<N, K>(&c, &y, &mut dy, &mut s));
+            .moment_derivative::<N, K, 0>(&c, &y, &mut dy, &mut s));
         Ok(unpack(l, &dy))
     }
 
@@ -216,7 +217,7 @@ impl Stochastic {
     /// ∂E[e Gz]/∂μ_z = Gμ_z (S_zμ_z)ᵀ + E[e] G + GΣ_zzS_z, ∂E[e Gz]/∂μ_u = Gμ_z/L,
     /// ∂E[e]/∂μ_z = S_zμ_z, ∂E[e]/∂μ_u = 1/L.
     #[inline(always)]
-    fn linearized<const N: usize, const K: usize>(
+    fn linearized<const N: usize, const K: usize, const D: usize>(
         &self,
         c: &Coefficients,
         mean: &[f64],
@@ -225,10 +226,10 @@ impl Stochastic {
         let l = self.layout;
         let n = mode_count::<N>(c);
         let nz = n + 1;
-        let d = l.dim();
-        let mech = l.mechanical_dim();
+        let d = state_dim::<D>(l);
+        let mech = 2 * n + 4;
         let filter = &self.problem.filter;
-        let fdim = l.filter_dim;
+        let fdim = d - mech;
         let f0 = l.filter(0);
         let u = l.u_m();
         let sigma = &s.sigma;
@@ -350,7 +351,7 @@ impl Stochastic {
             v0_ddot: Dual::variable(sway_mean.v0_ddot, v0_ddot_var),
         };
         let mut acc = [zero; K];
-        accelerations::<Dual<K>, N>(c, &x[..mech], sway, &modal[..n], axial, &mut acc[..n + 2]);
+        accelerations::<Dual<K>, N>(c, &x[..mech], sway, |r| modal[r], axial, |i, v| acc[i] = v);
         // E[c].
         for r in 0..n {
             s.mean_dot[l.q(r)] = mean[l.q_dot(r)];
@@ -377,7 +378,7 @@ impl Stochastic {
     /// the kinematic rows of B pick rows of Σ, the acceleration rows are combined over their
     /// nonzero entries and the filter rows over A's (no dense d × d product).
     #[inline(always)]
-    pub fn moment_derivative<const N: usize, const K: usize>(
+    pub fn moment_derivative<const N: usize, const K: usize, const D: usize>(
         &self,
         c: &Coefficients,
         y: &[f64],
@@ -386,8 +387,8 @@ impl Stochastic {
     ) {
         let l = self.layout;
         let n = mode_count::<N>(c);
-        let d = l.dim();
-        let fdim = l.filter_dim;
+        let d = state_dim::<D>(l);
+        let fdim = d - (2 * n + 4);
         let f0 = l.filter(0);
         // Unpack Σ (the upper triangle, row by row).
         let mut k = d;
@@ -398,7 +399,7 @@ impl Stochastic {
                 k += 1;
             }
         }
-        self.linearized::<N, K>(c, &y[..d], s);
+        self.linearized::<N, K, D>(c, &y[..d], s);
         dy[..d].copy_from_slice(&s.mean_dot);
         // Q = BΣ row by row.
         let (sigma, q) = (&s.sigma, &mut s.q);
@@ -462,6 +463,16 @@ impl Stochastic {
     }
 }
 
+/// The state dimension a kernel runs with: the constant `D`, or the layout's for `D = 0`.
+#[inline(always)]
+fn state_dim<const D: usize>(l: Layout) -> usize {
+    if D > 0 {
+        D
+    } else {
+        l.dim()
+    }
+}
+
 /// Packs (μ, Σ) (Σ full row-major; its upper triangle row by row) into one vector.
 pub fn pack(l: Layout, mean: &[f64], cov: &[f64]) -> Vec<f64> {
     let d = l.dim();
@@ -487,14 +498,14 @@ pub fn unpack(l: Layout, y: &[f64]) -> (Vec<f64>, Vec<f64>) {
 /// The moment equations as an ODE system (N a constant, or 0 for a run-time count; K the dual
 /// width, see [`crate::with_mode_count`]), with the PSD check every [`PSD_CHECK_INTERVAL`]
 /// accepted steps.
-pub struct MomentSystem<'a, const N: usize, const K: usize> {
+pub struct MomentSystem<'a, const N: usize, const K: usize, const D: usize> {
     model: &'a Stochastic,
     variance_floor: f64,
     psd_tolerance: f64,
     accepted: std::sync::atomic::AtomicUsize,
 }
 
-impl<'a, const N: usize, const K: usize> MomentSystem<'a, N, K> {
+impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, D> {
     /// The system of `model` with the PSD check's absolute slack `variance_floor` [state units²].
     pub fn new(model: &'a Stochastic, variance_floor: f64) -> Self {
         MomentSystem {
@@ -506,7 +517,7 @@ impl<'a, const N: usize, const K: usize> MomentSystem<'a, N, K> {
     }
 }
 
-impl<const N: usize, const K: usize> OdeSystem for MomentSystem<'_, N, K> {
+impl<const N: usize, const K: usize, const D: usize> OdeSystem for MomentSystem<'_, N, K, D> {
     type State = DVector<f64>;
     type Workspace = (CoefficientHistory, Scratch);
 
@@ -524,7 +535,7 @@ impl<const N: usize, const K: usize> OdeSystem for MomentSystem<'_, N, K> {
         let kin = model.problem.problem.kinematics(t);
         if history
             .with(model.params(), kin, |c| {
-                model.moment_derivative::<N, K>(c, y.as_slice(), dy.as_mut_slice(), scratch)
+                model.moment_derivative::<N, K, D>(c, y.as_slice(), dy.as_mut_slice(), scratch)
             })
             .is_err()
         {
@@ -645,16 +656,31 @@ pub fn solve(
     let floor = variance_floor(options, l)?;
     let y0 = DVector::from_vec(pack(l, &mean0, &cov0));
     let stops = model.problem.problem.breakpoints_in(0.0, p.duration_s);
+    // A three-state filter (the paper's, or any) with a compiled mode count makes the whole
+    // state dimension a constant, D = 2N + 7 = K.
+    let three_states = l.filter_dim == 3;
     crate::with_mode_count!(l.n_modes, |N, K| {
-        integrate(
-            &MomentSystem::<N, K>::new(&model, floor),
-            y0,
-            p.duration_s,
-            output,
-            options,
-            &stops,
-            cancel,
-        )
+        if three_states && N > 0 {
+            integrate(
+                &MomentSystem::<N, K, K>::new(&model, floor),
+                y0,
+                p.duration_s,
+                output,
+                options,
+                &stops,
+                cancel,
+            )
+        } else {
+            integrate(
+                &MomentSystem::<N, K, 0>::new(&model, floor),
+                y0,
+                p.duration_s,
+                output,
+                options,
+                &stops,
+                cancel,
+            )
+        }
     })
 }
 

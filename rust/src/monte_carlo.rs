@@ -71,21 +71,31 @@ impl Moments {
         }
     }
 
-    /// Adds a batch `ys` (each of length d) at output k after `before` paths (Chan et al.).
-    fn add_batch(&mut self, k: usize, ys: &[Vec<f64>], before: usize) {
+    /// Adds a batch of `count` paths, `ys` row-major (count × d), at output k after `before`
+    /// paths (Chan et al.); `scratch` holds at least d + d² values.
+    fn add_batch(
+        &mut self,
+        k: usize,
+        ys: &[f64],
+        count: usize,
+        before: usize,
+        scratch: &mut [f64],
+    ) {
         let d = self.mean[k].len();
-        let nb = ys.len() as f64;
-        let mut mean_b = vec![0.0; d];
-        for y in ys {
+        let nb = count as f64;
+        let (mean_b, m2_b) = scratch.split_at_mut(d);
+        let m2_b = &mut m2_b[..d * d];
+        mean_b.fill(0.0);
+        m2_b.fill(0.0);
+        for y in ys.chunks_exact(d).take(count) {
             for i in 0..d {
                 mean_b[i] += y[i];
             }
         }
-        for m in &mut mean_b {
+        for m in mean_b.iter_mut() {
             *m /= nb;
         }
-        let mut m2_b = vec![0.0; d * d];
-        for y in ys {
+        for y in ys.chunks_exact(d).take(count) {
             for i in 0..d {
                 let di = y[i] - mean_b[i];
                 for j in 0..d {
@@ -94,13 +104,17 @@ impl Moments {
             }
         }
         if before == 0 {
-            self.mean[k] = mean_b;
-            self.m2[k] = m2_b;
+            self.mean[k].copy_from_slice(mean_b);
+            self.m2[k].copy_from_slice(m2_b);
             return;
         }
         let na = before as f64;
         let n = na + nb;
-        let delta: Vec<f64> = (0..d).map(|i| mean_b[i] - self.mean[k][i]).collect();
+        // δ = mean_b − mean, into mean_b (its own values are no longer needed after this).
+        for i in 0..d {
+            mean_b[i] -= self.mean[k][i];
+        }
+        let delta = &*mean_b;
         for i in 0..d {
             self.mean[k][i] += delta[i] * (nb / n);
         }
@@ -255,7 +269,7 @@ impl Plan {
 
     /// Simulates paths first..last into `stats`.
     #[inline(always)]
-    fn simulate_chunk_generic<const N: usize>(
+    fn simulate_chunk_generic<const N: usize, const F: usize>(
         &self,
         first: usize,
         last: usize,
@@ -263,8 +277,9 @@ impl Plan {
         cancel: &Cancel,
     ) -> Result<()> {
         let l = self.layout;
-        let mech = l.mechanical_dim();
-        let fdim = l.filter_dim;
+        // Compile-time sizes where the mode count (N > 0) and the filter (F > 0) allow.
+        let mech = if N > 0 { 2 * N + 4 } else { l.mechanical_dim() };
+        let fdim = if F > 0 { F } else { l.filter_dim };
         let filter = &self.problem.filter;
         let n_out = self.output_times.len();
         let count = last - first;
@@ -288,16 +303,23 @@ impl Plan {
         let mut fs: Vec<Lanes<LANES>> = (0..n_batches)
             .flat_map(|_| f_init.iter().copied())
             .collect();
-        let record = |stats: &mut Moments, k: usize, xs: &[Lanes<LANES>], fs: &[Lanes<LANES>]| {
-            for b in 0..n_batches {
-                let x = &xs[b * mech..(b + 1) * mech];
-                let f = &fs[b * fdim..(b + 1) * fdim];
-                let ys: Vec<Vec<f64>> = (0..valid(b))
-                    .map(|lane| x.iter().chain(f).map(|v| v.0[lane]).collect())
-                    .collect();
-                stats.add_batch(k, &ys, b * LANES);
-            }
-        };
+        let d = mech + fdim;
+        let mut rows = vec![0.0; LANES * d];
+        let mut scratch = vec![0.0; d + d * d];
+        let mut record =
+            |stats: &mut Moments, k: usize, xs: &[Lanes<LANES>], fs: &[Lanes<LANES>]| {
+                for b in 0..n_batches {
+                    let x = &xs[b * mech..(b + 1) * mech];
+                    let f = &fs[b * fdim..(b + 1) * fdim];
+                    for lane in 0..valid(b) {
+                        let row = &mut rows[lane * d..(lane + 1) * d];
+                        for (r, v) in row.iter_mut().zip(x.iter().chain(f)) {
+                            *r = v.0[lane];
+                        }
+                    }
+                    stats.add_batch(k, &rows, valid(b), b * LANES, &mut scratch);
+                }
+            };
         let mut next_out = 0;
         while next_out < n_out && self.output_steps[next_out] == 0 {
             record(stats, next_out, &xs, &fs);
@@ -390,9 +412,14 @@ impl Plan {
         stats: &mut Moments,
         cancel: &Cancel,
     ) -> Result<()> {
+        let three_states = self.layout.filter_dim == 3;
         crate::with_mode_count!(self.layout.n_modes, |N, K| {
             let _ = K;
-            self.simulate_chunk_generic::<N>(first, last, stats, cancel)
+            if three_states {
+                self.simulate_chunk_generic::<N, 3>(first, last, stats, cancel)
+            } else {
+                self.simulate_chunk_generic::<N, 0>(first, last, stats, cancel)
+            }
         })
     }
 
