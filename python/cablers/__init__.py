@@ -31,6 +31,16 @@ from cablers.api import (
 from cablers.convergence import ConvergenceResult, convergence
 from cablers.design import OptimizerRun, SweepResult, TmdOptimum, optimize_tmd, sweep
 from cablers.errors import IntegrationError
+from cablers.exceedance import (
+    CrossingCounts,
+    ExceedanceResult,
+    LinearResponse,
+    eigenvalue_derivative,
+    exceedance,
+    linear_response,
+    responses,
+    upcrossing_rate,
+)
 from cablers.params import Params
 from cablers.results import (
     STATE_LABELS,
@@ -52,8 +62,11 @@ __all__ = [
     "PSD_TOLERANCE",
     "STATE_LABELS",
     "ConvergenceResult",
+    "CrossingCounts",
     "DeterministicSolution",
+    "ExceedanceResult",
     "IntegrationError",
+    "LinearResponse",
     "ModalMatrices",
     "ModalProperties",
     "MomentSolution",
@@ -70,7 +83,10 @@ __all__ = [
     "diffusion",
     "drift",
     "eigenvalue",
+    "eigenvalue_derivative",
+    "exceedance",
     "filter_alpha",
+    "linear_response",
     "linearize",
     "modal_matrices",
     "modal_properties",
@@ -78,6 +94,7 @@ __all__ = [
     "monte_carlo",
     "optimize_tmd",
     "resonance_length",
+    "responses",
     "solve_deterministic",
     "solve_deterministic_batch",
     "solve_moments",
@@ -86,4 +103,5 @@ __all__ = [
     "stationary_v0_variance",
     "sweep",
     "tune_tmd",
+    "upcrossing_rate",
 ]
