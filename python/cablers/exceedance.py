@@ -39,13 +39,14 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from cablers import _core
 from cablers.api import _check_params, _float_array, _int, _real, modal_properties
 from cablers.params import Params
 from cablers.results import FloatArray, state_labels
 
+BoolArray = NDArray[np.bool_]
 Clumping = Literal["poisson", "vanmarcke"]
 Estimate = Literal["probability", "bound"]
 
@@ -328,8 +329,8 @@ class _Prepared:
     slope: FloatArray  # ρ σ_ẏ = Cov(y, ẏ)/σ_y
     sc: FloatArray  # σ_c = σ_ẏ √(1 − ρ²)
     inv_sc: FloatArray  # 1/σ_c, 0 where σ_c is negligible
-    sharp: FloatArray  # σ_c negligible: ẏ | y = b is deterministic (ρ = ±1 or σ_ẏ = 0)
-    random: FloatArray  # σ_y > 0
+    sharp: BoolArray  # σ_c negligible: ẏ | y = b is deterministic (ρ = ±1 or σ_ẏ = 0)
+    random: BoolArray  # σ_y > 0
 
 
 def _prepare(
@@ -432,7 +433,9 @@ def _cumulative_trapezoid(values: FloatArray, t_s: FloatArray) -> FloatArray:
 # --------------------------------------------------------------------------------------------
 
 
-def _spectral_moments(a: FloatArray, b: FloatArray, h: FloatArray) -> tuple[FloatArray, ...]:
+def _spectral_moments(
+    a: FloatArray, b: FloatArray, h: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
     """λ₀, λ₁, λ₂ of the stationary spectrum of y = hᵀY for dY = A Y dt + b dW, per time.
 
     a (n, d, d), b (d,), h (n, d) with hᵀb = 0. With A = V diag(μ) V⁻¹ and residues
@@ -464,8 +467,18 @@ def _spectral_moments(a: FloatArray, b: FloatArray, h: FloatArray) -> tuple[Floa
     return lam0, lam1, lam2, undamped
 
 
+#: At most this many times at which Vanmarcke's δ(t) is computed (linear in t between them).
+BANDWIDTH_NODES: int = 201
+
+
 def _bandwidth(params: Params, lin: LinearResponse) -> FloatArray:
-    """Vanmarcke's δ(t) = √(1 − λ₁²/(λ₀λ₂)) of the frozen-coefficient stationary spectrum."""
+    """Vanmarcke's δ(t) = √(1 − λ₁²/(λ₀λ₂)) of the frozen-coefficient stationary spectrum.
+
+    The frozen system is the lateral, EA-free linear one (u_M, u̇_M removed) at L(t), V(t):
+    ``cablers.linearize`` of ``params`` with EA = 0. δ is computed at ≤ BANDWIDTH_NODES times
+    evenly spread over the output times (one when the car is parked) and interpolated
+    linearly in t; it varies with L(t) only slowly.
+    """
     labs = lin.labels
     axial = [i for i, lab in enumerate(labs) if lab in ("u_M", "u_M_dot")]
     if np.any(lin.h[:, axial] != 0.0):
@@ -476,18 +489,25 @@ def _bandwidth(params: Params, lin: LinearResponse) -> FloatArray:
         )
     keep = [i for i in range(len(labs)) if i not in axial]
     linear = params.replace(rope_axial_stiffness_n=0.0)
+    n = lin.t_s.size
+    parked = params.speed_m_per_s == 0.0 and params.acceleration_m_per_s2 == 0.0
+    count = 1 if parked else min(n, BANDWIDTH_NODES)
+    nodes = np.unique(np.round(np.linspace(0, n - 1, count)).astype(np.intp))
     d = len(labs)
     zeros_mean, zeros_cov = np.zeros(d), np.zeros((d, d))
-    a = np.empty((lin.t_s.size, len(keep), len(keep)))
-    for k, t in enumerate(lin.t_s):
-        _, jac = _core.linearize(linear, float(t), zeros_mean, zeros_cov)
+    a = np.empty((nodes.size, len(keep), len(keep)))
+    for k, i in enumerate(nodes):
+        _, jac = _core.linearize(linear, float(lin.t_s[i]), zeros_mean, zeros_cov)
         a[k] = np.asarray(jac)[np.ix_(keep, keep)]
     b = np.asarray(_core.diffusion(params))[keep]
-    lam0, lam1, lam2, undamped = _spectral_moments(a, b, lin.h[:, keep])
+    h = lin.h[nodes][:, keep]
+    lam0, lam1, lam2, undamped = _spectral_moments(a, b, h)
     good = (lam0 > 0.0) & (lam2 > 0.0) & ~undamped
     ratio = np.where(good, lam1 * lam1, 0.0) / np.where(good, lam0 * lam2, 1.0)
-    delta = np.sqrt(np.clip(1.0 - ratio, 0.0, 1.0))
-    return np.asarray(np.where(good, delta, 0.0))
+    delta = np.where(good, np.sqrt(np.clip(1.0 - ratio, 0.0, 1.0)), 0.0)
+    if nodes.size == 1:
+        return np.full(n, float(delta[0]))
+    return np.asarray(np.interp(lin.t_s, lin.t_s[nodes], delta))
 
 
 # --------------------------------------------------------------------------------------------
@@ -812,11 +832,11 @@ class ExceedanceResult:
                 f"first-passage probability {p}"
             )
         top = float(np.max(np.abs(mo.mean_y) + 12.0 * np.sqrt(np.maximum(mo.var_y, 0.0))))
-        grid = np.linspace(0.0, top, 257)
+        grid = np.linspace(0.0, top, 97)
         values = self.final_probability(grid, estimate)
         while values[-1] >= p and top < 1e6 * scale:
             top *= 2.0
-            grid = np.linspace(0.0, top, 257)
+            grid = np.linspace(0.0, top, 97)
             values = self.final_probability(grid, estimate)
         if values[0] < p:
             raise ValueError(
