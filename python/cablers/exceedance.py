@@ -47,6 +47,7 @@ from cablers.params import Params
 from cablers.results import FloatArray, state_labels
 
 BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.intp]
 Clumping = Literal["poisson", "vanmarcke"]
 Estimate = Literal["probability", "bound"]
 
@@ -419,15 +420,6 @@ def upcrossing_rate(
     return np.asarray(rate.reshape(shape))
 
 
-def _cumulative_trapezoid(values: FloatArray, t_s: FloatArray) -> FloatArray:
-    """∫₀ᵗ values dt along axis 0, starting at 0."""
-    out = np.zeros_like(values)
-    if t_s.size > 1:
-        dt = np.diff(t_s)[:, None]
-        np.cumsum(0.5 * dt * (values[1:] + values[:-1]), axis=0, out=out[1:])
-    return out
-
-
 # --------------------------------------------------------------------------------------------
 # Vanmarcke's bandwidth from the frozen-coefficient spectrum
 # --------------------------------------------------------------------------------------------
@@ -467,6 +459,43 @@ def _spectral_moments(
     return lam0, lam1, lam2, undamped
 
 
+def _diffusion(params: Params, d: int) -> FloatArray:
+    """b = [0, …, 0, α√(2πS₀)] for a state of dimension d (the noise drives X only)."""
+    b = np.zeros(d)
+    b[-1] = float(np.asarray(_core.diffusion(params))[-1])
+    return b
+
+
+def _linear_drift_matrix(linear: Params, t_s: float, d: int) -> FloatArray:
+    """A(t) of the drift c = A Y of the EA-free (linear) model, (d, d).
+
+    One ``linearize`` for N = 1. For N > 1 the core has no Jacobian export; A is read off the
+    moment equations, which are exact for a linear drift: with mean e_j and covariance E_kk
+    (a single unit variance), μ̇ = A e_j is column j and Σ̇ − b bᵀ = A E_kk + E_kk Aᵀ has
+    column k of A off the diagonal and 2 A_kk on it, so each call gives two columns.
+    """
+    if d == 9:
+        _, jac = _core.linearize(linear, t_s, np.zeros(d), np.zeros((d, d)))
+        return np.asarray(jac)
+    bb = _diffusion(linear, d)
+    noise = np.outer(bb, bb)
+    a = np.empty((d, d))
+    for j in range(0, d, 2):
+        mean = np.zeros(d)
+        mean[j] = 1.0
+        cov = np.zeros((d, d))
+        k = j + 1 if j + 1 < d else None
+        if k is not None:
+            cov[k, k] = 1.0
+        dm, dc = _core.moment_rhs(linear, t_s, mean, cov)
+        a[:, j] = dm
+        if k is not None:
+            col = np.asarray(dc)[:, k] - noise[:, k]
+            col[k] *= 0.5
+            a[:, k] = col
+    return a
+
+
 #: At most this many times at which Vanmarcke's δ(t) is computed (linear in t between them).
 BANDWIDTH_NODES: int = 201
 
@@ -493,13 +522,10 @@ def _bandwidth(params: Params, lin: LinearResponse) -> FloatArray:
     parked = params.speed_m_per_s == 0.0 and params.acceleration_m_per_s2 == 0.0
     count = 1 if parked else min(n, BANDWIDTH_NODES)
     nodes = np.unique(np.round(np.linspace(0, n - 1, count)).astype(np.intp))
-    d = len(labs)
-    zeros_mean, zeros_cov = np.zeros(d), np.zeros((d, d))
     a = np.empty((nodes.size, len(keep), len(keep)))
     for k, i in enumerate(nodes):
-        _, jac = _core.linearize(linear, float(lin.t_s[i]), zeros_mean, zeros_cov)
-        a[k] = np.asarray(jac)[np.ix_(keep, keep)]
-    b = np.asarray(_core.diffusion(params))[keep]
+        a[k] = _linear_drift_matrix(linear, float(lin.t_s[i]), len(labs))[np.ix_(keep, keep)]
+    b = _diffusion(params, len(labs))[keep]
     h = lin.h[nodes][:, keep]
     lam0, lam1, lam2, undamped = _spectral_moments(a, b, h)
     good = (lam0 > 0.0) & (lam2 > 0.0) & ~undamped
@@ -662,20 +688,6 @@ class _Moments:
         _freeze(self)
 
 
-def _gaussian_curves(
-    mo: _Moments, levels: FloatArray, two_sided: bool
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Up-crossing rates (n, m) of b by y and of b by −y (zeros if one-sided), and the
-    pointwise exceedance probability P(y > b) (+ P(y < −b) if two-sided)."""
-    pr = _prepare(*(x[:, None] for x in (mo.mean_y, mo.var_y, mo.mean_v, mo.var_v, mo.cov_yv)))
-    b = levels[None, :]
-    up, tail_up = _side(pr, b, 1.0)
-    if not two_sided:
-        return up, np.zeros_like(up), tail_up
-    down, tail_down = _side(pr, b, -1.0)
-    return up, down, np.asarray(np.minimum(tail_up + tail_down, 1.0))
-
-
 def _vanmarcke_factor(r: FloatArray, delta_e: FloatArray, c: float) -> FloatArray:
     """[1 − exp(−c δ_e r)] / [1 − exp(−r²/2)], with r floored at _R_FLOOR."""
     rf = np.maximum(r, _R_FLOOR)
@@ -692,6 +704,112 @@ class _Curves:
     probability: FloatArray
 
 
+@dataclass(frozen=True)
+class _SideNodes:
+    """One barrier (up-crossings of b by sign·y) at the output times, (n, m) each."""
+
+    z: FloatArray  # (b − sign·μ_y)/σ_y; ±inf where σ_y = 0
+    phi: FloatArray  # φ(z), 0 where |z| ≥ 37
+    smooth: FloatArray  # ν/φ(z) = max(B, 0)/σ_y (on the nodes of active intervals, else 0)
+    cdf: FloatArray  # Φ(z)
+    ccdf: FloatArray  # Φ(−z) = P(sign·y > b)
+    active: BoolArray  # (n − 1, m) intervals where the rate is not negligible
+
+
+def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) -> _SideNodes:
+    n, m = mo.mean_y.size, levels.size
+    random = np.broadcast_to(pr.random, (n, m))
+    dist = levels[None, :] - sign * mo.mean_y[:, None]
+    with np.errstate(over="ignore"):
+        zc = np.clip(dist * pr.inv_sy, -1e3, 1e3)
+    z = np.where(random, zc, np.where(dist >= 0.0, np.inf, -np.inf))
+    live = np.abs(z) < _Z_LIVE
+    side = np.sign(z)
+    active = live[:-1] | live[1:] | (side[:-1] != side[1:])
+    at_node = np.zeros((n, m), dtype=bool)
+    at_node[:-1] |= active
+    at_node[1:] |= active
+    flat = np.flatnonzero(at_node & random)
+    rows = flat // m
+    cdf = (z > 0.0).astype(np.float64)
+    ccdf = 1.0 - cdf
+    phi = np.zeros((n, m))
+    smooth = np.zeros((n, m))
+    if flat.size:
+        zl = zc.ravel()[flat]
+
+        def per(name: str) -> FloatArray:
+            return np.asarray(np.broadcast_to(getattr(pr, name), (n, 1))[:, 0][rows])
+
+        mc = sign * per("mean_v") + per("slope") * zl
+        u = np.clip(mc * per("inv_sc"), -_Z_LIVE, _Z_LIVE)
+        bracket = per("sc") * np.exp(-0.5 * u * u) / _SQRT_2PI + mc * _phi_cdf(u)
+        bracket = np.where(per("sharp"), mc, bracket)
+        smooth.ravel()[flat] = np.maximum(bracket, 0.0) * per("inv_sy")
+        zlive = np.clip(zl, -_Z_LIVE, _Z_LIVE)
+        phi.ravel()[flat] = np.where(np.abs(zl) < _Z_LIVE, np.exp(-0.5 * zlive * zlive), 0.0)
+        phi.ravel()[flat] /= _SQRT_2PI
+        small = _phi_cdf(-np.abs(zl))  # the smaller of Φ(z), Φ(−z), accurate in the tail
+        cdf.ravel()[flat] = np.where(zl < 0.0, small, 1.0 - small)
+        ccdf.ravel()[flat] = np.where(zl < 0.0, 1.0 - small, small)
+    return _SideNodes(z, phi, smooth, cdf, ccdf, active)
+
+
+@dataclass(frozen=True)
+class _Quadrature:
+    """Weights of the interval integrals of one barrier: ∫ φ(z) w dt = c₀ w₀ + c₁ w₁ over the
+    active intervals ``index`` (flat in (n − 1, m); the node (k, j) has the same flat index,
+    the node (k + 1, j) that + m)."""
+
+    index: IntArray
+    c0: FloatArray
+    c1: FloatArray
+    shape: tuple[int, int]
+
+    def integrate(self, weight: FloatArray) -> FloatArray:
+        flat = weight.ravel()
+        m = self.shape[1]
+        out = np.zeros(self.shape)
+        out.ravel()[self.index] = np.maximum(
+            self.c0 * flat[self.index] + self.c1 * flat[self.index + m], 0.0
+        )
+        return out
+
+
+def _quadrature(sn: _SideNodes, t_s: FloatArray) -> _Quadrature:
+    """∫ φ(z(t)) w(t) dt over each output interval, for any weight w given at the nodes (e.g.
+    the smooth factor ν/φ(z)).
+
+    Product trapezoid: z(t) and w(t) linear in t inside the interval, φ integrated exactly:
+    I = Δt [w₀ A₀ + (w₁ − w₀) A₁], A₀ = ∫₀¹ φ(z₀ + θΔz) dθ = (Φ(z₁) − Φ(z₀))/Δz,
+    A₁ = ∫₀¹ θ φ(z₀ + θΔz) dθ = [φ(z₀) − φ(z₁) − z₀ (Φ(z₁) − Φ(z₀))]/Δz². A mean sweeping
+    through the level within one interval (Δz ≫ 1) is integrated correctly; where
+    |Δz|(1 + |z̄|) < 1e-2, or an end has σ_y = 0, it is the ordinary trapezoid.
+    """
+    n, m = sn.z.shape
+    idx = np.flatnonzero(sn.active)
+    k = idx // m
+    dt = (t_s[1:] - t_s[:-1])[k]
+    z, phi, cdf, ccdf = (a.ravel() for a in (sn.z, sn.phi, sn.cdf, sn.ccdf))
+    z0, z1 = z[idx], z[idx + m]
+    p0, p1 = phi[idx], phi[idx + m]
+    c0, c1 = 0.5 * dt * p0, 0.5 * dt * p1
+    finite = np.isfinite(z0) & np.isfinite(z1)
+    dz = np.where(finite, z1 - z0, 0.0)
+    zbar = np.where(finite, 0.5 * (z0 + z1), 0.0)
+    sel = np.flatnonzero(np.abs(dz) * (1.0 + np.abs(zbar)) >= 1e-2)
+    if sel.size:
+        i0, i1 = idx[sel], idx[sel] + m
+        d = dz[sel]
+        # Φ(z₁) − Φ(z₀) from the tail that does not cancel.
+        diff = np.where(zbar[sel] > 0.0, ccdf[i0] - ccdf[i1], cdf[i1] - cdf[i0])
+        a0 = diff / d
+        a1 = (p0[sel] - p1[sel] - z0[sel] * diff) / (d * d)
+        c0[sel] = dt[sel] * (a0 - a1)
+        c1[sel] = dt[sel] * a1
+    return _Quadrature(idx, c0, c1, (n - 1, m))
+
+
 def _curves(
     mo: _Moments,
     t_s: FloatArray,
@@ -700,33 +818,42 @@ def _curves(
     clumping: str,
     delta: FloatArray | None,
 ) -> _Curves:
-    up, down, pointwise = _gaussian_curves(mo, levels, two_sided)
-    rate = up + down
-    expected = _cumulative_trapezoid(rate, t_s)
+    pr = _prepare(*(x[:, None] for x in (mo.mean_y, mo.var_y, mo.mean_v, mo.var_v, mo.cov_yv)))
+    n, m = t_s.size, levels.size
+    rate = np.zeros((n, m))
+    pointwise = np.zeros((n, m))
+    crossings = np.zeros((max(n - 1, 0), m))
+    hazard = np.zeros_like(crossings)
+    if delta is not None:
+        delta_e = (delta**VANMARCKE_EXPONENT)[:, None]
+        c = math.sqrt(math.pi / 2.0) if two_sided else math.sqrt(2.0 * math.pi)
+    for sign in (1.0, -1.0) if two_sided else (1.0,):
+        sn = _side_nodes(pr, mo, levels, sign)
+        rate += sn.phi * sn.smooth
+        pointwise += sn.ccdf
+        if n < 2:
+            continue
+        # E[N] over an interval is at least the rise of P(sign·y > b) over it (the bound
+        # P(y(t₁) > b) ≤ P(y(t₀) > b) + E[N(t₀, t₁)]); the floor keeps the quadrature above it.
+        rise = np.maximum(sn.ccdf[1:] - sn.ccdf[:-1], 0.0)
+        quad = _quadrature(sn, t_s)
+        crossings += np.maximum(quad.integrate(sn.smooth), rise)
+        if delta is not None:
+            factor = _vanmarcke_factor(np.where(np.isfinite(sn.z), sn.z, np.inf), delta_e, c)
+            hazard += quad.integrate(sn.smooth * factor)
+    pointwise = np.minimum(pointwise, 1.0)
+    expected = np.zeros((n, m))
+    if n > 1:
+        np.cumsum(crossings, axis=0, out=expected[1:])
     p0 = pointwise[0]
-    upper = np.minimum(p0[None, :] + expected, 1.0)
     lower = np.maximum.accumulate(pointwise, axis=0)
+    upper = np.maximum(np.minimum(p0[None, :] + expected, 1.0), lower)
     if clumping == "poisson":
         exponent = expected
     else:
-        assert delta is not None
-        std = np.sqrt(np.maximum(mo.var_y, 0.0))[:, None]
-        pos = std > 0.0
-        sd = np.where(pos, std, 1.0)
-        delta_e = (delta**VANMARCKE_EXPONENT)[:, None]
-        b = levels[None, :]
-        if two_sided:
-            c = math.sqrt(math.pi / 2.0)
-            r_up = np.where(pos, b - mo.mean_y[:, None], np.inf) / sd
-            r_dn = np.where(pos, b + mo.mean_y[:, None], np.inf) / sd
-            hazard = up * _vanmarcke_factor(r_up, delta_e, c) + down * _vanmarcke_factor(
-                r_dn, delta_e, c
-            )
-        else:
-            c = math.sqrt(2.0 * math.pi)
-            r_up = np.where(pos, b - mo.mean_y[:, None], np.inf) / sd
-            hazard = up * _vanmarcke_factor(r_up, delta_e, c)
-        exponent = _cumulative_trapezoid(hazard, t_s)
+        exponent = np.zeros((n, m))
+        if n > 1:
+            np.cumsum(hazard, axis=0, out=exponent[1:])
     estimate = -np.expm1(-exponent) + p0[None, :] * np.exp(-exponent)
     probability = np.clip(estimate, lower, upper)
     return _Curves(rate, expected, pointwise, lower, upper, probability)
