@@ -5,6 +5,7 @@ Gaussian paths of the linear (EA = 0) system."""
 
 from __future__ import annotations
 
+import itertools
 import math
 import sys
 import warnings
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
+import scipy.stats
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -55,7 +57,7 @@ def rice_by_quadrature(b: float, my: float, vy: float, mv: float, vv: float, c: 
     mc = mv + c * (b - my) / vy
     points = sorted({0.0, max(mc, 0.0), max(mc + 8 * sc, 0.0)})
     total = 0.0
-    for lo, hi in zip(points[:-1], points[1:], strict=True):
+    for lo, hi in itertools.pairwise(points):
         total += scipy.integrate.quad(integrand, lo, hi, epsabs=0, epsrel=1e-13, limit=200)[0]
     total += scipy.integrate.quad(integrand, points[-1], np.inf, epsabs=0, epsrel=1e-13)[0]
     return total
@@ -320,7 +322,7 @@ def test_frozen_spectral_moments_match_quadrature(stationary, name: str) -> None
 
 def test_stationary_vanmarcke_is_vanmarckes_double_barrier(stationary) -> None:  # type: ignore[no-untyped-def]
     """Zero mean, stationary: α = 2ν₀ e^{−r²/2} [1 − exp(−√(π/2) δ^1.2 r)] / [1 − e^{−r²/2}]."""
-    p, sol, cov = stationary
+    _, sol, _ = stationary
     name = "tmd_stroke"
     with strict():
         res = cablers.exceedance(sol, name, [0.0], clumping="vanmarcke")

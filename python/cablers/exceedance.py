@@ -711,6 +711,9 @@ class _SideNodes:
     z: FloatArray  # (b − sign·μ_y)/σ_y; ±inf where σ_y = 0
     phi: FloatArray  # φ(z), 0 where |z| ≥ 37
     smooth: FloatArray  # ν/φ(z) = max(B, 0)/σ_y (on the nodes of active intervals, else 0)
+    mc: FloatArray  # m_c, the conditional mean of sign·ẏ given y = b (dz/dt = −m_c/σ_y)
+    sy: FloatArray  # σ_y, (n, 1)
+    sc: FloatArray  # σ_c, (n, 1)
     cdf: FloatArray  # Φ(z)
     ccdf: FloatArray  # Φ(−z) = P(sign·y > b)
     active: BoolArray  # (n − 1, m) intervals where the rate is not negligible
@@ -718,11 +721,11 @@ class _SideNodes:
 
 def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) -> _SideNodes:
     n, m = mo.mean_y.size, levels.size
-    random = np.broadcast_to(pr.random, (n, m))
     dist = levels[None, :] - sign * mo.mean_y[:, None]
-    with np.errstate(over="ignore"):
-        zc = np.clip(dist * pr.inv_sy, -1e3, 1e3)
-    z = np.where(random, zc, np.where(dist >= 0.0, np.inf, -np.inf))
+    with np.errstate(over="ignore", invalid="ignore"):
+        zr = dist * pr.inv_sy
+    random = pr.random & np.isfinite(zr)
+    z = np.where(random, zr, np.where(dist >= 0.0, np.inf, -np.inf))
     live = np.abs(z) < _Z_LIVE
     side = np.sign(z)
     active = live[:-1] | live[1:] | (side[:-1] != side[1:])
@@ -735,8 +738,9 @@ def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) ->
     ccdf = 1.0 - cdf
     phi = np.zeros((n, m))
     smooth = np.zeros((n, m))
+    mcs = np.zeros((n, m))
     if flat.size:
-        zl = zc.ravel()[flat]
+        zl = z.ravel()[flat]
 
         def per(name: str) -> FloatArray:
             return np.asarray(np.broadcast_to(getattr(pr, name), (n, 1))[:, 0][rows])
@@ -746,13 +750,16 @@ def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) ->
         bracket = per("sc") * np.exp(-0.5 * u * u) / _SQRT_2PI + mc * _phi_cdf(u)
         bracket = np.where(per("sharp"), mc, bracket)
         smooth.ravel()[flat] = np.maximum(bracket, 0.0) * per("inv_sy")
+        mcs.ravel()[flat] = mc
         zlive = np.clip(zl, -_Z_LIVE, _Z_LIVE)
         phi.ravel()[flat] = np.where(np.abs(zl) < _Z_LIVE, np.exp(-0.5 * zlive * zlive), 0.0)
         phi.ravel()[flat] /= _SQRT_2PI
         small = _phi_cdf(-np.abs(zl))  # the smaller of Φ(z), Φ(−z), accurate in the tail
         cdf.ravel()[flat] = np.where(zl < 0.0, small, 1.0 - small)
         ccdf.ravel()[flat] = np.where(zl < 0.0, 1.0 - small, small)
-    return _SideNodes(z, phi, smooth, cdf, ccdf, active)
+    sy = np.sqrt(np.maximum(mo.var_y, 0.0))[:, None]
+    sc = np.broadcast_to(pr.sc, (n, 1))
+    return _SideNodes(z, phi, smooth, mcs, sy, sc, cdf, ccdf, active)
 
 
 @dataclass(frozen=True)
@@ -776,21 +783,29 @@ class _Quadrature:
         return out
 
 
-def _quadrature(sn: _SideNodes, t_s: FloatArray) -> _Quadrature:
-    """∫ φ(z(t)) w(t) dt over each output interval, for any weight w given at the nodes (e.g.
-    the smooth factor ν/φ(z)).
+#: Intervals where z = (b ∓ μ_y)/σ_y moves by at least this, monotonically, are integrated in z.
+Z_FORM_MIN_DZ: float = 0.3
 
-    Product trapezoid: z(t) and w(t) linear in t inside the interval, φ integrated exactly:
-    I = Δt [w₀ A₀ + (w₁ − w₀) A₁], A₀ = ∫₀¹ φ(z₀ + θΔz) dθ = (Φ(z₁) − Φ(z₀))/Δz,
-    A₁ = ∫₀¹ θ φ(z₀ + θΔz) dθ = [φ(z₀) − φ(z₁) − z₀ (Φ(z₁) − Φ(z₀))]/Δz². A mean sweeping
-    through the level within one interval (Δz ≫ 1) is integrated correctly; where
-    |Δz|(1 + |z̄|) < 1e-2, or an end has σ_y = 0, it is the ordinary trapezoid.
+
+def _quadrature(sn: _SideNodes, t_s: FloatArray) -> _Quadrature:
+    """∫ ν dt = ∫ φ(z) w dt over each output interval, w = ν/φ(z) (or w times a factor) given
+    at the nodes. Three rules, each exact for φ:
+
+    - z-form, where z moves by ≥ 0.3 with m_c of one sign and |m_c| ≥ σ_c at both ends (a
+      mean or a growing σ_y sweeping z through the level): since dz/dt = −m_c/σ_y exactly, ν dt = φ(z) G |dz| with
+      G = w σ_y/|m_c| (→ 1 in the crossing direction as σ_c → 0); G linear in z gives
+      I = |Δz| [G₀ A₀ + (G₁ − G₀) A₁];
+    - product trapezoid, where z moves less: z and w linear in t, I = Δt [w₀ A₀ + (w₁ − w₀) A₁];
+
+    with A₀ = ∫₀¹ φ(z₀ + θΔz) dθ = (Φ(z₁) − Φ(z₀))/Δz and
+    A₁ = ∫₀¹ θ φ(z₀ + θΔz) dθ = [φ(z₀) − φ(z₁) − z₀ (Φ(z₁) − Φ(z₀))]/Δz²;
+    - the ordinary trapezoid where |Δz|(1 + |z̄|) < 1e-2 or an end has σ_y = 0.
     """
     n, m = sn.z.shape
     idx = np.flatnonzero(sn.active)
     k = idx // m
     dt = (t_s[1:] - t_s[:-1])[k]
-    z, phi, cdf, ccdf = (a.ravel() for a in (sn.z, sn.phi, sn.cdf, sn.ccdf))
+    z, phi, cdf, ccdf, mc = (a.ravel() for a in (sn.z, sn.phi, sn.cdf, sn.ccdf, sn.mc))
     z0, z1 = z[idx], z[idx + m]
     p0, p1 = phi[idx], phi[idx + m]
     c0, c1 = 0.5 * dt * p0, 0.5 * dt * p1
@@ -805,8 +820,16 @@ def _quadrature(sn: _SideNodes, t_s: FloatArray) -> _Quadrature:
         diff = np.where(zbar[sel] > 0.0, ccdf[i0] - ccdf[i1], cdf[i1] - cdf[i0])
         a0 = diff / d
         a1 = (p0[sel] - p1[sel] - z0[sel] * diff) / (d * d)
-        c0[sel] = dt[sel] * (a0 - a1)
-        c1[sel] = dt[sel] * a1
+        m0, m1 = mc[i0], mc[i1]
+        s0 = sn.sy[k[sel], 0]
+        s1 = sn.sy[k[sel] + 1, 0]
+        # The velocity part dominates at both ends (|m_c| ≥ σ_c): G is then nearly constant.
+        fast = (np.abs(m0) >= sn.sc[k[sel], 0]) & (np.abs(m1) >= sn.sc[k[sel] + 1, 0])
+        zform = (np.abs(d) >= Z_FORM_MIN_DZ) & (m0 * m1 > 0.0) & fast
+        g0 = np.where(zform, np.abs(d) * s0 / np.where(zform, np.abs(m0), 1.0), dt[sel])
+        g1 = np.where(zform, np.abs(d) * s1 / np.where(zform, np.abs(m1), 1.0), dt[sel])
+        c0[sel] = g0 * (a0 - a1)
+        c1[sel] = g1 * a1
     return _Quadrature(idx, c0, c1, (n - 1, m))
 
 
@@ -867,31 +890,46 @@ class ExceedanceResult:
     ----------
     response, depth_m, two_sided, clumping, unit : what was computed (levels and y in ``unit``).
     t_s : (n,) times [s]; levels_m : (m,) levels b ≥ 0.
-    crossing_rate_per_s : (n, m) Rice's mean rate of crossings (up-crossings of b, plus the
+    crossing_rate_per_s : (n, m) Rice's mean rate ν of crossings (up-crossings of b, plus the
         down-crossings of −b if two-sided) [1/s].
-    expected_crossings : (n, m) E[N(t)] = ∫₀ᵗ ν dt (trapezoid on ``t_s``).
+    expected_crossings : (n, m) E[N(t)] = ∫₀ᵗ ν dt (see *Quadrature* below).
     exceedance_probability : (n, m) P(|y(t)| > b) (P(y(t) > b) if one-sided).
-    first_passage_lower_bound : (n, m) max_{s≤t} P(|y(s)| > b), a rigorous lower bound.
-    first_passage_bound : (n, m) the upper bound min(1, P(|y(0)| > b) + E[N(t)]); the clip at 1
-        is its only change.
+    first_passage_lower_bound : (n, m) max_{s≤t} P(|y(s)| > b) over the output times, a
+        rigorous lower bound of P_f(t).
+    first_passage_bound : (n, m) the upper bound P₀ + E[N(t)], P₀ = P(|y(0)| > b), clipped to
+        ≤ 1, and raised to the lower bound where the quadrature would put it below (it never
+        does by more than round-off, see below).
     first_passage_probability : (n, m) the estimate of P_f(t) chosen by ``clumping``, clipped
-        into [lower bound, bound].
+        into [lower bound, bound] (both are rigorous for a Gaussian y, so an estimate outside
+        them is known to be wrong).
     mean_y, std_y, mean_ydot, std_ydot, correlation : (n,) the moments of (y, ẏ).
     bandwidth : (n,) Vanmarcke's δ(t) (``clumping="vanmarcke"``), else ``None``.
-    monte_carlo : optional Monte Carlo counts of the same response and levels.
+    monte_carlo : optional :class:`CrossingCounts` of the same response and levels.
 
     The estimates (docs/model §13), with P₀ = P(|y(0)| > b) (0 when starting from rest below b):
 
     - ``"poisson"``: P_f(t) = 1 − (1 − P₀) exp(−E[N(t)]).
-    - ``"vanmarcke"`` (Vanmarcke 1975, J. Appl. Mech. 42, 215–220, with his empirical
-      δ_e = δ^1.2): P_f(t) = 1 − (1 − P₀) exp(−∫₀ᵗ α ds), with the hazard per barrier
-      α = Σ_± ν_± [1 − exp(−c δ_e r_±)] / [1 − exp(−r_±²/2)], ν₊ the up-crossing rate of b,
-      ν₋ the down-crossing rate of −b, r_± = (b ∓ μ_y)/σ_y, c = √(π/2) two-sided (Vanmarcke's
-      double barrier) and c = √(2π) one-sided (only ν₊). For a zero-mean stationary process
-      this is Vanmarcke's α = 2ν₀ e^{−r²/2} [1 − exp(−√(π/2) δ_e r)]/[1 − e^{−r²/2}].
-      δ(t) = √(1 − λ₁²/(λ₀λ₂)) is the bandwidth of the stationary spectrum of y for the
-      coefficients frozen at L(t) (the lateral, EA-free linear system; λ_i = ∫|ω|^i S dω in
-      closed form from its poles), while ν and r come from the actual (time-varying) moments.
+    - ``"vanmarcke"`` (E. H. Vanmarcke, On the distribution of the first-passage time for
+      normal stationary random processes, J. Appl. Mech. 42 (1975) 215–220, with his empirical
+      δ_e = δ^1.2): P_f(t) = 1 − (1 − P₀) exp(−∫₀ᵗ α ds), with the hazard summed over the
+      barriers α = Σ_± ν_± [1 − exp(−c δ_e r_±)] / [1 − exp(−r_±²/2)], where ν₊ is the
+      up-crossing rate of b, ν₋ the down-crossing rate of −b, r_± = (b ∓ μ_y)/σ_y, and
+      c = √(π/2) two-sided (Vanmarcke's double barrier) or c = √(2π) one-sided (ν₊ only).
+      For a zero-mean stationary process this is exactly Vanmarcke's
+      α = 2ν₀ e^{−r²/2} [1 − exp(−√(π/2) δ_e r)] / [1 − e^{−r²/2}], ν₀ = σ_ẏ/(2πσ_y).
+      δ(t) = √(1 − λ₁²/(λ₀λ₂)), λ_i = ∫|ω|^i S_y(ω) dω, is the bandwidth of the stationary
+      spectrum of y with the coefficients frozen at L(t) (the lateral, EA-free linear system;
+      the λ_i in closed form from its poles and residues), while ν and r come from the actual,
+      time-varying moments. The factor exceeds 1 for r ≲ 1 and grows as 2cδ_e/r when the mean
+      reaches a barrier (r is floored at 1e-3); the upper bound then caps P_f. It is an
+      estimate: the frozen spectrum is narrower than that of a transient, so it tends to
+      over-correct (too low P_f) on a short passage through resonance.
+
+    Quadrature: between output times, z = (b ∓ μ_y)/σ_y and ν/φ(z) are taken linear in t and
+    φ(z) is integrated exactly (a product trapezoid), so a mean that sweeps through a level
+    faster than σ_y per output step (a near-deterministic crossing) is still counted. Each
+    interval's E[N] is floored at the rise of P(±y > b) over it, which E[N] must exceed
+    (P(y(t₁) > b) ≤ P(y(t₀) > b) + E[N(t₀, t₁)]).
     """
 
     response: str
@@ -1106,8 +1144,9 @@ def exceedance(
     two_sided : count |y| > b (up-crossings of b and down-crossings of −b); else y > b.
     clumping : ``"poisson"`` or ``"vanmarcke"`` (see :class:`ExceedanceResult`).
 
-    The rates are integrated on the solution's output times: pass a grid that resolves the
-    response's oscillation (e.g. ``t_eval_s`` every 0.05 s).
+    The rates are integrated between the solution's output times (see
+    :class:`ExceedanceResult`): pass a grid that resolves the response's oscillation and the
+    growth of its variance (e.g. ``t_eval_s`` every 0.05 s). Needs SciPy.
 
     Raises
     ------
