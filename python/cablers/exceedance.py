@@ -748,15 +748,20 @@ def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) ->
         mc = sign * per("mean_v") + per("slope") * zl
         u = np.clip(mc * per("inv_sc"), -_Z_LIVE, _Z_LIVE)
         bracket = per("sc") * np.exp(-0.5 * u * u) / _SQRT_2PI + mc * _phi_cdf(u)
-        bracket = np.where(per("sharp"), mc, bracket)
+        sharp = per("sharp")
+        if sharp.any():
+            bracket = np.where(sharp, mc, bracket)
         smooth.ravel()[flat] = np.maximum(bracket, 0.0) * per("inv_sy")
         mcs.ravel()[flat] = mc
+        # φ(z), set to 0 beyond |z| = 37 (the clip keeps exp away from its slow underflow).
         zlive = np.clip(zl, -_Z_LIVE, _Z_LIVE)
-        phi.ravel()[flat] = np.where(np.abs(zl) < _Z_LIVE, np.exp(-0.5 * zlive * zlive), 0.0)
-        phi.ravel()[flat] /= _SQRT_2PI
-        small = _phi_cdf(-np.abs(zl))  # the smaller of Φ(z), Φ(−z), accurate in the tail
-        cdf.ravel()[flat] = np.where(zl < 0.0, small, 1.0 - small)
-        ccdf.ravel()[flat] = np.where(zl < 0.0, 1.0 - small, small)
+        phi.ravel()[flat] = np.exp(-0.5 * zlive * zlive) * (np.abs(zl) < _Z_LIVE) / _SQRT_2PI
+        # The smaller of Φ(z), Φ(−z), accurate in the tail; the other is 1 − it.
+        small = _phi_cdf(-np.abs(zl))
+        neg = zl < 0.0
+        flip = 1.0 - 2.0 * small
+        cdf.ravel()[flat] = small + ~neg * flip
+        ccdf.ravel()[flat] = small + neg * flip
     sy = np.sqrt(np.maximum(mo.var_y, 0.0))[:, None]
     sc = np.broadcast_to(pr.sc, (n, 1))
     return _SideNodes(z, phi, smooth, mcs, sy, sc, cdf, ccdf, active)
@@ -764,9 +769,9 @@ def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) ->
 
 @dataclass(frozen=True)
 class _Quadrature:
-    """Weights of the interval integrals of one barrier: ∫ φ(z) w dt = c₀ w₀ + c₁ w₁ over the
-    active intervals ``index`` (flat in (n − 1, m); the node (k, j) has the same flat index,
-    the node (k + 1, j) that + m)."""
+    """Weights of the interval integrals of one barrier: ∫ φ(z) w dt = c₀ w₀ + c₁ w₁ on the
+    active intervals ``index`` (flat in (n − 1, m); node (k, j) has the same flat index in
+    (n, m), node (k + 1, j) that + m)."""
 
     index: IntArray
     c0: FloatArray
@@ -775,11 +780,9 @@ class _Quadrature:
 
     def integrate(self, weight: FloatArray) -> FloatArray:
         flat = weight.ravel()
-        m = self.shape[1]
         out = np.zeros(self.shape)
-        out.ravel()[self.index] = np.maximum(
-            self.c0 * flat[self.index] + self.c1 * flat[self.index + m], 0.0
-        )
+        i = self.index
+        out.ravel()[i] = np.maximum(self.c0 * flat[i] + self.c1 * flat[i + self.shape[1]], 0.0)
         return out
 
 
@@ -802,35 +805,42 @@ def _quadrature(sn: _SideNodes, t_s: FloatArray) -> _Quadrature:
     - the ordinary trapezoid where |Δz|(1 + |z̄|) < 1e-2 or an end has σ_y = 0.
     """
     n, m = sn.z.shape
-    idx = np.flatnonzero(sn.active)
-    k = idx // m
+    i0 = np.flatnonzero(sn.active)
+    i1 = i0 + m
+    k = i0 // m
     dt = (t_s[1:] - t_s[:-1])[k]
-    z, phi, cdf, ccdf, mc = (a.ravel() for a in (sn.z, sn.phi, sn.cdf, sn.ccdf, sn.mc))
-    z0, z1 = z[idx], z[idx + m]
-    p0, p1 = phi[idx], phi[idx + m]
+    z, phi = sn.z.ravel(), sn.phi.ravel()
+    z0, z1, p0, p1 = z[i0], z[i1], phi[i0], phi[i1]
     c0, c1 = 0.5 * dt * p0, 0.5 * dt * p1
-    finite = np.isfinite(z0) & np.isfinite(z1)
-    dz = np.where(finite, z1 - z0, 0.0)
-    zbar = np.where(finite, 0.5 * (z0 + z1), 0.0)
-    sel = np.flatnonzero(np.abs(dz) * (1.0 + np.abs(zbar)) >= 1e-2)
+    with np.errstate(invalid="ignore"):
+        dz = z1 - z0  # NaN/inf where an end has σ_y = 0 (those stay trapezoids)
+        zbar = z0 + 0.5 * dz
+        sel = np.flatnonzero(np.abs(dz) * (1.0 + np.abs(zbar)) >= 1e-2)
     if sel.size:
-        i0, i1 = idx[sel], idx[sel] + m
-        d = dz[sel]
+        j0, j1, ks = i0[sel], i1[sel], k[sel]
+        d, zb, z0s = dz[sel], zbar[sel], z0[sel]
         # Φ(z₁) − Φ(z₀) from the tail that does not cancel.
-        diff = np.where(zbar[sel] > 0.0, ccdf[i0] - ccdf[i1], cdf[i1] - cdf[i0])
+        cdf, ccdf = sn.cdf.ravel(), sn.ccdf.ravel()
+        diff = np.where(zb > 0.0, ccdf[j0] - ccdf[j1], cdf[j1] - cdf[j0])
         a0 = diff / d
-        a1 = (p0[sel] - p1[sel] - z0[sel] * diff) / (d * d)
-        m0, m1 = mc[i0], mc[i1]
-        s0 = sn.sy[k[sel], 0]
-        s1 = sn.sy[k[sel] + 1, 0]
+        a1 = (p0[sel] - p1[sel] - z0s * diff) / (d * d)
+        mc = sn.mc.ravel()
+        m0, m1 = np.abs(mc[j0]), np.abs(mc[j1])
+        sy0, sy1 = sn.sy[ks, 0], sn.sy[ks + 1, 0]
         # The velocity part dominates at both ends (|m_c| ≥ σ_c): G is then nearly constant.
-        fast = (np.abs(m0) >= sn.sc[k[sel], 0]) & (np.abs(m1) >= sn.sc[k[sel] + 1, 0])
-        zform = (np.abs(d) >= Z_FORM_MIN_DZ) & (m0 * m1 > 0.0) & fast
-        g0 = np.where(zform, np.abs(d) * s0 / np.where(zform, np.abs(m0), 1.0), dt[sel])
-        g1 = np.where(zform, np.abs(d) * s1 / np.where(zform, np.abs(m1), 1.0), dt[sel])
+        zform = (
+            (np.abs(d) >= Z_FORM_MIN_DZ)
+            & (mc[j0] * mc[j1] > 0.0)
+            & (m0 >= sn.sc[ks, 0])
+            & (m1 >= sn.sc[ks + 1, 0])
+        )
+        g0, g1 = dt[sel], dt[sel].copy()
+        zf = np.flatnonzero(zform)
+        g0[zf] = np.abs(d[zf]) * sy0[zf] / m0[zf]
+        g1[zf] = np.abs(d[zf]) * sy1[zf] / m1[zf]
         c0[sel] = g0 * (a0 - a1)
         c1[sel] = g1 * a1
-    return _Quadrature(idx, c0, c1, (n - 1, m))
+    return _Quadrature(i0, c0, c1, (n - 1, m))
 
 
 def _curves(
