@@ -452,6 +452,54 @@ def test_exports(moving) -> None:  # type: ignore[no-untyped-def]
     assert isinstance(r.figure(), Figure)
 
 
+class Prescribed:
+    """A Gaussian "solution" with q = A sin ωt + ε, ε stationary narrow-band with deviation s:
+    E[q] = A sin ωt, E[q̇] = Aω cos ωt, Var q = s², Var q̇ = s²ω², Cov = 0."""
+
+    def __init__(self, t_s: np.ndarray, amplitude: float, omega: float, s: float) -> None:
+        self.params = cablers.Params(speed_m_per_s=0.0, duration_s=float(t_s[-1]))
+        self.labels = cablers.STATE_LABELS
+        self.t_s = t_s
+        self.mean = np.zeros((t_s.size, 9))
+        self.mean[:, 0] = amplitude * np.sin(omega * t_s)
+        self.mean[:, 1] = amplitude * omega * np.cos(omega * t_s)
+        self.cov = np.zeros((t_s.size, 9, 9))
+        self.cov[:, 0, 0] = s * s
+        self.cov[:, 1, 1] = (s * omega) ** 2
+
+
+@pytest.mark.parametrize("step", [0.1, 0.25, 0.3, 0.05])
+@pytest.mark.parametrize("s", [1e-4, 1e-2])
+def test_near_deterministic_crossings_are_counted_on_a_coarse_grid(step: float, s: float) -> None:
+    """A mean sweeping through the level within one output step (|Δz| up to 1e4) still counts
+    one crossing per pass: 10 up-crossings of 0.5 by sin 2πt over 10 s, 20 of |y| > 0.5."""
+    t = np.arange(0.0, 10.0 + 1e-9, step)
+    t[-1] = 10.0
+    sol = Prescribed(t, 1.0, 2 * math.pi, s)
+    with strict():
+        one = cablers.exceedance(sol, "q1", [0.5], two_sided=False)
+        two = cablers.exceedance(sol, "q1", [0.5])
+    tol = 2e-3 if s < 1e-3 else 2e-2
+    assert one.expected_crossings[-1, 0] == pytest.approx(10.0, abs=tol)
+    assert two.expected_crossings[-1, 0] == pytest.approx(20.0, abs=2 * tol)
+    assert one.first_passage_probability[-1, 0] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_expected_crossings_converge_with_the_output_grid() -> None:
+    """E[N] on the 0.05 s grid against a 0.00625 s grid of the same solve (the paper's run)."""
+    p = cablers.Params(filter_damping_ratio=0.01)
+    coarse = cablers.solve_moments(p, np.linspace(0, 80, 1601))
+    fine = cablers.solve_moments(p, np.linspace(0, 80, 12801))
+    for name in ("car_lateral", "tmd_stroke"):
+        top = float(np.max(np.abs(coarse.mean[:, 2]) + 5 * coarse.std[:, 2]))
+        levels = np.linspace(0.002, top if name == "tmd_stroke" else top / 2, 40)
+        a = cablers.exceedance(coarse, name, levels).expected_crossings[-1]
+        b = cablers.exceedance(fine, name, levels).expected_crossings[-1]
+        big = b > 1e-2
+        np.testing.assert_allclose(a[big], b[big], rtol=1.5e-2)
+        assert np.median(np.abs(a[big] / b[big] - 1)) < 1e-3
+
+
 # --------------------------------------------------------------------------------------------
 # Bad input
 # --------------------------------------------------------------------------------------------

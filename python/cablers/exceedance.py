@@ -690,7 +690,7 @@ class _Moments:
 
 def _vanmarcke_factor(r: FloatArray, delta_e: FloatArray, c: float) -> FloatArray:
     """[1 − exp(−c δ_e r)] / [1 − exp(−r²/2)], with r floored at _R_FLOOR."""
-    rf = np.maximum(r, _R_FLOOR)
+    rf = np.maximum(np.nan_to_num(r, nan=_R_FLOOR, posinf=1e150, neginf=_R_FLOOR), _R_FLOOR)
     return np.asarray(-np.expm1(-c * delta_e * rf) / -np.expm1(-0.5 * rf * rf))
 
 
@@ -769,39 +769,61 @@ def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) ->
 
 @dataclass(frozen=True)
 class _Quadrature:
-    """Weights of the interval integrals of one barrier: ∫ φ(z) w dt = c₀ w₀ + c₁ w₁ on the
-    active intervals ``index`` (flat in (n − 1, m); node (k, j) has the same flat index in
-    (n, m), node (k + 1, j) that + m)."""
+    """The interval integrals ∫ φ(z) w F(z) dt of one barrier, w = ν/φ(z) and F an optional
+    factor of z (Vanmarcke's), on the active intervals ``index`` (flat in (n − 1, m); node
+    (k, j) has the same flat index in (n, m), node (k + 1, j) that + m): c₀ w₀F₀ + c₁ w₁F₁,
+    plus ``value`` F(z*) on the intervals ``centroid`` (positions in ``index``)."""
 
     index: IntArray
     c0: FloatArray
     c1: FloatArray
+    centroid: IntArray
+    rows: IntArray  # the output interval of each centroid entry
+    value: FloatArray
+    zstar: FloatArray
     shape: tuple[int, int]
 
-    def integrate(self, weight: FloatArray) -> FloatArray:
+    def integrate(
+        self, sn: _SideNodes, delta_e: FloatArray | None = None, c: float = 0.0
+    ) -> FloatArray:
+        """With ``delta_e`` (n, 1) the integrand carries Vanmarcke's factor F(r = z; δ_e, c)."""
+        if delta_e is None:
+            weight, extra = sn.smooth, self.value
+        else:
+            weight = sn.smooth * _vanmarcke_factor(sn.z, delta_e, c)
+            de = delta_e[self.rows, 0]
+            extra = self.value * _vanmarcke_factor(self.zstar, de, c)
         flat = weight.ravel()
-        out = np.zeros(self.shape)
         i = self.index
-        out.ravel()[i] = np.maximum(self.c0 * flat[i] + self.c1 * flat[i + self.shape[1]], 0.0)
+        vals = self.c0 * flat[i] + self.c1 * flat[i + self.shape[1]]
+        vals[self.centroid] += extra
+        out = np.zeros(self.shape)
+        out.ravel()[i] = np.maximum(vals, 0.0)
         return out
 
 
 #: Intervals where z = (b ∓ μ_y)/σ_y moves by at least this, monotonically, are integrated in z.
 Z_FORM_MIN_DZ: float = 0.3
+#: A move of z by at least this within one output step is a sweep through the level.
+SWEEP_DZ: float = 2.0
 
 
-def _quadrature(sn: _SideNodes, t_s: FloatArray) -> _Quadrature:
-    """∫ ν dt = ∫ φ(z) w dt over each output interval, w = ν/φ(z) (or w times a factor) given
-    at the nodes. Three rules, each exact for φ:
+def _quadrature(sn: _SideNodes, pr: _Prepared, sign: float, t_s: FloatArray) -> _Quadrature:
+    """∫ ν dt = ∫ φ(z) w dt over each output interval, w = ν/φ(z) = max(B, 0)/σ_y. Each rule
+    integrates φ exactly, with z linear in t inside the interval and
+    A₀ = ∫₀¹ φ(z₀ + θΔz) dθ = (Φ(z₁) − Φ(z₀))/Δz,
+    A₁ = ∫₀¹ θ φ(z₀ + θΔz) dθ = [φ(z₀) − φ(z₁) − z₀ (Φ(z₁) − Φ(z₀))]/Δz²:
 
-    - z-form, where z moves by ≥ 0.3 with m_c of one sign and |m_c| ≥ σ_c at both ends (a
-      mean or a growing σ_y sweeping z through the level): since dz/dt = −m_c/σ_y exactly, ν dt = φ(z) G |dz| with
-      G = w σ_y/|m_c| (→ 1 in the crossing direction as σ_c → 0); G linear in z gives
-      I = |Δz| [G₀ A₀ + (G₁ − G₀) A₁];
-    - product trapezoid, where z moves less: z and w linear in t, I = Δt [w₀ A₀ + (w₁ − w₀) A₁];
-
-    with A₀ = ∫₀¹ φ(z₀ + θΔz) dθ = (Φ(z₁) − Φ(z₀))/Δz and
-    A₁ = ∫₀¹ θ φ(z₀ + θΔz) dθ = [φ(z₀) − φ(z₁) − z₀ (Φ(z₁) − Φ(z₀))]/Δz²;
+    - z-form, where z moves by ≥ 0.3, in the direction both end velocities give, and
+      |m_c| ≥ σ_c at both ends (a mean, or a growing σ_y, sweeping z through the level):
+      since dz/dt = −m_c/σ_y exactly, ν dt = φ(z) G |dz| with G = w σ_y/|m_c| (→ 1 in the
+      crossing direction as σ_c → 0); G linear in z gives I = |Δz| [G₀ A₀ + (G₁ − G₀) A₁];
+    - centroid rule elsewhere: I = Δt A₀ w(θ*) at the φ-centroid θ* = A₁/A₀, with w built
+      from μ_ẏ, Cov(y, ẏ)/σ_y, σ_c and σ_y interpolated linearly in t and z(θ*) (for w linear
+      in θ this is the product trapezoid Δt [w₀ A₀ + (w₁ − w₀) A₁]; interpolating the
+      ingredients keeps the velocity's sign right where the mean turns inside the step; in a
+      sweep, |Δz| ≥ 2, whose θ* velocity contradicts the direction of z, the mean turned inside
+      the step and the interval keeps only the caller's floor, the rise of P(±y > b));
     - the ordinary trapezoid where |Δz|(1 + |z̄|) < 1e-2 or an end has σ_y = 0.
     """
     n, m = sn.z.shape
@@ -812,6 +834,8 @@ def _quadrature(sn: _SideNodes, t_s: FloatArray) -> _Quadrature:
     z, phi = sn.z.ravel(), sn.phi.ravel()
     z0, z1, p0, p1 = z[i0], z[i1], phi[i0], phi[i1]
     c0, c1 = 0.5 * dt * p0, 0.5 * dt * p1
+    centroid = rows = np.zeros(0, dtype=np.intp)
+    value = zstar = np.zeros(0)
     with np.errstate(invalid="ignore"):
         dz = z1 - z0  # NaN/inf where an end has σ_y = 0 (those stay trapezoids)
         zbar = z0 + 0.5 * dz
@@ -825,22 +849,54 @@ def _quadrature(sn: _SideNodes, t_s: FloatArray) -> _Quadrature:
         a0 = diff / d
         a1 = (p0[sel] - p1[sel] - z0s * diff) / (d * d)
         mc = sn.mc.ravel()
-        m0, m1 = np.abs(mc[j0]), np.abs(mc[j1])
+        mc0, mc1 = mc[j0], mc[j1]
+        m0, m1 = np.abs(mc0), np.abs(mc1)
         sy0, sy1 = sn.sy[ks, 0], sn.sy[ks + 1, 0]
-        # The velocity part dominates at both ends (|m_c| ≥ σ_c): G is then nearly constant.
+        sc0, sc1 = sn.sc[ks, 0], sn.sc[ks + 1, 0]
+        # m_c > 0 moves z down (dz/dt = −m_c/σ_y): the ends agree with each other and with Δz,
+        # and the velocity part dominates (|m_c| ≥ σ_c), so G is nearly constant.
         zform = (
-            (np.abs(d) >= Z_FORM_MIN_DZ)
-            & (mc[j0] * mc[j1] > 0.0)
-            & (m0 >= sn.sc[ks, 0])
-            & (m1 >= sn.sc[ks + 1, 0])
+            (mc0 * mc1 > 0.0)
+            & (mc0 * d < 0.0)
+            & (m0 >= sc0)
+            & (m1 >= sc1)
+            & (np.abs(d) >= Z_FORM_MIN_DZ)
         )
-        g0, g1 = dt[sel], dt[sel].copy()
         zf = np.flatnonzero(zform)
-        g0[zf] = np.abs(d[zf]) * sy0[zf] / m0[zf]
-        g1[zf] = np.abs(d[zf]) * sy1[zf] / m1[zf]
-        c0[sel] = g0 * (a0 - a1)
-        c1[sel] = g1 * a1
-    return _Quadrature(i0, c0, c1, (n - 1, m))
+        pos = sel[zf]
+        c0[pos] = np.abs(d[zf]) * sy0[zf] / m0[zf] * (a0[zf] - a1[zf])
+        c1[pos] = np.abs(d[zf]) * sy1[zf] / m1[zf] * a1[zf]
+        ce = np.flatnonzero(~zform)
+        if ce.size:
+            kc = ks[ce]
+            theta = np.clip(a1[ce] / np.where(a0[ce] > 0.0, a0[ce], 1.0), 0.0, 1.0)
+
+            def lerp(col: FloatArray) -> FloatArray:
+                c = np.broadcast_to(col, (n, 1))[:, 0]
+                return np.asarray(c[kc] + theta * (c[kc + 1] - c[kc]))
+
+            zs = z0s[ce] + theta * d[ce]
+            mcs = sign * lerp(pr.mean_v) + lerp(pr.slope) * zs
+            scs, sys_ = lerp(pr.sc), lerp(np.sqrt(np.maximum(sn.sy, 0.0)) ** 2)
+            sharp = scs <= 1e-12 * (np.abs(mcs) + sc0[ce] + sc1[ce])
+            u = np.clip(mcs / np.where(sharp, 1.0, scs), -_Z_LIVE, _Z_LIVE)
+            bracket = np.where(
+                sharp,
+                mcs,
+                scs * np.exp(-0.5 * u * u) / _SQRT_2PI + mcs * _phi_cdf(u),
+            )
+            # In a sweep (|Δz| ≥ 2) the velocity at θ* must move z the way it went (m_c Δz < 0);
+            # otherwise the mean turned inside the step and z(t) is not monotone: no linear
+            # picture places the crossing, and only the floor (the rise of P) is kept.
+            turned = (np.abs(d[ce]) >= SWEEP_DZ) & (mcs * d[ce] >= 0.0)
+            bracket = np.where(turned, 0.0, bracket)
+            centroid = sel[ce]
+            c0[centroid] = 0.0
+            c1[centroid] = 0.0
+            value = dt[centroid] * a0[ce] * np.maximum(bracket, 0.0) / sys_
+            zstar = zs
+            rows = kc
+    return _Quadrature(i0, c0, c1, centroid, rows, value, zstar, (n - 1, m))
 
 
 def _curves(
@@ -857,9 +913,8 @@ def _curves(
     pointwise = np.zeros((n, m))
     crossings = np.zeros((max(n - 1, 0), m))
     hazard = np.zeros_like(crossings)
-    if delta is not None:
-        delta_e = (delta**VANMARCKE_EXPONENT)[:, None]
-        c = math.sqrt(math.pi / 2.0) if two_sided else math.sqrt(2.0 * math.pi)
+    delta_e = None if delta is None else (delta**VANMARCKE_EXPONENT)[:, None]
+    c = math.sqrt(math.pi / 2.0) if two_sided else math.sqrt(2.0 * math.pi)
     for sign in (1.0, -1.0) if two_sided else (1.0,):
         sn = _side_nodes(pr, mo, levels, sign)
         rate += sn.phi * sn.smooth
@@ -869,11 +924,10 @@ def _curves(
         # E[N] over an interval is at least the rise of P(sign·y > b) over it (the bound
         # P(y(t₁) > b) ≤ P(y(t₀) > b) + E[N(t₀, t₁)]); the floor keeps the quadrature above it.
         rise = np.maximum(sn.ccdf[1:] - sn.ccdf[:-1], 0.0)
-        quad = _quadrature(sn, t_s)
-        crossings += np.maximum(quad.integrate(sn.smooth), rise)
-        if delta is not None:
-            factor = _vanmarcke_factor(np.where(np.isfinite(sn.z), sn.z, np.inf), delta_e, c)
-            hazard += quad.integrate(sn.smooth * factor)
+        quad = _quadrature(sn, pr, sign, t_s)
+        crossings += np.maximum(quad.integrate(sn), rise)
+        if delta_e is not None:
+            hazard += quad.integrate(sn, delta_e, c)
     pointwise = np.minimum(pointwise, 1.0)
     expected = np.zeros((n, m))
     if n > 1:
