@@ -12,7 +12,7 @@ import numpy as np
 import cablers
 
 
-def best_of(fn, repeats: int = 30) -> str:  # type: ignore[no-untyped-def]
+def best_of(fn, repeats: int = 100) -> str:  # type: ignore[no-untyped-def]
     """Best wall time and best CPU time of the process (the machine may be shared)."""
     fn()
     wall, cpu = [], []

@@ -58,6 +58,10 @@ _FIXED_RESPONSES: tuple[str, ...] = ("v_bar_M", "car_lateral", "tmd_stroke", "u_
 _SQRT_2PI = math.sqrt(2.0 * math.pi)
 # |z| beyond which φ(z) < 1e-297 is taken as 0 (and Φ(z) as 0 or 1).
 _Z_LIVE = 37.0
+# In the crossing curves, |z| = |b ∓ μ_y|/σ_y beyond this contributes < 1e-87 of a peak rate:
+# intervals with both ends beyond it (on one side of the level) are skipped, and probabilities
+# below Φ(−20) ≈ 3e-89 are 0.
+_Z_ACTIVE = 20.0
 # The smallest barrier distance r = (b ∓ μ_y)/σ_y used in Vanmarcke's factor.
 _R_FLOOR = 1e-3
 
@@ -723,18 +727,23 @@ def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) ->
     n, m = mo.mean_y.size, levels.size
     dist = levels[None, :] - sign * mo.mean_y[:, None]
     with np.errstate(over="ignore", invalid="ignore"):
-        zr = dist * pr.inv_sy
-    random = pr.random & np.isfinite(zr)
-    z = np.where(random, zr, np.where(dist >= 0.0, np.inf, -np.inf))
-    live = np.abs(z) < _Z_LIVE
-    side = np.sign(z)
-    active = live[:-1] | live[1:] | (side[:-1] != side[1:])
+        z = dist * pr.inv_sy
+    random = np.broadcast_to(pr.random, (n, m))
+    if float(np.max(np.abs(dist), initial=0.0)) * float(np.max(pr.inv_sy, initial=0.0)) > 1e300:
+        random = random & np.isfinite(z)  # overflow of z (σ_y tiny against |b − μ_y|)
+    # σ_y = 0 (usually only t = 0): z = ±inf on the side of the level the mean is.
+    fixed = np.flatnonzero(~pr.random[:, 0])
+    if fixed.size or not random.all():
+        z = np.where(random, z, np.where(dist >= 0.0, np.inf, -np.inf))
+    above = z > 0.0
+    live = np.abs(z) < _Z_ACTIVE
+    active = live[:-1] | live[1:] | (above[:-1] != above[1:])
     at_node = np.zeros((n, m), dtype=bool)
-    at_node[:-1] |= active
+    at_node[:-1] = active
     at_node[1:] |= active
     flat = np.flatnonzero(at_node & random)
     rows = flat // m
-    cdf = (z > 0.0).astype(np.float64)
+    cdf = above.astype(np.float64)
     ccdf = 1.0 - cdf
     phi = np.zeros((n, m))
     smooth = np.zeros((n, m))
@@ -753,9 +762,9 @@ def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) ->
             bracket = np.where(sharp, mc, bracket)
         smooth.ravel()[flat] = np.maximum(bracket, 0.0) * per("inv_sy")
         mcs.ravel()[flat] = mc
-        # φ(z), set to 0 beyond |z| = 37 (the clip keeps exp away from its slow underflow).
-        zlive = np.clip(zl, -_Z_LIVE, _Z_LIVE)
-        phi.ravel()[flat] = np.exp(-0.5 * zlive * zlive) * (np.abs(zl) < _Z_LIVE) / _SQRT_2PI
+        # φ(z), set to 0 beyond |z| = 20 (the clip keeps exp away from its slow underflow).
+        zlive = np.clip(zl, -_Z_ACTIVE, _Z_ACTIVE)
+        phi.ravel()[flat] = np.exp(-0.5 * zlive * zlive) * (np.abs(zl) < _Z_ACTIVE) / _SQRT_2PI
         # The smaller of Φ(z), Φ(−z), accurate in the tail; the other is 1 − it.
         small = _phi_cdf(-np.abs(zl))
         neg = zl < 0.0
@@ -941,7 +950,7 @@ def _curves(
         exponent = np.zeros((n, m))
         if n > 1:
             np.cumsum(hazard, axis=0, out=exponent[1:])
-    estimate = -np.expm1(-exponent) + p0[None, :] * np.exp(-exponent)
+    estimate = p0[None, :] + (1.0 - p0[None, :]) * -np.expm1(-exponent)
     probability = np.clip(estimate, lower, upper)
     return _Curves(rate, expected, pointwise, lower, upper, probability)
 
