@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 
 import cablers
 import cablers.exceedance
+from cablers.exceedance import comparison_table
 
 exc = sys.modules["cablers.exceedance"]
 
@@ -648,6 +649,11 @@ def test_rice_expected_crossings_match_monte_carlo(formulation: str) -> None:
         assert np.all(np.abs(z) < 3.0), (name, expected, counts.mean_count, z)
         assert np.all(counts.first_passage_ci[:, 0] <= rice.first_passage_bound[-1])
         assert np.all(counts.first_passage_ci[:, 1] >= rice.first_passage_lower_bound[-1])
+        van = cablers.exceedance(sol, name, levels, clumping="vanmarcke")
+        table = comparison_table([rice, van], counts)
+        assert table.count("\n") == 2 + levels.size - 1
+        assert "P_f poisson" in table and "P_f vanmarcke" in table
+        assert rice.with_monte_carlo(counts).monte_carlo is counts
 
 
 def test_frozen_multimode_system_is_the_model_linearization() -> None:
@@ -669,3 +675,39 @@ def test_frozen_multimode_system_is_the_model_linearization() -> None:
     dm, dc = cablers.moment_rhs(p, 0.0, np.zeros(d), cov)
     assert np.abs(dc).max() < 1e-9 * np.abs(cov).max()
     assert np.abs(dm).max() == 0.0
+
+
+def test_monte_carlo_container_checks_and_plots(moving) -> None:  # type: ignore[no-untyped-def]
+    rng = np.random.default_rng(5)
+    t = moving.t_s
+    lin = cablers.linear_response(moving.params, "tmd_stroke", t)
+    # Paths drawn independently at each time from the moment solution's marginals (not a
+    # process, but enough for the container and the figure).
+    mu = np.einsum("ti,ti->t", lin.h, moving.mean)
+    sd = np.sqrt(np.einsum("ti,tij,tj->t", lin.h, moving.cov, lin.h))
+    paths = mu + sd * rng.standard_normal((50, t.size))
+    levels = [0.1, 0.2]
+    counts = cablers.CrossingCounts.from_paths(t, paths, levels, response="tmd_stroke")
+    r = cablers.exceedance(moving, "tmd_stroke", levels)
+    withmc = r.with_monte_carlo(counts)
+    assert withmc.monte_carlo is counts and r.monte_carlo is None
+    with pytest.raises(ValueError, match="other levels"):
+        r.with_monte_carlo(cablers.CrossingCounts.from_paths(t, paths, [0.1, 0.3]))
+    with pytest.raises(ValueError, match="one-sided"):
+        r.with_monte_carlo(cablers.CrossingCounts.from_paths(t, paths, levels, two_sided=False))
+    with pytest.raises(ValueError, match="'v_bar_M'"):
+        r.with_monte_carlo(cablers.CrossingCounts.from_paths(t, paths, levels, response="v_bar_M"))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    assert isinstance(withmc.figure(), Figure)
+
+
+def test_single_output_time_is_handled() -> None:
+    sol = cablers.solve_moments(cablers.Params(), [0.0])
+    with strict():
+        r = cablers.exceedance(sol, "v_bar_M", [0.0, 0.1], clumping="vanmarcke")
+    assert r.expected_crossings.shape == (1, 2)
+    assert np.all(r.expected_crossings == 0.0)

@@ -16,16 +16,19 @@ Responses (:func:`responses`), each a row h(t) over the state and a row g(t) wit
 - ``"q1"`` … ``"qN"``: the modal coordinates (dimensionless);
 - ``"v_bar_M"``: v̄_M = Σ U_n(L) q_n, the car relative to the building at its height [m];
 - ``"car_lateral"``: v_M = v̄_M + W_L v₀, the car's absolute lateral displacement [m];
-- ``"tmd_stroke"``: z_d − v_M, the TMD's travel relative to the car [m] (z_d is absolute: the TMD
-  equation m_d z̈_d = −k_d(z_d − v̄_M − W_L v₀) − c_d(ż_d − v̄̇_M − W_L v̇₀));
+- ``"tmd_stroke"``: z_d − v_M, the TMD's travel relative to the car [m]. z_d is absolute: the
+  TMD's equation m_d z̈_d = −F_d + k_d W_L v₀ + c_d W_L v̇₀ with F_d = k_d(z_d − v̄_M) +
+  c_d(ż_d − v̄̇_M) is m_d z̈_d = −k_d(z_d − v_M) − c_d(ż_d − v̇_M), so its spring stretches by
+  z_d − v_M (the reaction U(L) F_d on the cable in the "paper" formulation uses z_d − v̄_M;
+  the stroke follows the TMD's own equation, in both formulations);
 - ``"u_M"``: the car's vertical displacement [m];
 - ``"rope"`` with ``depth_m`` = x: the rope's deflection relative to the shaft wall at depth x
   below the top, Σ U_n(x) q_n + (1 + w x − W((Z₀ − x)/Z₀)) v₀ [m], which is v̄_M at x = L.
 
 ẏ is built from the state's own velocity components (q̇_n, ż_d, u̇_M, v̇₀), which is exact and
 needs no drift, plus the ḣ part where h depends on L(t): U_n(L) = sin(λ_n L) and U_n(x) through
-λ_n(L) (λ_n′(L) by implicit differentiation of the frequency equation, :func:`eigenvalue_derivative`),
-W_L and w through L, with L̇ = V.
+λ_n(L) (λ_n′(L) by implicit differentiation of the frequency equation,
+:func:`eigenvalue_derivative`), W_L and w through L, with L̇ = V.
 
 SciPy is needed (special functions, and root finding for :meth:`ExceedanceResult.design_level`).
 """
@@ -50,6 +53,9 @@ BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.intp]
 Clumping = Literal["poisson", "vanmarcke"]
 Estimate = Literal["probability", "bound"]
+
+#: The smallest probability :meth:`ExceedanceResult.design_level` accepts.
+MIN_DESIGN_PROBABILITY: float = 1e-60
 
 #: Vanmarcke's empirical exponent: the bandwidth enters as δ_e = δ^1.2 (Vanmarcke 1975).
 VANMARCKE_EXPONENT: float = 1.2
@@ -501,7 +507,7 @@ def _linear_drift_matrix(linear: Params, t_s: float, d: int) -> FloatArray:
 
 
 #: At most this many times at which Vanmarcke's δ(t) is computed (linear in t between them).
-BANDWIDTH_NODES: int = 201
+BANDWIDTH_NODES: int = 101
 
 
 def _bandwidth(params: Params, lin: LinearResponse) -> FloatArray:
@@ -1054,13 +1060,20 @@ class ExceedanceResult:
         ``"bound"`` the upper bound (a conservative level). Found by a scan for the highest
         level where the curve falls through ``probability``, then ``scipy.optimize.brentq``.
 
-        Raises ``ValueError`` if ``probability`` is not in (0, 1) or no level reaches it.
+        Raises ``ValueError`` if ``probability`` is not in (0, 1), is below
+        ``MIN_DESIGN_PROBABILITY`` (the curves resolve tails to |b ∓ μ_y| < 20 σ_y only), or no
+        level reaches it.
         """
         from scipy.optimize import brentq
 
         p = _real("probability", probability)
         if not (0.0 < p < 1.0):
             raise ValueError(f"invalid `probability` = {p}: must lie in (0, 1)")
+        if p < MIN_DESIGN_PROBABILITY:
+            raise ValueError(
+                f"invalid `probability` = {p}: below {MIN_DESIGN_PROBABILITY:g} the Gaussian "
+                "tails are not resolved (levels beyond 20 σ_y are not integrated)"
+            )
         assert self._moments is not None
         mo = self._moments
         scale = float(np.max(np.abs(mo.mean_y) + np.sqrt(np.maximum(mo.var_y, 0.0))))
@@ -1070,11 +1083,11 @@ class ExceedanceResult:
                 f"first-passage probability {p}"
             )
         top = float(np.max(np.abs(mo.mean_y) + 12.0 * np.sqrt(np.maximum(mo.var_y, 0.0))))
-        grid = np.linspace(0.0, top, 97)
+        grid = np.linspace(0.0, top, 49)
         values = self.final_probability(grid, estimate)
         while values[-1] >= p and top < 1e6 * scale:
             top *= 2.0
-            grid = np.linspace(0.0, top, 97)
+            grid = np.linspace(0.0, top, 49)
             values = self.final_probability(grid, estimate)
         if values[0] < p:
             raise ValueError(
@@ -1084,12 +1097,31 @@ class ExceedanceResult:
         above = np.flatnonzero(values >= p)
         i = int(above[-1])
         if i + 1 >= grid.size:
-            return float(grid[-1])
+            raise ValueError(
+                f"no level up to {top:.6g} {self.unit} has first-passage probability as low as {p}"
+            )
 
         def f(b: float) -> float:
             return float(self.final_probability(np.array([b]), estimate)[0]) - p
 
         return float(brentq(f, grid[i], grid[i + 1], xtol=1e-12 * top, rtol=1e-12))
+
+    def with_monte_carlo(self, counts: CrossingCounts) -> ExceedanceResult:
+        """A copy holding Monte Carlo ``counts`` of the same response, levels and counting."""
+        if counts.response and counts.response != self.response:
+            raise ValueError(
+                f"the counts are of {counts.response!r}, this result of {self.response!r}"
+            )
+        if counts.two_sided != self.two_sided:
+            raise ValueError(
+                f"the counts are {'two' if counts.two_sided else 'one'}-sided, this result "
+                f"{'two' if self.two_sided else 'one'}-sided"
+            )
+        if counts.levels_m.shape != self.levels_m.shape or not np.allclose(
+            counts.levels_m, self.levels_m, rtol=1e-12, atol=0.0
+        ):
+            raise ValueError("the counts are at other levels than this result")
+        return dataclasses.replace(self, monte_carlo=counts)
 
     def to_xarray(self) -> Any:
         """An xarray Dataset over (t_s, level_m); units and settings in ``attrs``."""
@@ -1194,6 +1226,34 @@ class ExceedanceResult:
         for ax in (ax_t, ax_b):
             ax.grid(True, linewidth=0.4, alpha=0.5)
         return fig
+
+
+def comparison_table(results: Sequence[ExceedanceResult], counts: CrossingCounts) -> str:
+    """A Markdown table of the estimates over the run against Monte Carlo, per level: E[N]
+    (Rice) and the Monte Carlo mean count ± its standard error, P_f from Monte Carlo with its
+    interval, then P_f of each result (e.g. Poisson and Vanmarcke) and the bound."""
+    if not results:
+        raise ValueError("comparison_table needs at least one ExceedanceResult")
+    for r in results:
+        r.with_monte_carlo(counts)  # same response, levels and counting
+    ref = results[0]
+    unit = ref.unit
+    pct = f"{100 * counts.confidence:g} %"
+    head = [f"level [{unit}]", "E[N] Rice", "E[N] MC ± SE", f"P_f MC [{pct}]"]
+    head += [f"P_f {r.clumping}" for r in results] + ["bound"]
+    rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for j, b in enumerate(ref.levels_m):
+        lo, hi = counts.first_passage_ci[j]
+        cells = [
+            f"{b:.4g}",
+            f"{ref.expected_crossings[-1, j]:.4g}",
+            f"{counts.mean_count[j]:.4g} ± {counts.mean_count_stderr[j]:.2g}",
+            f"{counts.first_passage_probability[j]:.4g} [{lo:.3g}, {hi:.3g}]",
+        ]
+        cells += [f"{r.first_passage_probability[-1, j]:.4g}" for r in results]
+        cells.append(f"{ref.first_passage_bound[-1, j]:.4g}")
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join(rows)
 
 
 def exceedance(
