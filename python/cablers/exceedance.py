@@ -88,7 +88,8 @@ def responses(params: Params) -> tuple[str, ...]:
     """Names of the linear responses of a model with ``params.mode_count`` = N modes.
 
     ``("q1", …, "qN", "v_bar_M", "car_lateral", "tmd_stroke", "u_M", "rope")``; ``"rope"``
-    needs a ``depth_m``. See the module docstring and docs/model §13 for their definitions.
+    needs a ``depth_m``. ``"qi"`` is the i-th modal coordinate of the state (mode number
+    ``params.mode + i − 1``). See the module docstring and docs/model §13 for their definitions.
     """
     _check_params(params)
     return tuple(f"q{i}" for i in range(1, params.mode_count + 1)) + _FIXED_RESPONSES
@@ -778,7 +779,7 @@ def _side_nodes(pr: _Prepared, mo: _Moments, levels: FloatArray, sign: float) ->
         cdf.ravel()[flat] = small + ~neg * flip
         ccdf.ravel()[flat] = small + neg * flip
     sy = np.sqrt(np.maximum(mo.var_y, 0.0))[:, None]
-    sc = np.broadcast_to(pr.sc, (n, 1))
+    sc = np.ascontiguousarray(np.broadcast_to(pr.sc, (n, 1)))
     return _SideNodes(z, phi, smooth, mcs, sy, sc, cdf, ccdf, active)
 
 
@@ -866,8 +867,8 @@ def _quadrature(sn: _SideNodes, pr: _Prepared, sign: float, t_s: FloatArray) -> 
         mc = sn.mc.ravel()
         mc0, mc1 = mc[j0], mc[j1]
         m0, m1 = np.abs(mc0), np.abs(mc1)
-        sy0, sy1 = sn.sy[ks, 0], sn.sy[ks + 1, 0]
-        sc0, sc1 = sn.sc[ks, 0], sn.sc[ks + 1, 0]
+        sy, sc = sn.sy[:, 0], sn.sc[:, 0]
+        sy0, sy1, sc0, sc1 = sy[ks], sy[ks + 1], sc[ks], sc[ks + 1]
         # m_c > 0 moves z down (dz/dt = −m_c/σ_y): the ends agree with each other and with Δz,
         # and the velocity part dominates (|m_c| ≥ σ_c), so G is nearly constant.
         zform = (
@@ -892,7 +893,7 @@ def _quadrature(sn: _SideNodes, pr: _Prepared, sign: float, t_s: FloatArray) -> 
 
             zs = z0s[ce] + theta * d[ce]
             mcs = sign * lerp(pr.mean_v) + lerp(pr.slope) * zs
-            scs, sys_ = lerp(pr.sc), lerp(np.sqrt(np.maximum(sn.sy, 0.0)) ** 2)
+            scs, sys_ = lerp(sn.sc), lerp(sn.sy)
             sharp = scs <= 1e-12 * (np.abs(mcs) + sc0[ce] + sc1[ce])
             u = np.clip(mcs / np.where(sharp, 1.0, scs), -_Z_LIVE, _Z_LIVE)
             bracket = np.where(
