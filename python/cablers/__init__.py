@@ -31,6 +31,16 @@ from cablers.api import (
 from cablers.convergence import ConvergenceResult, convergence
 from cablers.design import OptimizerRun, SweepResult, TmdOptimum, optimize_tmd, sweep
 from cablers.errors import IntegrationError
+from cablers.exceedance import (
+    CrossingCounts,
+    ExceedanceResult,
+    LinearResponse,
+    eigenvalue_derivative,
+    exceedance,
+    linear_response,
+    responses,
+    upcrossing_rate,
+)
 from cablers.excitation import (
     CloughPenzienBuilding,
     DeterministicSway,
@@ -77,15 +87,18 @@ __all__ = [
     "ConstantAcceleration",
     "ConstantSpeed",
     "ConvergenceResult",
+    "CrossingCounts",
     "DeterministicSolution",
     "DeterministicSway",
     "Dwell",
+    "ExceedanceResult",
     "Harmonic",
     "Harmonics",
     "IntegrationError",
     "Journey",
     "KanaiTajimiBuilding",
     "LinearFilter",
+    "LinearResponse",
     "ModalMatrices",
     "ModalProperties",
     "MomentSolution",
@@ -110,9 +123,12 @@ __all__ = [
     "diffusion",
     "drift",
     "eigenvalue",
+    "eigenvalue_derivative",
+    "exceedance",
     "excitation",
     "filter_alpha",
     "limits",
+    "linear_response",
     "linearize",
     "modal_matrices",
     "modal_properties",
@@ -120,6 +136,7 @@ __all__ = [
     "monte_carlo",
     "optimize_tmd",
     "resonance_length",
+    "responses",
     "solve_deterministic",
     "solve_deterministic_batch",
     "solve_moments",
@@ -129,4 +146,5 @@ __all__ = [
     "sweep",
     "travel",
     "tune_tmd",
+    "upcrossing_rate",
 ]
