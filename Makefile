@@ -1,6 +1,7 @@
 # cablers — developer tasks. `make help` lists them.
 VENV ?= .venv
 PY := $(VENV)/bin/python
+WHEEL_VENV ?= /tmp/cablers-wheel-venv
 PIP := $(PY) -m pip
 
 .PHONY: help
@@ -29,6 +30,17 @@ test-fast: $(PY)  ## pytest without the tests marked slow, on what is installed 
 test: install  ## The whole test suite: Rust core tests, then pytest on the installed package
 	cargo test --release
 	$(PY) -m pytest -q
+
+.PHONY: wheel-test
+wheel-test: $(PY)  ## Build the release abi3 wheel, install it in a fresh venv with no Rust on PATH, run `cablers paper` and the fast suite against it
+	rm -rf dist $(WHEEL_VENV)
+	$(PIP) install -q 'maturin>=1.9.4,<2'
+	$(VENV)/bin/maturin build --release -o dist
+	python3 -m venv $(WHEEL_VENV)
+	$(WHEEL_VENV)/bin/pip install -q --upgrade pip
+	$(WHEEL_VENV)/bin/pip install -q "$$(ls dist/cablers-*.whl)[test]"
+	out=$$(mktemp -d) && cd "$$out" && env -i HOME="$$HOME" PATH=/usr/bin:/bin $(abspath $(WHEEL_VENV))/bin/cablers paper --out "$$out/paper" --quiet && ls "$$out/paper" >/dev/null && rm -rf "$$out"
+	env -i HOME="$$HOME" PATH=/usr/bin:/bin $(abspath $(WHEEL_VENV))/bin/python -m pytest -q -m "not slow" -p no:cacheprovider
 
 .PHONY: lint
 lint: $(PY)  ## cargo fmt/clippy, ruff, mypy and stubtest

@@ -68,8 +68,48 @@ def main() -> int:
         # drop the first line, which names the temporary directory
         (out / "convergence.txt").write_text(table.split("\n", 2)[2])
         shutil.copyfile(conv_dir / "convergence.png", out / "convergence.png")
+    _moving_cable_figure(out / "moving_cable.png")
     print(f"docs/generate.py: wrote {out} in {time.perf_counter() - t0:.1f} s")
     return 0
+
+
+def _moving_cable_figure(path: Path) -> None:
+    """docs/model §10.5: v̄_M and z_d over the paper's run from the PDE reference (stored in
+    tests/data/pde) and the three formulations (EA = 0, ζ_r = 0)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    import cablers
+
+    with np.load(Path(__file__).parents[1] / "tests/data/pde/paper_down.npz") as z:
+        t, vbar, zd = z["t"], z["vbar_M"], z["z_d"]
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True, layout="constrained")
+    axes[0].plot(t, vbar, color="k", lw=2.5, label="PDE (finite elements)")
+    axes[1].plot(t, zd, color="k", lw=2.5, label="PDE (finite elements)")
+    for formulation, n, style in (
+        ("consistent", 4, "-"),
+        ("frozen", 4, "--"),
+        ("paper", 1, ":"),
+    ):
+        p = cablers.Params(
+            formulation=formulation,  # type: ignore[arg-type]
+            mode_count=n,
+            rope_axial_stiffness_n=0.0,
+            cable_damping_ratio=0.0,
+        )
+        sol = cablers.solve_deterministic(p, t_eval_s=t)
+        label = f'"{formulation}", N = {n}'
+        axes[0].plot(t, sol.v_bar_M, style, label=label)
+        axes[1].plot(t, sol.state[:, sol.labels.index("z_d")], style, label=label)
+    axes[0].set_ylabel("car deflection v̄_M [m]")
+    axes[1].set_ylabel("TMD displacement z_d [m]")
+    axes[1].set_xlabel("t [s] (L from 58.66 m at 2.5 m/s)")
+    axes[0].legend(loc="upper left", fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from cablers.exceedance import comparison_table
 
 exc = sys.modules["cablers.exceedance"]
 
-FORMULATIONS = ["paper", "consistent"]
+FORMULATIONS = ["paper", "frozen"]
 
 
 @contextmanager
@@ -135,7 +135,7 @@ def test_rice_rate_is_finite_and_nonnegative(
 @pytest.mark.parametrize("n", [1, 2, 3, 5])
 @pytest.mark.parametrize("length", [58.66, 120.0, 161.0, 250.0])
 def test_eigenvalue_derivative_matches_finite_differences(n: int, length: float) -> None:
-    p = cablers.Params()
+    p = cablers.Params.paper()
     eps = 1e-3
     fd = (cablers.eigenvalue(p, length + eps, n) - cablers.eigenvalue(p, length - eps, n)) / (
         2 * eps
@@ -144,7 +144,7 @@ def test_eigenvalue_derivative_matches_finite_differences(n: int, length: float)
 
 
 def test_responses_list() -> None:
-    assert cablers.responses(cablers.Params()) == (
+    assert cablers.responses(cablers.Params.paper()) == (
         "q1",
         "v_bar_M",
         "car_lateral",
@@ -152,7 +152,12 @@ def test_responses_list() -> None:
         "u_M",
         "rope",
     )
-    assert cablers.responses(cablers.Params(mode_count=3))[:4] == ("q1", "q2", "q3", "v_bar_M")
+    assert cablers.responses(cablers.Params.paper(mode_count=3))[:4] == (
+        "q1",
+        "q2",
+        "q3",
+        "v_bar_M",
+    )
 
 
 RESPONSE_CASES = [
@@ -167,7 +172,7 @@ RESPONSE_CASES = [
 
 @pytest.mark.parametrize(("name", "depth"), RESPONSE_CASES)
 def test_h_dot_matches_finite_differences_along_the_run(name: str, depth: float | None) -> None:
-    p = cablers.Params(mode_count=3, acceleration_m_per_s2=-0.005)
+    p = cablers.Params.paper(mode_count=3, acceleration_m_per_s2=-0.005)
     t = np.array([3.0, 25.0, 41.0, 70.0])
     eps = 1e-4
     lin = cablers.linear_response(p, name, t, depth_m=depth)
@@ -188,7 +193,7 @@ def test_h_dot_matches_finite_differences_along_the_run(name: str, depth: float 
 
 
 def test_response_rows_use_the_core_mode_shapes() -> None:
-    p = cablers.Params(mode_count=2)
+    p = cablers.Params.paper(mode_count=2)
     t = np.array([0.0, 40.0, 80.0])
     length = p.initial_length_m + p.speed_m_per_s * t
     props = cablers.modal_properties(p, length)
@@ -209,25 +214,27 @@ def test_response_rows_use_the_core_mode_shapes() -> None:
 
 
 def test_rope_at_the_car_is_v_bar_M() -> None:
-    p = cablers.Params(mode_count=3)
+    p = cablers.Params.paper(mode_count=3)
     for t in (0.0, 33.3, 80.0):
         depth = p.length_m(t)
         rope = cablers.linear_response(p, "rope", [t], depth_m=depth)
         car = cablers.linear_response(p, "v_bar_M", [t])
         np.testing.assert_allclose(rope.h, car.h, rtol=1e-13, atol=1e-15)
     # Parked: the whole exceedance result is the same.
-    parked = cablers.Params(speed_m_per_s=0.0, initial_length_m=161.0, duration_s=20.0)
+    parked = cablers.Params.paper(speed_m_per_s=0.0, initial_length_m=161.0, duration_s=20.0)
     sol = cablers.solve_moments(parked, np.linspace(0, 20, 201))
     levels = [0.01, 0.05, 0.1]
     a = cablers.exceedance(sol, "rope", levels, depth_m=161.0)
     b = cablers.exceedance(sol, "v_bar_M", levels)
     np.testing.assert_allclose(a.mean_y, b.mean_y, rtol=1e-12, atol=1e-16)
     np.testing.assert_allclose(a.std_y, b.std_y, rtol=1e-12, atol=1e-16)
-    np.testing.assert_allclose(a.crossing_rate_per_s, b.crossing_rate_per_s, rtol=1e-10)
+    np.testing.assert_allclose(
+        a.crossing_rate_per_s, b.crossing_rate_per_s, rtol=1e-10, atol=1e-200
+    )
 
 
 def test_v_bar_M_moments_match_the_solution_properties() -> None:
-    p = cablers.Params(mode_count=2, filter_damping_ratio=0.01)
+    p = cablers.Params.paper(mode_count=2, filter_damping_ratio=0.01)
     sol = cablers.solve_moments(p, np.linspace(0, 80, 401))
     r = cablers.exceedance(sol, "v_bar_M", [0.05])
     np.testing.assert_allclose(r.mean_y, sol.v_bar_M_mean, rtol=1e-12, atol=1e-18)
@@ -246,13 +253,13 @@ def lateral_indices(labels: tuple[str, ...]) -> list[int]:
 @pytest.fixture(scope="module")
 def stationary() -> tuple[cablers.Params, cablers.MomentSolution, np.ndarray]:
     """Parked at L = 161 m, EA = 0, started in the stationary (Lyapunov) covariance."""
-    p = cablers.Params(
+    p = cablers.Params.paper(
         speed_m_per_s=0.0,
         rope_axial_stiffness_n=0.0,
         initial_length_m=161.0,
         duration_s=20.0,
         filter_damping_ratio=0.05,
-        formulation="consistent",
+        formulation="frozen",
     )
     d = 9
     _, a = cablers.linearize(p, 0.0, np.zeros(d), np.zeros((d, d)))
@@ -360,7 +367,7 @@ def test_stationary_vanmarcke_is_vanmarckes_double_barrier(stationary) -> None: 
 
 @pytest.fixture(scope="module")
 def moving() -> cablers.MomentSolution:
-    p = cablers.Params(filter_damping_ratio=0.01)
+    p = cablers.Params.paper(filter_damping_ratio=0.01)
     return cablers.solve_moments(p, np.linspace(0.0, 80.0, 1601))
 
 
@@ -417,7 +424,7 @@ def test_design_level_inverts_the_probability(moving) -> None:  # type: ignore[n
 
 
 def test_u_M_without_stretching_is_identically_zero_and_clean() -> None:
-    p = cablers.Params(rope_axial_stiffness_n=0.0)
+    p = cablers.Params.paper(rope_axial_stiffness_n=0.0)
     sol = cablers.solve_moments(p, np.linspace(0, 80, 201))
     with strict():
         r = cablers.exceedance(sol, "u_M", [0.0, 1e-3])
@@ -428,12 +435,14 @@ def test_u_M_without_stretching_is_identically_zero_and_clean() -> None:
 
 
 def test_mode_count_and_monte_carlo_statistics_are_accepted() -> None:
-    p = cablers.Params(mode_count=2)
+    p = cablers.Params.paper(mode_count=2)
     sol = cablers.solve_moments(p, np.linspace(0, 80, 401))
     r = cablers.exceedance(sol, "q2", [1e-3], clumping="vanmarcke")
     assert r.unit == "-"
     assert np.all(np.isfinite(r.first_passage_probability))
-    mc = cablers.monte_carlo(cablers.Params(), n_paths=64, seed=3, t_eval_s=np.linspace(0, 80, 81))
+    mc = cablers.monte_carlo(
+        cablers.Params.paper(), n_paths=64, seed=3, t_eval_s=np.linspace(0, 80, 81)
+    )
     r = cablers.exceedance(mc, "v_bar_M", [0.05])
     assert r.first_passage_probability.shape == (81, 1)
 
@@ -458,7 +467,7 @@ class Prescribed:
     E[q] = A sin ωt, E[q̇] = Aω cos ωt, Var q = s², Var q̇ = s²ω², Cov = 0."""
 
     def __init__(self, t_s: np.ndarray, amplitude: float, omega: float, s: float) -> None:
-        self.params = cablers.Params(speed_m_per_s=0.0, duration_s=float(t_s[-1]))
+        self.params = cablers.Params.paper(speed_m_per_s=0.0, duration_s=float(t_s[-1]))
         self.labels = cablers.STATE_LABELS
         self.t_s = t_s
         self.mean = np.zeros((t_s.size, 9))
@@ -488,7 +497,7 @@ def test_near_deterministic_crossings_are_counted_on_a_coarse_grid(step: float, 
 
 def test_expected_crossings_converge_with_the_output_grid() -> None:
     """E[N] on the 0.05 s grid against a 0.00625 s grid of the same solve (the paper's run)."""
-    p = cablers.Params(filter_damping_ratio=0.01)
+    p = cablers.Params.paper(filter_damping_ratio=0.01)
     coarse = cablers.solve_moments(p, np.linspace(0, 80, 1601))
     fine = cablers.solve_moments(p, np.linspace(0, 80, 12801))
     for name in ("car_lateral", "tmd_stroke"):
@@ -532,7 +541,7 @@ def test_bad_inputs(moving) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ValueError, match="u_M"):
         cablers.exceedance(moving, "u_M", [0.1], clumping="vanmarcke")
     with pytest.raises(TypeError, match="Gaussian solution"):
-        cablers.exceedance(cablers.solve_deterministic(cablers.Params()), "v_bar_M", [0.1])
+        cablers.exceedance(cablers.solve_deterministic(cablers.Params.paper()), "v_bar_M", [0.1])
 
 
 def test_solution_without_velocities_is_a_clear_error(moving) -> None:  # type: ignore[no-untyped-def]
@@ -628,7 +637,7 @@ def test_crossing_counts_of_known_paths() -> None:
 def test_rice_expected_crossings_match_monte_carlo(formulation: str) -> None:
     """E[N] from Rice within 3 SE of the counts of 2000 exact Gaussian paths, at levels of the
     peak mean + 0, 1, 2 σ of the peak; P_f(MC) never above the bound (beyond its interval)."""
-    p = cablers.Params(
+    p = cablers.Params.paper(
         rope_axial_stiffness_n=0.0,
         formulation=formulation,  # type: ignore[arg-type]
         filter_damping_ratio=0.01,
@@ -659,7 +668,7 @@ def test_rice_expected_crossings_match_monte_carlo(formulation: str) -> None:
 def test_frozen_multimode_system_is_the_model_linearization() -> None:
     """N = 2, EA = 0: the drift matrix read off the moment equations gives a stationary
     covariance (Lyapunov, u_M excluded) that the moment equations leave unchanged."""
-    p = cablers.Params(
+    p = cablers.Params.paper(
         mode_count=2, rope_axial_stiffness_n=0.0, speed_m_per_s=0.0, initial_length_m=150.0
     )
     labels = cablers.state_labels(2)
@@ -706,7 +715,7 @@ def test_monte_carlo_container_checks_and_plots(moving) -> None:  # type: ignore
 
 
 def test_single_output_time_is_handled() -> None:
-    sol = cablers.solve_moments(cablers.Params(), [0.0])
+    sol = cablers.solve_moments(cablers.Params.paper(), [0.0])
     with strict():
         r = cablers.exceedance(sol, "v_bar_M", [0.0, 0.1], clumping="vanmarcke")
     assert r.expected_crossings.shape == (1, 2)

@@ -270,10 +270,18 @@ LONG_BATCH = textwrap.dedent(
 )
 
 
+# N > 1 Monte Carlo (the same core, on the SIMD lanes), one thread, chunks of several seconds: the
+# token is checked inside the chunks, not only between them.
+LONG_MONTE_CARLO_MODES = LONG_MONTE_CARLO.replace(
+    "cablers.monte_carlo(cablers.Params.paper(), 10_000_000, 1)",
+    "cablers.monte_carlo(cablers.Params(mode_count=3), 256, 1, step_s=1e-3, threads=1)",
+)
+
+
 @pytest.mark.parametrize(
     "script",
-    [LONG_MONTE_CARLO, LONG_SOLVE, LONG_BATCH],
-    ids=["monte_carlo", "moments", "moments_batch"],
+    [LONG_MONTE_CARLO, LONG_MONTE_CARLO_MODES, LONG_SOLVE, LONG_BATCH],
+    ids=["monte_carlo", "monte_carlo_3_modes_fine_step", "moments", "moments_batch"],
 )
 def test_ctrl_c_interrupts_a_long_run_promptly(script: str) -> None:
     proc = subprocess.Popen(

@@ -557,8 +557,58 @@ def summarize(res: RunResults) -> dict[str, Any]:
         s["fig4_max"] = _fig4_maxima(res)
     if res.mc is not None:
         s["monte_carlo"] = _mc_comparison(res)
+    if res.det is not None:
+        s["formulations"] = _formulation_comparison(p)
     s["timings_s"] = dict(res.timings_s)
     return s
+
+
+#: Peaks over the paper's run (V = 2.5 m/s down from 58.66 m, 0–80 s, harmonic sway, EA = 0,
+#: ζ_r = 0) of an independent finite-element solution of the moving-boundary PDE
+#: (tests/reference/pde.py; docs/model §10.5): |v̄_M| [m], |z_d| [m].
+PDE_PEAKS_PAPER_RUN: dict[str, float] = {"v_bar_M_m": 0.38158369, "z_d_m": 1.39589627}
+
+
+def _formulation_comparison(params: Params) -> dict[str, Any]:
+    """Peak |v̄_M| and |z_d| of the three formulations over this run with EA = 0 and ζ_r = 0 (the
+    PDE reference's setting; docs/model §10.5), and the PDE's peaks when the run is the paper's."""
+    rows: dict[str, Any] = {}
+    for formulation, n in (("paper", 1), ("frozen", 4), ("consistent", 4)):
+        q = params.replace(
+            formulation=formulation,
+            mode_count=n,
+            rope_axial_stiffness_n=0.0,
+            cable_damping_ratio=0.0,
+        )
+        det = solve_deterministic(q, output_grid(q, 0.05))
+        z_d = det.state[:, det.labels.index("z_d")]
+        rows[formulation] = {
+            "mode_count": n,
+            "v_bar_M_m": float(np.max(np.abs(det.v_bar_M))),
+            "z_d_m": float(np.max(np.abs(z_d))),
+        }
+    paper_run = Params.paper()
+    same_run = all(
+        getattr(params, f) == getattr(paper_run, f)
+        for f in (
+            "initial_length_m",
+            "speed_m_per_s",
+            "acceleration_m_per_s2",
+            "duration_s",
+            "sway_amplitude_m",
+            "sway_frequency_hz",
+            "car_mass_kg",
+            "tmd_mass_kg",
+            "tmd_stiffness_n_per_m",
+            "tmd_damping_n_s_per_m",
+            "guide_stiffness_n_per_m",
+            "rope_count",
+            "rope_mass_per_length_kg_per_m",
+            "building_height_m",
+            "gravity_m_per_s2",
+        )
+    )
+    return {"peaks": rows, "pde": dict(PDE_PEAKS_PAPER_RUN) if same_run else None}
 
 
 # --------------------------------------------------------------------------------------------
@@ -876,6 +926,41 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
         if "mc" in figs:
             add("![EL against Monte Carlo](mc.png)")
             add("")
+
+    if "formulations" in s:
+        fc = s["formulations"]
+        pde = fc["pde"]
+        add("## The moving cable: which formulation (docs/model §10)")
+        add("")
+        add(
+            "Peaks over this run with EA = 0 and ζ_r = 0, the setting of the independent "
+            "finite-element solution of the moving-boundary PDE (docs/model §10.5)"
+            + (", whose peaks are the last row." if pde else ".")
+        )
+        add("")
+        add("| formulation | modes | max \\|v̄_M\\| [m] | max \\|z_d\\| [m] |")
+        add("|---|---|---|---|")
+        for name, row in fc["peaks"].items():
+            extra = ""
+            if pde:
+                dv = 100 * (row["v_bar_M_m"] / pde["v_bar_M_m"] - 1)
+                dz = 100 * (row["z_d_m"] / pde["z_d_m"] - 1)
+                extra = f" ({dv:+.1f} %, {dz:+.1f} %)"
+            add(
+                f"| `{name}` | {row['mode_count']} | {_g(row['v_bar_M_m'])} | "
+                f"{_g(row['z_d_m'])}{extra} |"
+            )
+        if pde:
+            add(f"| PDE (finite elements) | – | {_g(pde['v_bar_M_m'])} | {_g(pde['z_d_m'])} |")
+        add("")
+        add(
+            "The printed equations (`paper`) reproduce the published figures but their "
+            "excitation is 96 % off even at a fixed length; freezing L inside the time "
+            "derivatives (`frozen`) is about 20 % off the PDE for every number of modes; "
+            "`consistent`, the default, converges to the PDE (4 modes: within 1e-4 of the peak). "
+            "Use `consistent` for a real lift."
+        )
+        add("")
 
     add("## Run times")
     add("")

@@ -184,15 +184,20 @@ impl Coefficients {
     #[inline(always)]
     pub fn strain<T: Real, const N: usize>(&self, q: &[T], u_m: T, v0: T) -> T {
         let n = mode_count::<N>(self);
+        let (q, kl, s) = (
+            &q[..n],
+            &self.kappa_over_l[..n * n],
+            &self.modes.strain_qv[..n],
+        );
         let mut quad = T::splat(0.0);
         for i in 0..n {
             for j in 0..n {
-                quad += q[i] * q[j] * self.kappa_over_l[i * n + j];
+                quad += q[i] * q[j] * kl[i * n + j];
             }
         }
         let mut cross = T::splat(0.0);
         for i in 0..n {
-            cross += q[i] * v0 * (2.0 * self.modes.strain_qv[i]);
+            cross += q[i] * v0 * (2.0 * s[i]);
         }
         u_m * self.inverse_length_per_m + (quad + cross + v0 * v0 * self.w_squared) * 0.5
     }
@@ -201,9 +206,10 @@ impl Coefficients {
     #[inline(always)]
     pub fn strain_projection<T: Real, const N: usize>(&self, q: &[T], v0: T, r: usize) -> T {
         let n = mode_count::<N>(self);
-        let mut acc = q[0] * self.modes.c[r * n];
+        let (q, row) = (&q[..n], &self.modes.c[r * n..(r + 1) * n]);
+        let mut acc = q[0] * row[0];
         for j in 1..n {
-            acc += q[j] * self.modes.c[r * n + j];
+            acc += q[j] * row[j];
         }
         acc - v0 * (self.modes.w_per_m * self.modes.end_values[r])
     }
@@ -233,12 +239,17 @@ pub fn accelerations<T: Real, const N: usize>(
 ) {
     let n = mode_count::<N>(c);
     let ms = &c.modes;
+    // Slices of their exact lengths, so that with a compile-time N the bounds checks vanish.
+    let x = &x[..2 * n + 4];
+    let u = &ms.end_values[..n];
+    let (damping, stiffness) = (&c.damping[..n * n], &c.stiffness[..n * n]);
+    let inv_mass = &c.inv_modal_mass[..n];
     let (z_d, z_d_dot) = (x[2 * n], x[2 * n + 1]);
-    let mut v_bar = x[0] * ms.end_values[0];
-    let mut v_bar_dot = x[n] * ms.end_values[0];
+    let mut v_bar = x[0] * u[0];
+    let mut v_bar_dot = x[n] * u[0];
     for i in 1..n {
-        v_bar += x[i] * ms.end_values[i];
-        v_bar_dot += x[n + i] * ms.end_values[i];
+        v_bar += x[i] * u[i];
+        v_bar_dot += x[n + i] * u[i];
     }
     let mut tmd_force =
         (z_d - v_bar) * c.tmd_stiffness_n_per_m + (z_d_dot - v_bar_dot) * c.tmd_damping_n_s_per_m;
@@ -251,18 +262,20 @@ pub fn accelerations<T: Real, const N: usize>(
         tmd_force = tmd_force - moving;
     }
     let [e0, e1, e2] = &c.excitation;
+    let (e0, e1, e2) = (&e0[..n], &e1[..n], &e2[..n]);
     for r in 0..n {
-        let mut force = tmd_force * ms.end_values[r];
+        let mut force = tmd_force * u[r];
+        let (d_row, k_row) = (&damping[r * n..(r + 1) * n], &stiffness[r * n..(r + 1) * n]);
         for j in 0..n {
-            force = force - x[n + j] * c.damping[r * n + j];
+            force = force - x[n + j] * d_row[j];
         }
         for j in 0..n {
-            force = force - x[j] * c.stiffness[r * n + j];
+            force = force - x[j] * k_row[j];
         }
         store(
             r,
             (force + modal(r) + sway.v0 * e0[r] + sway.v0_dot * e1[r] + sway.v0_ddot * e2[r])
-                * c.inv_modal_mass[r],
+                * inv_mass[r],
         );
     }
     store(

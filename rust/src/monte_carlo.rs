@@ -32,6 +32,17 @@ pub const MAX_OUTPUTS: usize = 200_000;
 pub const CANCEL_CHECK_STEPS: usize = 256;
 /// Paths advanced together (structure of arrays).
 pub const LANES: usize = 8;
+/// Consecutive half steps whose coefficients one thread computes with warm-started roots.
+const COEFFICIENT_BLOCK: usize = 512;
+/// Largest memory of the coefficient table (all half steps) [bytes].
+pub const MAX_COEFFICIENT_BYTES: usize = 1 << 31;
+
+/// Memory of one half step's [`Coefficients`] for N modes [bytes] (an upper estimate: the values
+/// of every vector and matrix, and the vectors' headers).
+pub fn coefficient_bytes(n: usize) -> usize {
+    let values = 16 * n * n + 30 * n + 40;
+    8 * values + 48 * 24 + std::mem::size_of::<Coefficients>()
+}
 
 /// A prepared Monte Carlo run.
 pub struct Plan {
@@ -172,6 +183,19 @@ pub struct McResult {
 impl Plan {
     /// Validates the run and precomputes the coefficients at every half step.
     pub fn new(p: &Params, n_paths: usize, seed: u64, t_eval: &[f64], step_s: f64) -> Result<Self> {
+        Self::new_cancellable(p, n_paths, seed, t_eval, step_s, &Cancel::default())
+    }
+
+    /// [`Plan::new`], stopping with [`CablersError::Cancelled`] when `cancel` is set while the
+    /// coefficient table is computed.
+    pub fn new_cancellable(
+        p: &Params,
+        n_paths: usize,
+        seed: u64,
+        t_eval: &[f64],
+        step_s: f64,
+        cancel: &Cancel,
+    ) -> Result<Self> {
         let problem = StochasticProblem::new(p)?;
         let layout = problem.layout();
         if n_paths < 2 {
@@ -225,11 +249,37 @@ impl Plan {
                 format!("gives {n_steps} steps; at most {MAX_STEPS} are allowed (memory)"),
             ));
         }
+        // The coefficients at every half step, in blocks of consecutive times (each block's
+        // root searches warm-started along L, the blocks in parallel). Their memory is bounded
+        // before anything is allocated.
         let travel = &problem.problem.travel;
-        let coefficients = (0..=2 * n_steps)
+        let n_half = 2 * n_steps + 1;
+        let bytes = n_half as f64 * coefficient_bytes(layout.n_modes) as f64;
+        if bytes > MAX_COEFFICIENT_BYTES as f64 {
+            return Err(CablersError::invalid(
+                "step_s",
+                step_s,
+                format!(
+                    "gives {n_steps} steps, whose coefficient table for {} modes would need \
+                     {:.3e} bytes; at most {MAX_COEFFICIENT_BYTES:e} are allowed (use a larger \
+                     step_s or a shorter duration_s)",
+                    layout.n_modes, bytes
+                ),
+            ));
+        }
+        let blocks: Vec<Vec<Coefficients>> = (0..n_half.div_ceil(COEFFICIENT_BLOCK))
             .into_par_iter()
-            .map(|k| Coefficients::at(p, travel.at(0.5 * step_s * k as f64)))
+            .map(|b| {
+                let mut history = crate::model::CoefficientHistory::default();
+                if cancel.is_cancelled() {
+                    return Err(CablersError::Cancelled);
+                }
+                (b * COEFFICIENT_BLOCK..((b + 1) * COEFFICIENT_BLOCK).min(n_half))
+                    .map(|k| Ok(history.at(p, travel.at(0.5 * step_s * k as f64))?.clone()))
+                    .collect::<Result<Vec<_>>>()
+            })
             .collect::<Result<Vec<_>>>()?;
+        let coefficients: Vec<Coefficients> = blocks.into_iter().flatten().collect();
         let (transition, noise_factor) = problem.filter.exact_step(0.5 * step_s);
         Ok(Plan {
             layout,
@@ -350,7 +400,8 @@ impl Plan {
             vec![zero; mech],
         );
         let axpy = |out: &mut [Lanes<LANES>], x: &[Lanes<LANES>], a: f64, k: &[Lanes<LANES>]| {
-            for i in 0..out.len() {
+            let (out, x, k) = (&mut out[..mech], &x[..mech], &k[..mech]);
+            for i in 0..mech {
                 out[i] = x[i] + k[i] * a;
             }
         };
@@ -382,12 +433,16 @@ impl Plan {
                 mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c_half, &tmp, s_half, &mut k3);
                 axpy(&mut tmp, x, h, &k3);
                 mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c1, &tmp, s1, &mut k4);
+                let (k1, k2, k3, k4) = (&k1[..mech], &k2[..mech], &k3[..mech], &k4[..mech]);
                 for i in 0..mech {
                     x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
                 }
                 f.copy_from_slice(&f_next);
                 // x·0 is 0 for finite x and NaN otherwise: one vectorised probe per batch.
-                let probe = x.iter().fold(zero, |acc, &v| acc + v * 0.0);
+                let mut probe = zero;
+                for &v in x.iter().take(mech) {
+                    probe += v * 0.0;
+                }
                 if !probe.0[..valid(b)].iter().all(|p| *p == 0.0) {
                     if let Some(lane) = (0..valid(b)).find(|&lane| probe.0[lane] != 0.0) {
                         return Err(CablersError::PathDiverged {

@@ -772,9 +772,9 @@ fn monte_carlo<'py>(
     let p = params(params_)?;
     let t_eval = vec1(&t_eval_s);
     let pool = pool(threads)?;
-    let plan = detached(py, || {
-        pool.install(|| mc::Plan::new(&p, n_paths, seed, &t_eval, step_s))
-    })?;
+    let plan = run_interruptible(py, |cancel| {
+        pool.install(|| mc::Plan::new_cancellable(&p, n_paths, seed, &t_eval, step_s, cancel))
+    })??;
     // The run goes on a helper thread; this one checks for Ctrl-C meanwhile and cancels it
     // (the plan's own token reaches inside the chunks).
     let mut total = plan.empty_moments();
@@ -840,5 +840,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_moments_batch, m)?)?;
     m.add_function(wrap_pyfunction!(modal_matrices, m)?)?;
     m.add_function(wrap_pyfunction!(mode_end_values, m)?)?;
+    m.add("MC_MAX_COEFFICIENT_BYTES", mc::MAX_COEFFICIENT_BYTES)?;
     Ok(())
 }
