@@ -119,6 +119,7 @@ SUMMARY_KEYS = {
     "fig3_max_percent",
     "fig4_max",
     "monte_carlo",
+    "formulations",
     "timings_s",
     "files",
 }
@@ -214,6 +215,12 @@ def test_csv_agrees_with_summary(paper_dir: Path, summary: dict[str, Any]) -> No
 
 def test_summary_keys_and_numbers(summary: dict[str, Any]) -> None:
     assert set(summary) == SUMMARY_KEYS
+    # docs/model §10.5: against the PDE's peaks, "frozen" is 15–30 % high and "consistent" (4
+    # modes) within 1e-3 at the paper's run (EA = 0, ζ_r = 0).
+    fc = summary["formulations"]
+    for key in ("v_bar_M_m", "z_d_m"):
+        assert abs(fc["peaks"]["consistent"][key] / fc["pde"][key] - 1) < 1e-3
+        assert 1.15 < fc["peaks"]["frozen"][key] / fc["pde"][key] < 1.30
     assert summary["kind"] == "paper"
     assert summary["params"] == cablers.Params.paper().to_dict()
     assert summary["grid"] == {"t_start_s": 0.0, "t_end_s": 80.0, "n": 1601, "step_s": 0.05}
