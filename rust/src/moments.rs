@@ -658,9 +658,10 @@ pub fn solve(
     let stops = model.problem.problem.breakpoints_in(0.0, p.duration_s);
     // A three-state filter (the paper's, or any) with a compiled mode count makes the whole
     // state dimension a constant, D = 2N + 7 = K.
-    let three_states = l.filter_dim == 3;
+    // (N = 0, a run-time mode count, has no constant dimension.)
+    let three_states = l.filter_dim == 3 && l.n_modes <= crate::model::MAX_FIXED_MODES;
     crate::with_mode_count!(l.n_modes, |N, K| {
-        if three_states && N > 0 {
+        if three_states {
             integrate(
                 &MomentSystem::<N, K, K>::new(&model, floor),
                 y0,
