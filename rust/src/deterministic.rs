@@ -39,7 +39,7 @@ impl<const N: usize> OdeSystem for Deterministic<'_, N> {
         let pr = self.problem;
         let sway = pr.sway.at(t);
         let done = history.with(&pr.params, pr.kinematics(t), |c| {
-            mechanical_rhs_nonlinear::<f64, N>(c, y.as_slice(), sway, dy.as_mut_slice())
+            mechanical_rhs_nonlinear::<f64, N>(c.packed(), y.as_slice(), sway, dy.as_mut_slice())
         });
         if done.is_err() {
             // Only reachable for validated parameters if the root finder fails; a NaN

@@ -227,23 +227,20 @@ impl Filter {
         Ok(Filter {
             kind: FilterKind::Paper { omega, zeta, alpha },
             dim: 3,
-            a: vec![
-                0.0,
-                1.0,
-                0.0,
-                -omega * omega,
-                -2.0 * zeta * omega,
-                1.0,
-                0.0,
-                0.0,
-                -alpha,
-            ],
+            a: {
+                let a = paper_filter::drift_matrix(p, alpha);
+                (0..9).map(|k| a[(k / 3, k % 3)]).collect()
+            },
             b: vec![0.0, 0.0, noise],
-            c: [
-                vec![1.0, 0.0, 0.0],
-                vec![0.0, 1.0, 0.0],
-                vec![-omega * omega, -2.0 * zeta * omega, 1.0],
-            ],
+            c: {
+                // v̈₀ = X − 2ζ_fΩ₀v̇₀ − Ω₀²v₀: the second row of A.
+                let a = paper_filter::drift_matrix(p, alpha);
+                [
+                    vec![1.0, 0.0, 0.0],
+                    vec![0.0, 1.0, 0.0],
+                    vec![a[(1, 0)], a[(1, 1)], a[(1, 2)]],
+                ]
+            },
             mean0: vec![0.0, p.sway_amplitude_m * omega, 0.0],
             labels: ["v0", "v0_dot", "X"].map(String::from).to_vec(),
             units: ["m", "m/s", "m/s^2"].map(String::from).to_vec(),

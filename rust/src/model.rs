@@ -34,6 +34,79 @@ pub fn mode_count<const N: usize>(c: &Coefficients) -> usize {
     }
 }
 
+/// What the equations of motion read at one instant, in one contiguous block (so that Monte
+/// Carlo streams through a table of them): offsets in units of f64 for N modes,
+///
+/// ```text
+/// [stiffness N², damping N², κ/L N², C N², U(L) N, s N, 1/m_r N, e⁰ N, e¹ N, e² N,
+///  c_d V a′ N, then the scalars of `Scalar`]
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct Packed<'a> {
+    n: usize,
+    v: &'a [f64],
+}
+
+/// The scalars at the end of a [`Packed`] block.
+#[derive(Debug, Clone, Copy)]
+#[repr(usize)]
+enum Scalar {
+    WSquared,
+    InverseLength,
+    Axial,
+    TmdStiffness,
+    TmdDamping,
+    InvTmdMass,
+    InvSuspendedMass,
+    W,
+    BendingAtCar,
+    TmdMovingV0,
+    Moving,
+}
+
+const N_SCALARS: usize = 11;
+
+impl<'a> Packed<'a> {
+    /// The block length for N modes.
+    #[inline(always)]
+    pub fn len(n: usize) -> usize {
+        4 * n * n + 7 * n + N_SCALARS
+    }
+
+    /// A view of a block (as written by [`Coefficients::update`]).
+    #[inline(always)]
+    pub fn new(n: usize, v: &'a [f64]) -> Self {
+        Packed {
+            n,
+            v: &v[..Self::len(n)],
+        }
+    }
+
+    #[inline(always)]
+    fn matrix(&self, k: usize, n: usize) -> &'a [f64] {
+        &self.v[k * n * n..(k + 1) * n * n]
+    }
+    #[inline(always)]
+    fn vector(&self, k: usize, n: usize) -> &'a [f64] {
+        let o = 4 * n * n + k * n;
+        &self.v[o..o + n]
+    }
+    #[inline(always)]
+    fn scalar(&self, s: Scalar, n: usize) -> f64 {
+        self.v[4 * n * n + 7 * n + s as usize]
+    }
+}
+
+/// The mode count of a [`Packed`] kernel: the constant `N`, or the block's own for `N = 0`.
+#[inline(always)]
+fn packed_modes<const N: usize>(c: &Packed<'_>) -> usize {
+    if N > 0 {
+        N
+    } else {
+        c.n
+    }
+}
+
 /// The coefficients of the N-mode equations at one instant (docs/model §9.4–§9.5).
 #[derive(Debug, Clone, Default)]
 pub struct Coefficients {
@@ -72,6 +145,8 @@ pub struct Coefficients {
     pub inv_tmd_mass: f64,
     /// 1/(M + m_d) [1/kg].
     pub inv_suspended_mass: f64,
+    /// The same numbers as the equations of motion read them ([`Packed`]).
+    packed: Vec<f64>,
 }
 
 impl Coefficients {
@@ -118,6 +193,8 @@ impl Coefficients {
             self.excitation[k].copy_from_slice(&ms.excitation[k]);
         }
         self.moving = p.formulation == Formulation::Consistent;
+        self.tmd_moving_q.fill(0.0);
+        self.tmd_moving_v0 = 0.0;
         if self.moving {
             self.add_moving_terms(p, kin);
         }
@@ -129,7 +206,56 @@ impl Coefficients {
         self.tmd_damping_n_s_per_m = p.tmd_damping_n_s_per_m;
         self.inv_tmd_mass = 1.0 / p.tmd_mass_kg;
         self.inv_suspended_mass = 1.0 / p.suspended_mass_kg();
+        self.pack();
         Ok(())
+    }
+
+    /// Writes the [`Packed`] block.
+    fn pack(&mut self) {
+        let n = self.n;
+        let ms = &self.modes;
+        let mut v = std::mem::take(&mut self.packed);
+        v.clear();
+        for m in [&self.stiffness, &self.damping, &self.kappa_over_l, &ms.c] {
+            v.extend_from_slice(&m[..n * n]);
+        }
+        for x in [
+            &ms.end_values,
+            &ms.strain_qv,
+            &self.inv_modal_mass,
+            &self.excitation[0],
+            &self.excitation[1],
+            &self.excitation[2],
+            &self.tmd_moving_q,
+        ] {
+            v.extend_from_slice(&x[..n]);
+        }
+        v.extend_from_slice(&[
+            self.w_squared,
+            self.inverse_length_per_m,
+            self.axial_stiffness_n,
+            self.tmd_stiffness_n_per_m,
+            self.tmd_damping_n_s_per_m,
+            self.inv_tmd_mass,
+            self.inv_suspended_mass,
+            ms.w_per_m,
+            ms.bending_at_car,
+            self.tmd_moving_v0,
+            if self.moving { 1.0 } else { 0.0 },
+        ]);
+        debug_assert_eq!(v.len(), Packed::len(n));
+        self.packed = v;
+    }
+
+    /// The numbers the equations of motion read, as one block.
+    #[inline(always)]
+    pub fn packed(&self) -> Packed<'_> {
+        Packed::new(self.n, &self.packed)
+    }
+
+    /// The raw [`Packed`] block (to copy into a table).
+    pub fn packed_values(&self) -> &[f64] {
+        &self.packed
     }
 
     /// The terms of the moving cable (docs/model §10.2, §10.4), for the modes of the car at rest:
@@ -215,6 +341,40 @@ impl Coefficients {
     }
 }
 
+impl Packed<'_> {
+    /// The axial strain e = u_M/L + ½[qᵀ(κ/L)q + 2 v₀ sᵀq + w² v₀²] (docs/model §9.5) [–].
+    #[inline(always)]
+    pub fn strain<T: Real, const N: usize>(&self, q: &[T], u_m: T, v0: T) -> T {
+        let n = packed_modes::<N>(self);
+        let (q, kl, s) = (&q[..n], self.matrix(2, n), self.vector(1, n));
+        let mut quad = T::splat(0.0);
+        for i in 0..n {
+            for j in 0..n {
+                quad += q[i] * q[j] * kl[i * n + j];
+            }
+        }
+        let mut cross = T::splat(0.0);
+        for i in 0..n {
+            cross += q[i] * v0 * (2.0 * s[i]);
+        }
+        u_m * self.scalar(Scalar::InverseLength, n)
+            + (quad + cross + v0 * v0 * self.scalar(Scalar::WSquared, n)) * 0.5
+    }
+
+    /// (G z)_r = Σ_n C_rn q_n − w U_r(L) v₀, what EA e multiplies in mode r's equation.
+    #[inline(always)]
+    pub fn strain_projection<T: Real, const N: usize>(&self, q: &[T], v0: T, r: usize) -> T {
+        let n = packed_modes::<N>(self);
+        let (q, c) = (&q[..n], self.matrix(3, n));
+        let row = &c[r * n..(r + 1) * n];
+        let mut acc = q[0] * row[0];
+        for j in 1..n {
+            acc += q[j] * row[j];
+        }
+        acc - v0 * (self.scalar(Scalar::W, n) * self.vector(0, n)[r])
+    }
+}
+
 /// The accelerations of the mechanical state x = [q₁..q_N, q̇₁..q̇_N, z_d, ż_d, u_M, u̇_M]
 /// (docs/model §9.4, §10.2), handed to `store(i, value)` for i = 0..N (q̈_r), N (z̈_d), N + 1
 /// (ü_M):
@@ -230,20 +390,21 @@ impl Coefficients {
 /// stretching force on mode r and `axial` [N] EA e (or their Gaussian expectations).
 #[inline(always)]
 pub fn accelerations<T: Real, const N: usize>(
-    c: &Coefficients,
+    c: Packed<'_>,
     x: &[T],
     sway: Sway<T>,
     modal: impl Fn(usize) -> T,
     axial: T,
     mut store: impl FnMut(usize, T),
 ) {
-    let n = mode_count::<N>(c);
-    let ms = &c.modes;
+    let n = packed_modes::<N>(&c);
     // Slices of their exact lengths, so that with a compile-time N the bounds checks vanish.
     let x = &x[..2 * n + 4];
-    let u = &ms.end_values[..n];
-    let (damping, stiffness) = (&c.damping[..n * n], &c.stiffness[..n * n]);
-    let inv_mass = &c.inv_modal_mass[..n];
+    let (stiffness, damping) = (c.matrix(0, n), c.matrix(1, n));
+    let (u, inv_mass) = (c.vector(0, n), c.vector(2, n));
+    let (e0, e1, e2) = (c.vector(3, n), c.vector(4, n), c.vector(5, n));
+    let k_d = c.scalar(Scalar::TmdStiffness, n);
+    let c_d = c.scalar(Scalar::TmdDamping, n);
     let (z_d, z_d_dot) = (x[2 * n], x[2 * n + 1]);
     let mut v_bar = x[0] * u[0];
     let mut v_bar_dot = x[n] * u[0];
@@ -251,18 +412,16 @@ pub fn accelerations<T: Real, const N: usize>(
         v_bar += x[i] * u[i];
         v_bar_dot += x[n + i] * u[i];
     }
-    let mut tmd_force =
-        (z_d - v_bar) * c.tmd_stiffness_n_per_m + (z_d_dot - v_bar_dot) * c.tmd_damping_n_s_per_m;
-    if c.moving {
+    let mut tmd_force = (z_d - v_bar) * k_d + (z_d_dot - v_bar_dot) * c_d;
+    if c.scalar(Scalar::Moving, n) != 0.0 {
         // The car's velocity has the part V(Σ a_n′ q_n + W_L′ v₀) (docs/model §10.2).
-        let mut moving = sway.v0 * c.tmd_moving_v0;
+        let tq = c.vector(6, n);
+        let mut moving = sway.v0 * c.scalar(Scalar::TmdMovingV0, n);
         for i in 0..n {
-            moving += x[i] * c.tmd_moving_q[i];
+            moving += x[i] * tq[i];
         }
         tmd_force = tmd_force - moving;
     }
-    let [e0, e1, e2] = &c.excitation;
-    let (e0, e1, e2) = (&e0[..n], &e1[..n], &e2[..n]);
     for r in 0..n {
         let mut force = tmd_force * u[r];
         let (d_row, k_row) = (&damping[r * n..(r + 1) * n], &stiffness[r * n..(r + 1) * n]);
@@ -278,27 +437,26 @@ pub fn accelerations<T: Real, const N: usize>(
                 * inv_mass[r],
         );
     }
+    let bending = c.scalar(Scalar::BendingAtCar, n);
     store(
         n,
-        (sway.v0 * (c.tmd_stiffness_n_per_m * ms.bending_at_car)
-            + sway.v0_dot * (c.tmd_damping_n_s_per_m * ms.bending_at_car)
-            - tmd_force)
-            * c.inv_tmd_mass,
+        (sway.v0 * (k_d * bending) + sway.v0_dot * (c_d * bending) - tmd_force)
+            * c.scalar(Scalar::InvTmdMass, n),
     );
-    store(n + 1, -(axial * c.inv_suspended_mass));
+    store(n + 1, -(axial * c.scalar(Scalar::InvSuspendedMass, n)));
 }
 
 /// The time derivative of the mechanical state (2N + 4) for given sway and stretching forces.
 #[inline(always)]
 pub fn mechanical_rhs<T: Real, const N: usize>(
-    c: &Coefficients,
+    c: Packed<'_>,
     x: &[T],
     sway: Sway<T>,
     modal: impl Fn(usize) -> T,
     axial: T,
     dx: &mut [T],
 ) {
-    let n = mode_count::<N>(c);
+    let n = packed_modes::<N>(&c);
     dx[..n].copy_from_slice(&x[n..2 * n]);
     dx[2 * n] = x[2 * n + 1];
     dx[2 * n + 2] = x[2 * n + 3];
@@ -312,14 +470,14 @@ pub fn mechanical_rhs<T: Real, const N: usize>(
 /// The mechanical right-hand side with the stretching forces of the state itself.
 #[inline(always)]
 pub fn mechanical_rhs_nonlinear<T: Real, const N: usize>(
-    c: &Coefficients,
+    c: Packed<'_>,
     x: &[T],
     sway: Sway<T>,
     dx: &mut [T],
 ) {
-    let n = mode_count::<N>(c);
+    let n = packed_modes::<N>(&c);
     let q = &x[..n];
-    let axial = c.strain::<T, N>(q, x[2 * n + 2], sway.v0) * c.axial_stiffness_n;
+    let axial = c.strain::<T, N>(q, x[2 * n + 2], sway.v0) * c.scalar(Scalar::Axial, n);
     mechanical_rhs::<T, N>(
         c,
         x,
@@ -518,14 +676,14 @@ mod tests {
             / p.tmd_mass_kg;
         let u_dd = -ea * eps / p.suspended_mass_kg();
         let mut dx = [0.0; 6];
-        mechanical_rhs_nonlinear::<f64, 1>(&c, &x, sway, &mut dx);
+        mechanical_rhs_nonlinear::<f64, 1>(c.packed(), &x, sway, &mut dx);
         let want = [qd, q_dd, zd, z_dd, x[5], u_dd];
         for i in 0..6 {
             assert!(rel(dx[i], want[i]) < 1e-12, "{i}: {} vs {}", dx[i], want[i]);
         }
         // The run-time count gives the same numbers.
         let mut dy = [0.0; 6];
-        mechanical_rhs_nonlinear::<f64, 0>(&c, &x, sway, &mut dy);
+        mechanical_rhs_nonlinear::<f64, 0>(c.packed(), &x, sway, &mut dy);
         assert_eq!(dx, dy);
     }
 }

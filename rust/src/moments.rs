@@ -138,7 +138,7 @@ impl Stochastic {
         crate::with_mode_count!(l.n_modes, |N, K| {
             let _ = K;
             mechanical_rhs_nonlinear::<f64, N>(
-                &c,
+                c.packed(),
                 &y[..l.mechanical_dim()],
                 sway,
                 &mut out[..l.mechanical_dim()],
@@ -351,7 +351,14 @@ impl Stochastic {
             v0_ddot: Dual::variable(sway_mean.v0_ddot, v0_ddot_var),
         };
         let mut acc = [zero; K];
-        accelerations::<Dual<K>, N>(c, &x[..mech], sway, |r| modal[r], axial, |i, v| acc[i] = v);
+        accelerations::<Dual<K>, N>(
+            c.packed(),
+            &x[..mech],
+            sway,
+            |r| modal[r],
+            axial,
+            |i, v| acc[i] = v,
+        );
         // E[c].
         for r in 0..n {
             s.mean_dot[l.q(r)] = mean[l.q_dot(r)];

@@ -13,7 +13,7 @@
 
 use crate::error::{CablersError, Result};
 use crate::layout::Layout;
-use crate::model::{mechanical_rhs_nonlinear, Coefficients};
+use crate::model::{mechanical_rhs_nonlinear, Packed};
 use crate::parallel;
 use crate::params::Params;
 use crate::problem::StochasticProblem;
@@ -32,16 +32,16 @@ pub const MAX_OUTPUTS: usize = 200_000;
 pub const CANCEL_CHECK_STEPS: usize = 256;
 /// Paths advanced together (structure of arrays).
 pub const LANES: usize = 8;
+/// The largest mechanical state 2N + 4 (N ≤ `Layout::MAX_MODES`).
+const MAX_MECHANICAL: usize = 2 * Layout::MAX_MODES + 4;
 /// Consecutive half steps whose coefficients one thread computes with warm-started roots.
 const COEFFICIENT_BLOCK: usize = 512;
 /// Largest memory of the coefficient table (all half steps) [bytes].
-pub const MAX_COEFFICIENT_BYTES: usize = 1 << 31;
+pub const MAX_COEFFICIENT_BYTES: usize = 1 << 32;
 
-/// Memory of one half step's [`Coefficients`] for N modes [bytes] (an upper estimate: the values
-/// of every vector and matrix, and the vectors' headers).
+/// Memory of one half step's coefficients for N modes [bytes] (a [`Packed`] block).
 pub fn coefficient_bytes(n: usize) -> usize {
-    let values = 16 * n * n + 30 * n + 40;
-    8 * values + 48 * 24 + std::mem::size_of::<Coefficients>()
+    8 * Packed::len(n)
 }
 
 /// A prepared Monte Carlo run.
@@ -50,7 +50,9 @@ pub struct Plan {
     layout: Layout,
     step_s: f64,
     n_steps: usize,
-    coefficients: Vec<Coefficients>,
+    /// The coefficients at every half step, as contiguous [`Packed`] blocks of `stride` values.
+    coefficients: Vec<f64>,
+    stride: usize,
     /// The filter's exact half step: Φ and the noise factor L (row-major F × F).
     transition: Vec<f64>,
     noise_factor: Vec<f64>,
@@ -267,19 +269,24 @@ impl Plan {
                 ),
             ));
         }
-        let blocks: Vec<Vec<Coefficients>> = (0..n_half.div_ceil(COEFFICIENT_BLOCK))
+        let stride = Packed::len(layout.n_modes);
+        let blocks: Vec<Vec<f64>> = (0..n_half.div_ceil(COEFFICIENT_BLOCK))
             .into_par_iter()
             .map(|b| {
                 let mut history = crate::model::CoefficientHistory::default();
                 if cancel.is_cancelled() {
                     return Err(CablersError::Cancelled);
                 }
-                (b * COEFFICIENT_BLOCK..((b + 1) * COEFFICIENT_BLOCK).min(n_half))
-                    .map(|k| Ok(history.at(p, travel.at(0.5 * step_s * k as f64))?.clone()))
-                    .collect::<Result<Vec<_>>>()
+                let range = b * COEFFICIENT_BLOCK..((b + 1) * COEFFICIENT_BLOCK).min(n_half);
+                let mut out = Vec::with_capacity(range.len() * stride);
+                for k in range {
+                    let c = history.at(p, travel.at(0.5 * step_s * k as f64))?;
+                    out.extend_from_slice(c.packed_values());
+                }
+                Ok(out)
             })
             .collect::<Result<Vec<_>>>()?;
-        let coefficients: Vec<Coefficients> = blocks.into_iter().flatten().collect();
+        let coefficients: Vec<f64> = blocks.concat();
         let (transition, noise_factor) = problem.filter.exact_step(0.5 * step_s);
         Ok(Plan {
             layout,
@@ -287,6 +294,7 @@ impl Plan {
             step_s,
             n_steps,
             coefficients,
+            stride,
             transition,
             noise_factor,
             output_times: t_eval.to_vec(),
@@ -392,12 +400,16 @@ impl Plan {
         let mut normals = vec![[0.0; LANES]; 2 * fdim];
         let mut normal_scratch = NormalScratch::<LANES>::new(2 * fdim);
         let (mut f_half, mut f_next) = (vec![zero; fdim], vec![zero; fdim]);
-        let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
-            vec![zero; mech],
-            vec![zero; mech],
-            vec![zero; mech],
-            vec![zero; mech],
-            vec![zero; mech],
+        // The stage buffers as local arrays (distinct from every heap buffer, so that the stages
+        // stay in registers), sliced to the mechanical dimension.
+        let mut stages = [[zero; MAX_MECHANICAL]; 5];
+        let [k1, k2, k3, k4, tmp] = &mut stages;
+        let (k1, k2, k3, k4, tmp) = (
+            &mut k1[..mech],
+            &mut k2[..mech],
+            &mut k3[..mech],
+            &mut k4[..mech],
+            &mut tmp[..mech],
         );
         let axpy = |out: &mut [Lanes<LANES>], x: &[Lanes<LANES>], a: f64, k: &[Lanes<LANES>]| {
             let (out, x, k) = (&mut out[..mech], &x[..mech], &k[..mech]);
@@ -409,11 +421,14 @@ impl Plan {
             if step % CANCEL_CHECK_STEPS == 0 && cancel.is_cancelled() {
                 return Err(CablersError::Cancelled);
             }
-            let (c0, c_half, c1) = (
-                &self.coefficients[2 * step],
-                &self.coefficients[2 * step + 1],
-                &self.coefficients[2 * step + 2],
-            );
+            let n_modes = l.n_modes;
+            let block = |k: usize| {
+                Packed::new(
+                    n_modes,
+                    &self.coefficients[k * self.stride..(k + 1) * self.stride],
+                )
+            };
+            let (c0, c_half, c1) = (block(2 * step), block(2 * step + 1), block(2 * step + 2));
             for b in 0..n_batches {
                 // The step's 2F normals of every lane: the first F for the first half step.
                 rngs[b].fill_normal_rows(&mut normals, &mut normal_scratch);
@@ -426,14 +441,13 @@ impl Plan {
                     filter.outputs(&f_next),
                 );
                 let x = &mut xs[b * mech..(b + 1) * mech];
-                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c0, x, s0, &mut k1);
-                axpy(&mut tmp, x, 0.5 * h, &k1);
-                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c_half, &tmp, s_half, &mut k2);
-                axpy(&mut tmp, x, 0.5 * h, &k2);
-                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c_half, &tmp, s_half, &mut k3);
-                axpy(&mut tmp, x, h, &k3);
-                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c1, &tmp, s1, &mut k4);
-                let (k1, k2, k3, k4) = (&k1[..mech], &k2[..mech], &k3[..mech], &k4[..mech]);
+                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c0, x, s0, k1);
+                axpy(tmp, x, 0.5 * h, k1);
+                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c_half, tmp, s_half, k2);
+                axpy(tmp, x, 0.5 * h, k2);
+                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c_half, tmp, s_half, k3);
+                axpy(tmp, x, h, k3);
+                mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c1, tmp, s1, k4);
                 for i in 0..mech {
                     x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
                 }
