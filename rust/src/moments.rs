@@ -513,7 +513,15 @@ pub struct MomentSystem<'a, const N: usize, const K: usize, const D: usize> {
 }
 
 impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, D> {
-    /// The system of `model` with the PSD check's absolute slack `variance_floor` [state units²].
+    /// The PSD check's relative slack for a solve at relative tolerance `rtol`:
+    /// max(`PSD_TOLERANCE`, 100 rtol), since the integrated covariance carries errors of that
+    /// order (the default rtol 1e-8 keeps `PSD_TOLERANCE`).
+    pub fn with_rtol(mut self, rtol: f64) -> Self {
+        self.psd_tolerance = PSD_TOLERANCE.max(100.0 * rtol);
+        self
+    }
+
+    /// The system of `model`, its PSD check with absolute slack `variance_floor` [state units²].
     pub fn new(model: &'a Stochastic, variance_floor: f64) -> Self {
         MomentSystem {
             model,
@@ -661,6 +669,18 @@ pub fn solve(
     };
     check_initial(&mean0, &cov0, d)?;
     let floor = variance_floor(options, l)?;
+    let zero_atol = match &options.atol {
+        Atol::Scalar(a) => *a == 0.0,
+        Atol::PerComponent(v) => v.iter().any(|a| *a == 0.0),
+    };
+    if zero_atol {
+        return Err(CablersError::invalid(
+            "atol",
+            0,
+            "must be > 0 for a moment solve: the covariance starts at exactly 0, where a \
+             relative tolerance alone cannot measure the error",
+        ));
+    }
     let y0 = DVector::from_vec(pack(l, &mean0, &cov0));
     let stops = model.problem.problem.breakpoints_in(0.0, p.duration_s);
     // A three-state filter (the paper's, or any) with a compiled mode count makes the whole
@@ -670,7 +690,7 @@ pub fn solve(
     crate::with_mode_count!(l.n_modes, |N, K| {
         if three_states {
             integrate(
-                &MomentSystem::<N, K, K>::new(&model, floor),
+                &MomentSystem::<N, K, K>::new(&model, floor).with_rtol(options.rtol),
                 y0,
                 p.duration_s,
                 output,
@@ -680,7 +700,7 @@ pub fn solve(
             )
         } else {
             integrate(
-                &MomentSystem::<N, K, 0>::new(&model, floor),
+                &MomentSystem::<N, K, 0>::new(&model, floor).with_rtol(options.rtol),
                 y0,
                 p.duration_s,
                 output,
