@@ -54,6 +54,7 @@ from cablers.excitation import (
     WindBuilding,
 )
 from cablers.params import Params
+from cablers.parking import ParkingMap, parking_map
 from cablers.results import (
     STATE_LABELS,
     DeterministicSolution,
@@ -107,6 +108,7 @@ __all__ = [
     "PaperFilter",
     "Params",
     "Parked",
+    "ParkingMap",
     "Recorded",
     "SolverStats",
     "StochasticSway",
@@ -135,6 +137,7 @@ __all__ = [
     "moment_rhs",
     "monte_carlo",
     "optimize_tmd",
+    "parking_map",
     "resonance_length",
     "responses",
     "solve_deterministic",

@@ -488,8 +488,11 @@ def _deterministic(raw: dict[str, Any], params: Params) -> DeterministicSolution
         state=raw["state"],
         v0=raw["v0"],
         length_m=raw["length_m"],
+        speed_m_per_s=raw["speed_m_per_s"],
+        acceleration_m_per_s2=raw["acceleration_m_per_s2"],
         stats=_stats(raw["stats"]),
         labels=tuple(raw["labels"]),
+        units=tuple(raw["units"]),
         params=params,
     )
 
@@ -502,6 +505,10 @@ def _moments(raw: dict[str, Any], params: Params) -> MomentSolution:
         std=raw["std"],
         stats=_stats(raw["stats"]),
         labels=tuple(raw["labels"]),
+        units=tuple(raw["units"]),
+        length_m=raw["length_m"],
+        speed_m_per_s=raw["speed_m_per_s"],
+        acceleration_m_per_s2=raw["acceleration_m_per_s2"],
         params=params,
     )
 
@@ -1103,6 +1110,10 @@ def monte_carlo(
             std=std,
             n_paths=int(raw["n_paths"]),
             labels=tuple(raw["labels"]),
+            units=tuple(raw["units"]),
+            length_m=raw["length_m"],
+            speed_m_per_s=raw["speed_m_per_s"],
+            acceleration_m_per_s2=raw["acceleration_m_per_s2"],
             params=params,
         )
     _raise_on_failure(raw, result)

@@ -9,6 +9,9 @@ Subcommands:
 - ``cablers params``: print the defaults as a commented run file that ``cablers run`` accepts;
 - ``cablers convergence [CONFIG.toml] [--max-modes N] [--out DIR] [--force]``: extremes and peak
   variances against the number of Galerkin modes (convergence.csv, convergence.png).
+- ``cablers parking [CONFIG.toml] [--from L] [--to L] [--n N] [--out DIR] [--force]``: the
+  parking map, the stationary response of the parked car against its length (parking.csv,
+  parking.png; see :func:`cablers.parking_map`);
 - ``cablers sweep CONFIG.toml [--out DIR] [--quiet] [--force]``: a parameter sweep of a study
   file (sweep.png, sweep.csv, sweep.json; see :func:`cablers.design.load_study`);
 - ``cablers optimize CONFIG.toml [--out DIR] [--quiet] [--force]``: the TMD optimisation of a
@@ -29,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import sys
 import unicodedata
@@ -142,6 +146,42 @@ def _parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--quiet", action="store_true", help="no table")
     _force(c)
+
+    k = sub.add_parser(
+        "parking",
+        help="the parking map: stationary response of the parked car against its length",
+        description="The stationary standard deviations of the car's deflection, the TMD "
+        "displacement and the TMD stroke with the car parked (V = 0, EA = 0) under the "
+        "stationary sway filter, over a range of cable lengths (default parameters, or those of "
+        "a run file); writes parking.csv and parking.png.",
+    )
+    k.add_argument("config", nargs="?", default=None, metavar="CONFIG.toml", help="a run file")
+    k.add_argument(
+        "--from",
+        dest="length_from",
+        type=float,
+        default=None,
+        metavar="L",
+        help="shortest length [m] (default: the shortest of the run's travel)",
+    )
+    k.add_argument(
+        "--to",
+        dest="length_to",
+        type=float,
+        default=None,
+        metavar="L",
+        help="longest length [m] (default: the longest of the run's travel)",
+    )
+    k.add_argument(
+        "--n",
+        type=_positive_int,
+        default=200,
+        metavar="N",
+        help="number of lengths (default: %(default)s)",
+    )
+    k.add_argument("--out", default="cablers-parking", metavar="DIR", help="default: %(default)s")
+    k.add_argument("--quiet", action="store_true", help="no summary")
+    _force(k)
 
     for name, help_text, description in (
         (
@@ -357,6 +397,49 @@ def _convergence(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parking(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from cablers.params import Params
+    from cablers.parking import parking_map
+
+    params = Params() if args.config is None else load(args.config).params
+    (lo, _), (hi, _) = params.travel_profile.extremes(0.0, params.duration_s)
+    start = lo if args.length_from is None else args.length_from
+    stop = hi if args.length_to is None else args.length_to
+    if not (math.isfinite(start) and math.isfinite(stop) and 0.0 < start < stop):
+        raise ValueError(
+            f"--from {start:g} --to {stop:g}: the lengths must be finite with 0 < from < to"
+        )
+    with _out_dir(args.out, "parking", args, args.config) as out:
+        result = parking_map(params, np.linspace(start, stop, args.n))
+        out.write_text("parking.csv", result.to_csv())
+        out.savefig(result.plot(), "parking.png", dpi=110)
+        out.commit()
+    if not args.quiet:
+        lines = [
+            f"cablers parking: {args.n} lengths from {start:g} to {stop:g} m, files in {args.out}",
+            f"  sway σ[v0] = {result.v0_std_m:.4g} m (stationary)",
+        ]
+        for name, attr in (
+            ("σ[v̄_M]", "v_bar_M_std_m"),
+            ("σ[z_d]", "z_d_std_m"),
+            ("σ[z_d − v_M]", "tmd_stroke_std_m"),
+        ):
+            values = getattr(result, attr)
+            i, j = int(np.argmin(values)), int(np.argmax(values))
+            lines.append(
+                f"  {_ljust(name, 14)} min {values[i]:.4g} m at L = {result.length_m[i]:.2f} m, "
+                f"max {values[j]:.4g} m at L = {result.length_m[j]:.2f} m"
+            )
+        lines.append(
+            f"  best length {result.best_length_m:.2f} m, worst {result.worst_length_m:.2f} m "
+            "(by σ[v̄_M])"
+        )
+        _print("\n".join(lines))
+    return 0
+
+
 def _run(args: argparse.Namespace) -> int:
     from cablers import paper
 
@@ -382,6 +465,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _study(args)
     if args.command == "convergence":
         return _convergence(args)
+    if args.command == "parking":
+        return _parking(args)
     return _run(args)
 
 

@@ -1,13 +1,37 @@
 """Run files: a TOML file with the model parameters and the choice of computations.
 
-A run file has two optional tables::
+A run file has up to five optional tables::
 
-    [params]            # fields of cablers.Params; missing fields keep their defaults
+    [params]            # the scalar fields of cablers.Params; missing fields keep their defaults
     car_mass_kg = 6768.0
+
+    [travel]            # Params.travel: a profile of cablers.travel (docs/model §11)
+    kind = "trip"       # constant_speed, constant_acceleration, parked, trip, journey, tabulated
+    start_length_m = 58.66
+    end_length_m = 250.0
+    max_speed_m_per_s = 6.0
+    max_acceleration_m_per_s2 = 1.0
+    max_jerk_m_per_s3 = 1.5
+
+    [sway]              # Params.sway: harmonic, harmonics or recorded (docs/model §12)
+    kind = "harmonics"
+    amplitudes_m = [0.1, 0.02]
+    frequencies_hz = [0.105, 0.3]
+
+    [sway_filter]       # Params.sway_filter: paper, kanai_tajimi, clough_penzien, wind,
+    kind = "kanai_tajimi"  # linear_filter
+    ground_frequency_rad_per_s = 15.6
+    ...
 
     [run]               # what to compute (see RunOptions)
     moments = true
     filter_damping_ratios = [0.05, 0.01, 0.005, 0.001]
+
+The model tables hold ``kind`` and the constructor arguments of the class (the model's
+``to_dict()``); a journey's ``legs`` is an array of inline tables (``{kind = "trip", …}``,
+``{kind = "dwell", duration_s = 20.0}``), a linear filter's ``a`` an array of rows. A recorded
+sway may instead name a CSV file: ``kind = "recorded"``, ``csv = "sway.csv"`` (relative to the
+run file), optional ``time_column`` and ``sway_column`` (see ``Recorded.from_csv``).
 
 :func:`load` / :func:`loads` read and validate a file. Every problem (malformed TOML, an unknown
 table or key, a wrong type, an out-of-range value) raises :class:`ConfigError`, whose one-line
@@ -31,6 +55,7 @@ import numpy as np
 
 from cablers import _core
 from cablers.api import DEFAULT_MOMENT_ATOL, DEFAULT_MOMENT_RTOL, filter_alpha
+from cablers.excitation import DeterministicSway, Recorded, StochasticSway, sway_from_dict
 from cablers.limits import (
     MAX_PATHS,
     check_atol,
@@ -42,10 +67,12 @@ from cablers.limits import (
     short,
 )
 from cablers.output import read_input_file
-from cablers.params import Params
+from cablers.params import MODEL_FIELDS, Params
+from cablers.travel import travel_from_dict
 
 __all__ = [
     "MAX_TOML_DEPTH",
+    "MODEL_TABLES",
     "PAPER_FILTER_DAMPING_RATIOS",
     "PAPER_RUN",
     "PARAM_DOCS",
@@ -159,6 +186,11 @@ class RunConfig:
     params: Params
     run: RunOptions
     path: str = "<string>"
+
+    def to_toml(self) -> str:
+        """The run file's text (:func:`params_toml` of ``params`` and ``run``); :func:`loads`
+        gives back the same parameters and options."""
+        return params_toml(self.params, self.run)
 
 
 #: One comment line per field of :class:`cablers.Params`: symbol, unit and meaning.
@@ -308,10 +340,73 @@ def _unknown(ctx: _Ctx, table: str, key: str, known: list[str]) -> ConfigError:
     )
 
 
-def _load_params(ctx: _Ctx, table: dict[str, Any]) -> Params:
-    fields = {f.name: str(f.type) for f in dataclasses.fields(Params)}
+#: The model tables: table name → what it holds.
+MODEL_TABLES: dict[str, str] = {
+    "travel": "a travel profile (kind = constant_speed, constant_acceleration, parked, trip, "
+    "journey or tabulated)",
+    "sway": "a deterministic sway (kind = harmonic, harmonics or recorded)",
+    "sway_filter": "a stochastic sway (kind = paper, kanai_tajimi, clough_penzien, wind or "
+    "linear_filter)",
+}
+
+
+def _model_error(ctx: _Ctx, table: str, data: dict[str, Any], msg: str) -> ConfigError:
+    """A model table's error, at the line of the first of its keys the message names."""
+    for key in data:
+        if re.search(rf"\b{re.escape(key)}\b", msg):
+            return ctx.error(table, key, f"[{table}]: {msg}")
+    return ctx.error(table, None, f"[{table}]: {msg}")
+
+
+def _load_model(ctx: _Ctx, table: str, data: Any) -> Any:
+    """The model of a [travel], [sway] or [sway_filter] table."""
+    if not isinstance(data, dict):
+        raise ctx.error(table, None, f"`{table}` must be a table [{table}], got {_describe(data)}")
+    if "kind" not in data:
+        raise ctx.error(table, None, f"[{table}] needs a `kind`: {MODEL_TABLES[table]}")
+    try:
+        if table == "travel":
+            return travel_from_dict(data)
+        if data.get("kind") == "recorded" and "csv" in data:
+            extra = sorted(set(data) - {"kind", "csv", "time_column", "sway_column"})
+            if extra:
+                raise ValueError(
+                    f"unknown key(s) {', '.join(extra)} for a recorded sway read from a CSV "
+                    "(allowed: csv, time_column, sway_column)"
+                )
+            csv = data["csv"]
+            if not isinstance(csv, str):
+                raise TypeError(f"`csv` must be a string (a file name), got {_describe(csv)}")
+            base = Path(ctx.path).parent if ctx.path != "<string>" else Path.cwd()
+            return Recorded.from_csv(
+                base / csv,
+                time_column=data.get("time_column", 0),
+                sway_column=data.get("sway_column", 1),
+            )
+        model = sway_from_dict(data)
+    except (ValueError, TypeError) as exc:
+        raise _model_error(ctx, table, data, str(exc)) from None
+    wanted = DeterministicSway if table == "sway" else StochasticSway
+    if not isinstance(model, wanted):
+        raise ctx.error(
+            table, "kind", f"[{table}] kind = {data['kind']!r} does not fit: {MODEL_TABLES[table]}"
+        )
+    return model
+
+
+def _load_models(ctx: _Ctx, data: dict[str, Any]) -> dict[str, Any]:
+    """The models of the run file's [travel], [sway] and [sway_filter] tables (if any)."""
+    return {name: _load_model(ctx, name, data[name]) for name in MODEL_FIELDS if name in data}
+
+
+def _load_params(ctx: _Ctx, table: dict[str, Any], models: dict[str, Any] | None = None) -> Params:
+    fields = {f.name: str(f.type) for f in dataclasses.fields(Params) if f.name not in MODEL_FIELDS}
     kwargs: dict[str, Any] = {}
     for key, value in table.items():
+        if key in MODEL_FIELDS:
+            raise ctx.error(
+                "params", key, f"`{key}` is a table of its own: write it as [{key}] with a `kind`"
+            )
         if key not in fields:
             raise _unknown(ctx, "params", key, list(fields))
         kind = fields[key]
@@ -322,11 +417,15 @@ def _load_params(ctx: _Ctx, table: dict[str, Any]) -> Params:
         if kind not in ("int", "float") and not isinstance(value, str):
             raise ctx.error("params", key, f"`{key}` must be a string, got {_describe(value)}")
         kwargs[key] = value
+    models = models or {}
     try:
-        return Params(**kwargs)
+        return Params(**kwargs, **models)
     except (ValueError, TypeError) as exc:
         msg = str(exc)
-        m = re.search(r"`(\w+)`", msg) or re.search(r"Params\.(\w+)", msg)
+        m = re.search(r"`(\w+)", msg) or re.search(r"Params\.(\w+)", msg)
+        if m and m.group(1) in models:
+            # the model's own rule over the run (e.g. L(t) leaving (0, Z0) on a trip)
+            raise ctx.error(m.group(1), None, f"[{m.group(1)}]: {msg}") from None
         bad: str | None = m.group(1) if m and m.group(1) in fields else None
         if bad is not None and bad not in table:
             # a rule between fields (e.g. L(t) < Z0): point at a related field of the file
@@ -608,17 +707,22 @@ def loads(text: str, path: str = "<string>") -> RunConfig:
     """
     data = parse_toml(text, path)
     ctx = _Ctx(text, path)
+    tables = ["params", *MODEL_FIELDS, "run"]
     for key, value in data.items():
-        if key in ("params", "run"):
+        if key in tables:
             if not isinstance(value, dict):
                 raise ctx.error(
                     key, None, f"`{key}` must be a table [{key}], got {_describe(value)}"
                 )
         elif isinstance(value, dict):
-            raise ctx.error(key, None, f"unknown table [{key}] (expected [params] or [run])")
+            raise ctx.error(
+                key,
+                None,
+                f"unknown table [{key}] (expected {', '.join(f'[{t}]' for t in tables)})",
+            )
         else:
-            raise _unknown(ctx, "", key, ["params", "run"])
-    params = _load_params(ctx, data.get("params", {}))
+            raise _unknown(ctx, "", key, tables)
+    params = _load_params(ctx, data.get("params", {}), _load_models(ctx, data))
     run = _load_run(ctx, data.get("run", {}), params)
     return RunConfig(params=params, run=run, path=path)
 
@@ -659,7 +763,19 @@ def _toml_value(value: Any) -> str:
         return json.dumps(value, ensure_ascii=False)
     if isinstance(value, tuple | list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        items = ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items() if v is not None)
+        return "{" + items + "}"
     raise TypeError(f"cannot write {type(value).__name__} as TOML")
+
+
+def _model_toml(name: str, model: Any) -> list[str]:
+    """The lines of a [travel], [sway] or [sway_filter] table (its ``to_dict()``)."""
+    out = ["", f"# {MODEL_TABLES[name]}", f"[{name}]"]
+    for key, value in model.to_dict().items():
+        if value is not None:
+            out.append(f"{key} = {_toml_value(value)}")
+    return out
 
 
 def params_toml(params: Params | None = None, run: RunOptions | None = None) -> str:
@@ -676,8 +792,14 @@ def params_toml(params: Params | None = None, run: RunOptions | None = None) -> 
         "[params]",
     ]
     for f in dataclasses.fields(Params):
+        if f.name in MODEL_FIELDS:
+            continue
         out.append(f"# {PARAM_DOCS[f.name]}")
         out.append(f"{f.name} = {_toml_value(getattr(params, f.name))}")
+    for name in MODEL_FIELDS:
+        model = getattr(params, name)
+        if model is not None:
+            out += _model_toml(name, model)
     out += ["", "[run]"]
     for f in dataclasses.fields(RunOptions):
         out.append(f"# {RUN_DOCS[f.name]}")

@@ -1807,7 +1807,8 @@ def load_study(path: str | Path, kind: Literal["sweep", "optimize"]) -> SweepStu
     ------
     ConfigError : one line ``file:line: message`` naming the key.
     """
-    from cablers.config import _Ctx, _load_params
+    from cablers.config import _Ctx, _load_models, _load_params
+    from cablers.params import MODEL_FIELDS
 
     name = str(path)
     text, data = _study_text(path)
@@ -1816,7 +1817,7 @@ def load_study(path: str | Path, kind: Literal["sweep", "optimize"]) -> SweepStu
     def err(table: str, key: str | None, message: str) -> ConfigError:
         return ctx.error(table, key, message)
 
-    known_tables = ("params", "sweep", "optimize")
+    known_tables = ("params", *MODEL_FIELDS, "sweep", "optimize")
     for key, value in data.items():
         if key in known_tables:
             if not isinstance(value, dict):
@@ -1827,7 +1828,7 @@ def load_study(path: str | Path, kind: Literal["sweep", "optimize"]) -> SweepStu
             )
         else:
             raise err("", key, f"unknown key `{key}` at the top level")
-    params = _load_params(ctx, data.get("params", {}))
+    params = _load_params(ctx, data.get("params", {}), _load_models(ctx, data))
     if kind == "sweep":
         return _load_sweep(ctx, err, params, data, name)
     return _load_optimize(ctx, err, params, data, name)

@@ -1,6 +1,6 @@
 """Writing the files of a command without ever losing or corrupting a user's file.
 
-Every command that writes files (``cablers paper``, ``run``, ``convergence``, ``sweep``,
+Every command that writes files (``cablers paper``, ``run``, ``convergence``, ``parking``, ``sweep``,
 ``optimize``, and the library functions behind them) goes through :class:`OutputDir`:
 
 1. :meth:`OutputDir.prepare`, before any computing, checks the target folder and creates a
@@ -68,11 +68,13 @@ COMMAND_FILES: dict[str, frozenset[str]] = {
         + ["summary.json", "report.md", "params.toml"]
     ),
     "convergence": frozenset({"convergence.csv", "convergence.png"}),
+    "parking": frozenset({"parking.csv", "parking.png"}),
     "sweep": frozenset({"sweep.csv", "sweep.png", "sweep.json"}),
     "optimize": frozenset({"optimize.json", "optimize_history.csv", "optimize.png"}),
 }
 _GROUP = {"paper": "run", "run": "run", "convergence": "convergence", "sweep": "sweep"}
 _GROUP["optimize"] = "optimize"
+_GROUP["parking"] = "parking"
 
 
 class OutputError(ValueError):
@@ -288,7 +290,8 @@ class OutputDir:
     Parameters
     ----------
     target : the folder.
-    command : ``"paper"``, ``"run"``, ``"convergence"``, ``"sweep"`` or ``"optimize"``: the names
+    command : ``"paper"``, ``"run"``, ``"convergence"``, ``"parking"``, ``"sweep"`` or
+        ``"optimize"``: the names
         it may write (:data:`COMMAND_FILES`) and the files of its earlier runs.
     force : write into a folder that holds files cablers did not write (they are kept, except
         those with the name of a file of this run, which are replaced).

@@ -5,17 +5,41 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 
 from cablers import _core
+from cablers.excitation import (
+    DeterministicSway,
+    Harmonic,
+    Harmonics,
+    PaperFilter,
+    Recorded,
+    StochasticSway,
+    sway_from_dict,
+)
 from cablers.limits import MAX_COUNT, MAX_MODES, fmt, tidy_message
+from cablers.travel import TravelProfile, travel_from_dict
 
 Formulation = Literal["paper", "frozen", "consistent"]
 
 _INT_FIELDS = frozenset({"rope_count", "mode", "mode_count"})
+
+#: The fields that hold a model object (or ``None``); every other field is a scalar.
+MODEL_FIELDS: tuple[str, ...] = ("travel", "sway", "sway_filter")
+
+#: Model field → (the model classes it accepts, their description for errors).
+_MODEL_TYPES: dict[str, tuple[type[Any], str]] = {
+    "travel": (TravelProfile, "a travel profile of cablers.travel (Trip, Journey, …)"),
+    "sway": (DeterministicSway, "a deterministic sway model (Harmonic, Harmonics, Recorded)"),
+    "sway_filter": (
+        StochasticSway,
+        "a stochastic sway model (PaperFilter, LinearFilter, KanaiTajimiBuilding, …)",
+    ),
+}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -81,6 +105,39 @@ class Params:
         slow-time term of the moving cable (docs/model §10); ``"frozen"``: the same with L frozen
         inside the time derivatives (docs/model §5, §9; 15–30 % off the moving-boundary PDE);
         ``"paper"``: the printed equations, which reproduce the paper's figures (docs/model §4).
+    travel : TravelProfile, optional
+        The car's travel L(t) (docs/model §11): any profile of :mod:`cablers.travel`
+        (:class:`~cablers.travel.Trip`, :class:`~cablers.travel.Journey`, …). ``None``
+        (default): L₀ + V t + a t²/2 from ``initial_length_m``, ``speed_m_per_s`` and
+        ``acceleration_m_per_s2`` (so sweeps over those fields keep working).
+    sway : DeterministicSway, optional
+        The sway v₀(t) of :func:`~cablers.solve_deterministic` (docs/model §12):
+        :class:`~cablers.Harmonic`, :class:`~cablers.Harmonics` or :class:`~cablers.Recorded`.
+        ``None`` (default): A₀ sin Ω₀t from ``sway_amplitude_m`` and ``sway_frequency_hz``.
+    sway_filter : StochasticSway, optional
+        The stochastic sway of :func:`~cablers.solve_moments` and :func:`~cablers.monte_carlo`
+        (docs/model §12): :class:`~cablers.PaperFilter`, :class:`~cablers.LinearFilter` or a
+        preset (:class:`~cablers.KanaiTajimiBuilding`, …); its states are appended to the state
+        with their own labels and units. ``None`` (default): the paper's filter of
+        ``filter_damping_ratio``, ``noise_intensity_m2_per_s3``, ``sway_amplitude_m`` and
+        ``sway_frequency_hz`` (``PaperFilter.from_params``).
+
+    Notes
+    -----
+    No scalar field is silently ignored: a scalar whose every use a given model replaces must
+    keep its default, else ``ValueError`` naming it. ``travel`` replaces ``initial_length_m``,
+    ``speed_m_per_s`` and ``acceleration_m_per_s2``; ``sway_filter`` replaces
+    ``filter_damping_ratio`` and ``noise_intensity_m2_per_s3``. ``sway_amplitude_m`` and
+    ``sway_frequency_hz`` have two uses, the harmonic sway and the harmonic A₀ sin Ω₀t that the
+    paper's filter is matched to (its α, eq. 14, and its initial mean): they may differ from
+    their defaults with ``sway`` alone (they then set the default paper filter) and must keep
+    them only when both ``sway`` and ``sway_filter`` are given. A ``sway_filter``'s state labels
+    must differ from the cable's.
+
+    The models reach the Rust core as plain data only: the private properties
+    ``_core_travel`` (the pieces), ``_core_sway`` (the harmonics' arrays or the record's pieces)
+    and ``_core_sway_filter`` (the paper filter's four numbers, or A, B, c₀, the initial mean,
+    labels and units); the core validates them with the rest, once per call.
     """
 
     rope_count: int = 6
@@ -105,10 +162,17 @@ class Params:
     filter_damping_ratio: float = 0.001
     noise_intensity_m2_per_s3: float = 0.9
     formulation: Formulation = "consistent"
+    travel: TravelProfile | None = None
+    sway: DeterministicSway | None = None
+    sway_filter: StochasticSway | None = None
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, _plain(f.name, getattr(self, f.name)))
+            value = getattr(self, f.name)
+            if f.name in _MODEL_TYPES:
+                _check_model(f.name, value)
+            else:
+                object.__setattr__(self, f.name, _plain(f.name, value))
         if self.mode + self.mode_count - 1 > MAX_COUNT:
             raise ValueError(
                 f"invalid `mode` = {fmt(self.mode)}: with mode_count = {self.mode_count} the "
@@ -134,7 +198,10 @@ class Params:
         return dataclasses.replace(self, **changes)
 
     def length_m(self, t_s: float) -> float:
-        """Cable length L(t) = L₀ + V t + a t²/2 [m] (docs/model §2)."""
+        """Cable length L(t) [m]: ``travel.length_m(t)``, or L₀ + V t + a t²/2 from the scalar
+        fields (docs/model §2, §11)."""
+        if self.travel is not None:
+            return float(self.travel.length_m(float(t_s)))
         return (
             self.initial_length_m
             + self.speed_m_per_s * t_s
@@ -142,13 +209,92 @@ class Params:
         )
 
     @property
+    def travel_profile(self) -> TravelProfile:
+        """The travel as a profile: ``travel``, or the
+        :class:`~cablers.travel.ConstantAcceleration` of the scalar fields."""
+        from cablers.travel import ConstantAcceleration
+
+        if self.travel is not None:
+            return self.travel
+        return ConstantAcceleration(
+            self.initial_length_m, self.speed_m_per_s, self.acceleration_m_per_s2
+        )
+
+    @property
+    def deterministic_sway(self) -> DeterministicSway:
+        """The deterministic sway: ``sway``, or the :class:`~cablers.Harmonic` of the scalar
+        fields."""
+        return Harmonic.from_params(self) if self.sway is None else self.sway
+
+    @property
+    def stochastic_sway(self) -> StochasticSway:
+        """The stochastic sway: ``sway_filter``, or ``PaperFilter.from_params(self)``."""
+        return PaperFilter.from_params(self) if self.sway_filter is None else self.sway_filter
+
+    # -- plain data for the Rust core (see the class notes) ------------------------------------
+
+    @property
+    def _core_travel(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``None`` or (breakpoints_s (K + 1,), coefficients (K, 4)) of ``travel``."""
+        if self.travel is None:
+            return None
+        return self.travel.pieces()
+
+    @property
+    def _core_sway(self) -> tuple[np.ndarray, ...] | None:
+        """``None``, (amplitudes_m, omegas_rad_per_s, phases_rad) of harmonics, or
+        (breakpoints_s, coefficients) of a record."""
+        sway = self.sway
+        if sway is None:
+            return None
+        if isinstance(sway, Recorded):
+            return sway.pieces()
+        h = sway.to_harmonics() if isinstance(sway, Harmonic) else sway
+        assert isinstance(h, Harmonics)
+        return (h.amplitudes_m, h.omegas_rad_per_s, h.phases)
+
+    @property
+    def _core_sway_filter(self) -> tuple[Any, ...] | None:
+        """``None``, (ζ_f, S₀, A₀, f₀) of a :class:`~cablers.PaperFilter` (the core's own
+        arithmetic, bitwise the scalar fields' filter), or (A, B, c₀, initial mean, labels,
+        units) of any other filter."""
+        f = self.sway_filter
+        if f is None:
+            return None
+        if isinstance(f, PaperFilter):
+            return (f.damping_ratio, f.noise_intensity_m2_per_s3, f.amplitude_m, f.frequency_hz)
+        lf = f.to_linear_filter()
+        return (lf.a, lf.b, lf.c0, lf.mean0, list(lf.labels), list(lf.units))
+
+    @property
     def sway_omega_rad_per_s(self) -> float:
         """Ω₀ = 2π f₀ [rad/s]."""
         return 2.0 * math.pi * self.sway_frequency_hz
 
     def to_dict(self) -> dict[str, Any]:
-        """The fields as a plain dict."""
-        return dataclasses.asdict(self)
+        """The fields as a plain dict; the models as their own ``to_dict()`` (nested dicts with
+        a ``kind``) or ``None``. Inverse: :meth:`from_dict`."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name in MODEL_FIELDS:
+                out[f.name] = None if value is None else value.to_dict()
+            else:
+                out[f.name] = value
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Params:
+        """Parameters from :meth:`to_dict`'s form (the models as dicts with a ``kind``, or
+        ``None``; missing fields keep their defaults)."""
+        kwargs = dict(data)
+        for name in MODEL_FIELDS:
+            value = kwargs.get(name)
+            if isinstance(value, Mapping):
+                kwargs[name] = (
+                    travel_from_dict(value) if name == "travel" else sway_from_dict(value)
+                )
+        return cls(**kwargs)
 
 
 _COUNT_CAPS: dict[str, tuple[int, str]] = {
@@ -201,3 +347,14 @@ def _params_message(message: str, mode: int) -> str:
         lambda m: f"invalid `mode` = {mode} with the other parameters at {m.group(1)}: ", message
     )
     return tidy_message(message)
+
+
+def _check_model(name: str, value: Any) -> None:
+    """TypeError unless ``value`` is ``None`` or a model of the kind field ``name`` holds."""
+    cls, what = _MODEL_TYPES[name]
+    if value is not None and not isinstance(value, cls):
+        raise TypeError(f"Params.{name} must be None or {what}, got {type(value).__name__}")
+    if name == "sway" and not isinstance(value, Harmonic | Harmonics | Recorded | None):
+        raise TypeError(
+            f"Params.sway must be a Harmonic, Harmonics or Recorded, got {type(value).__name__}"
+        )

@@ -233,6 +233,27 @@ class _Modal(_Tabular):
     """The mode shapes at the car along a time series (for v̄_M = Σ U_n(L) q_n)."""
 
     params: Any
+    labels: tuple[str, ...]
+    units: tuple[str, ...]
+    length_m: FloatArray
+    speed_m_per_s: FloatArray
+    acceleration_m_per_s2: FloatArray
+
+    @property
+    def mode_count(self) -> int:
+        """Number of modes N (from the layout: z_d follows the 2N modal coordinates)."""
+        return self.labels.index("z_d") // 2
+
+    def _units(self) -> tuple[str, ...]:
+        """The state units (from the core; derived from the labels for old results)."""
+        return self.units if len(self.units) == len(self.labels) else state_units(self.labels)
+
+    def _kinematic_columns(self) -> dict[str, tuple[FloatArray, str]]:
+        return {
+            "length_m": (self.length_m, "m"),
+            "speed_m_per_s": (self.speed_m_per_s, "m/s"),
+            "acceleration_m_per_s2": (self.acceleration_m_per_s2, "m/s^2"),
+        }
 
     @functools.cached_property
     def end_values(self) -> FloatArray:
@@ -258,11 +279,6 @@ class _Gaussian(_Modal):
         return self.cov[:, i, i]
 
     @property
-    def mode_count(self) -> int:
-        """Number of modes N."""
-        return int(self.mean.shape[1] - 7) // 2
-
-    @property
     def v_bar_M_mean(self) -> FloatArray:
         """E[v̄_M] = Σ U_n(L) E[q_n] [m]."""
         n = self.mode_count
@@ -285,9 +301,15 @@ class DeterministicSolution(_Modal):
     t_s : (k,) output times [s].
     state : (k, 2N + 4) [q, q̇, z_d, ż_d, u_M, u̇_M] for one mode (units -, 1/s, m, m/s, m, m/s);
         for N modes [q1..qN, q1_dot..qN_dot, z_d, ...] as named by ``labels``.
-    v0 : (n,) sway at the top A₀ sin(Ω₀t) [m].
-    length_m : (n,) cable length L(t) [m].
+    v0 : (k,) sway at the top v₀(t) [m] (the model's: A₀ sin Ω₀t by default).
+    length_m : (k,) cable length L(t) [m].
+    speed_m_per_s : (k,) V(t) = dL/dt [m/s] (> 0: down).
+    acceleration_m_per_s2 : (k,) a(t) = d²L/dt² [m/s²].
     stats : solver counters.
+    labels, units : the state names and units.
+
+    The kinematics are evaluated in the Rust core from the one travel representation the
+    solver used (docs/model §11).
     """
 
     t_s: FloatArray
@@ -298,11 +320,9 @@ class DeterministicSolution(_Modal):
     labels: tuple[str, ...] = DETERMINISTIC_LABELS
     params: Any = dataclasses.field(default=None, repr=False, compare=False)
     """The parameters solved for (used for the mode shapes at the car)."""
-
-    @property
-    def mode_count(self) -> int:
-        """Number of modes N."""
-        return int(self.state.shape[1] - 4) // 2
+    speed_m_per_s: FloatArray = dataclasses.field(kw_only=True)
+    acceleration_m_per_s2: FloatArray = dataclasses.field(kw_only=True)
+    units: tuple[str, ...] = dataclasses.field(default=(), kw_only=True)
 
     @property
     def q(self) -> FloatArray:
@@ -330,10 +350,10 @@ class DeterministicSolution(_Modal):
         return _frozen(np.einsum("kn,kn->k", self.end_values, self.q_modes))
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
-        units = state_units(self.labels)
+        units = self._units()
         cols = {name: (self.state[:, i], units[i]) for i, name in enumerate(self.labels)}
         cols["v0"] = (self.v0, "m")
-        cols["length_m"] = (self.length_m, "m")
+        cols.update(self._kinematic_columns())
         if self.params is not None:
             cols["v_bar_M"] = (self.v_bar_M, "m")
         return cols
@@ -342,7 +362,8 @@ class DeterministicSolution(_Modal):
 @dataclass(frozen=True)
 class MomentSolution(_Gaussian):
     """Mean and covariance of the response by equivalent linearization (docs/model §7); its
-    n = 2N + 7 states (9 for one mode) are named by ``labels``.
+    n = 2N + 4 + F states (F the sway filter's, 9 for one mode and the paper's filter) are named
+    by ``labels``.
 
     Attributes
     ----------
@@ -350,7 +371,9 @@ class MomentSolution(_Gaussian):
     mean : (k, n) E[Y] in ``labels`` order (:data:`STATE_LABELS` for one mode).
     cov : (k, n, n) covariance of Y (exactly symmetric).
     std : (k, n) standard deviations √diag(cov).
-    labels : the state names.
+    labels, units : the state names and units (the sway filter's own last).
+    length_m, speed_m_per_s, acceleration_m_per_s2 : (k,) L [m], V [m/s], a [m/s²] on the
+        output grid (from the Rust core's travel).
     stats : solver counters.
     """
 
@@ -362,14 +385,19 @@ class MomentSolution(_Gaussian):
     labels: tuple[str, ...] = STATE_LABELS
     params: Any = dataclasses.field(default=None, repr=False, compare=False)
     """The parameters solved for (used for the mode shapes at the car)."""
+    length_m: FloatArray = dataclasses.field(kw_only=True)
+    speed_m_per_s: FloatArray = dataclasses.field(kw_only=True)
+    acceleration_m_per_s2: FloatArray = dataclasses.field(kw_only=True)
+    units: tuple[str, ...] = dataclasses.field(default=(), kw_only=True)
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
-        units = state_units(self.labels)
+        units = self._units()
         cols: dict[str, tuple[FloatArray, str]] = {}
         for i, name in enumerate(self.labels):
             cols[f"mean_{name}"] = (self.mean[:, i], units[i])
         for i, name in enumerate(self.labels):
             cols[f"std_{name}"] = (self.std[:, i], units[i])
+        cols.update(self._kinematic_columns())
         return cols
 
 
@@ -380,11 +408,14 @@ class MonteCarloResult(_Gaussian):
     Attributes
     ----------
     t_s : (k,) output times [s] (a repeated time is reported twice).
-    mean : (k, n) sample mean, n = 2N + 7 states named by ``labels``.
+    mean : (k, n) sample mean, n = 2N + 4 + F states named by ``labels``.
     cov : (k, n, n) sample covariance (divisor n_paths − 1).
     mean_stderr : (k, n) standard error of the mean, √(diag(cov)/n_paths).
     std : (k, n) sample standard deviations.
     n_paths : number of paths.
+    labels, units : the state names and units (the sway filter's own last).
+    length_m, speed_m_per_s, acceleration_m_per_s2 : (k,) L [m], V [m/s], a [m/s²] on the
+        output grid (from the Rust core's travel).
     """
 
     t_s: FloatArray
@@ -396,14 +427,19 @@ class MonteCarloResult(_Gaussian):
     labels: tuple[str, ...] = STATE_LABELS
     params: Any = dataclasses.field(default=None, repr=False, compare=False)
     """The parameters solved for (used for the mode shapes at the car)."""
+    length_m: FloatArray = dataclasses.field(kw_only=True)
+    speed_m_per_s: FloatArray = dataclasses.field(kw_only=True)
+    acceleration_m_per_s2: FloatArray = dataclasses.field(kw_only=True)
+    units: tuple[str, ...] = dataclasses.field(default=(), kw_only=True)
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
-        units = state_units(self.labels)
+        units = self._units()
         cols: dict[str, tuple[FloatArray, str]] = {}
         for i, name in enumerate(self.labels):
             cols[f"mean_{name}"] = (self.mean[:, i], units[i])
             cols[f"std_{name}"] = (self.std[:, i], units[i])
             cols[f"mean_stderr_{name}"] = (self.mean_stderr[:, i], units[i])
+        cols.update(self._kinematic_columns())
         return cols
 
 

@@ -160,9 +160,11 @@ impl DeterministicSway {
                     .min(coefficients.len() - 1);
                 let [c0, c1, c2, c3] = coefficients[k];
                 let tau = t_s - breaks[k];
+                // The same expressions as the travel's pieces and Python's `Recorded`
+                // (c₀ + c₁τ + c₂ττ + c₃τττ, not Horner), so both evaluate the record alike.
                 Sway {
-                    v0: c0 + tau * (c1 + tau * (c2 + tau * c3)),
-                    v0_dot: c1 + tau * (2.0 * c2 + tau * 3.0 * c3),
+                    v0: c0 + c1 * tau + c2 * tau * tau + c3 * tau * tau * tau,
+                    v0_dot: c1 + 2.0 * c2 * tau + 3.0 * c3 * tau * tau,
                     v0_ddot: 2.0 * c2 + 6.0 * c3 * tau,
                 }
             }
@@ -244,6 +246,45 @@ impl Filter {
             mean0: vec![0.0, p.sway_amplitude_m * omega, 0.0],
             labels: ["v0", "v0_dot", "X"].map(String::from).to_vec(),
             units: ["m", "m/s", "m/s^2"].map(String::from).to_vec(),
+        })
+    }
+
+    /// The paper's filter of eq. 13–14 for its own ζ_f, S₀ and the harmonic (A₀, f₀) it is matched
+    /// to (Python's `PaperFilter`): [`Filter::paper`] of the parameters with those four values,
+    /// so bitwise the filter of the scalar fields when they agree. Errors name the
+    /// `sway_filter.…` field.
+    pub fn paper_matched(
+        damping_ratio: f64,
+        noise_intensity_m2_per_s3: f64,
+        amplitude_m: f64,
+        frequency_hz: f64,
+    ) -> Result<Self> {
+        let p = Params {
+            filter_damping_ratio: damping_ratio,
+            noise_intensity_m2_per_s3,
+            sway_amplitude_m: amplitude_m,
+            sway_frequency_hz: frequency_hz,
+            ..Params::paper()
+        };
+        Filter::paper(&p).map_err(|e| match e {
+            CablersError::InvalidParameter {
+                name,
+                value,
+                constraint,
+            } => {
+                let field = match name.as_str() {
+                    "filter_damping_ratio" => "damping_ratio",
+                    "sway_amplitude_m" => "amplitude_m",
+                    "sway_frequency_hz" => "frequency_hz",
+                    other => other,
+                };
+                CablersError::InvalidParameter {
+                    name: format!("sway_filter.{field}"),
+                    value,
+                    constraint,
+                }
+            }
+            other => other,
         })
     }
 
@@ -555,6 +596,35 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("eigenvalue"), "{e}");
+    }
+
+    #[test]
+    fn paper_matched_is_the_scalar_fields_filter() {
+        let p = Params {
+            filter_damping_ratio: 0.01,
+            ..Params::paper()
+        };
+        let a = Filter::paper(&p).unwrap();
+        let b = Filter::paper_matched(0.01, 0.9, 0.1, 0.105).unwrap();
+        assert_eq!(a, b);
+        let e = Filter::paper_matched(0.05, 1e-9, 0.1, 0.105)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sway_filter.noise_intensity_m2_per_s3"), "{e}");
+    }
+
+    #[test]
+    fn spline_sway_is_the_expanded_cubic() {
+        let s = DeterministicSway::Spline {
+            breaks: vec![0.0, 1.0, 2.0],
+            coefficients: vec![[0.1, 0.2, 0.3, 0.4], [1.0, 2.0, 3.0, 4.0]],
+        };
+        let tau: f64 = 0.25;
+        let v = s.at(1.0 + tau);
+        assert_eq!(v.v0, 1.0 + 2.0 * tau + 3.0 * tau * tau + 4.0 * tau * tau * tau);
+        assert_eq!(v.v0_dot, 2.0 + 2.0 * 3.0 * tau + 3.0 * 4.0 * tau * tau);
+        assert_eq!(v.v0_ddot, 2.0 * 3.0 + 6.0 * 4.0 * tau);
+        assert_eq!(s.breakpoints_in(0.0, 2.0), vec![1.0]);
     }
 
     #[test]

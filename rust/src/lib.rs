@@ -17,7 +17,8 @@
 //! - [`ode`]: an adaptive Dormand–Prince 5(4) stepper with dense output, generic over the state;
 //! - [`deterministic`]: the response to harmonic sway (§4);
 //! - [`moments`]: equivalent (Gaussian) linearization, the mean and covariance equations (§7);
-//! - [`monte_carlo`]: Monte Carlo simulation of the nonlinear SDE (§8).
+//! - [`monte_carlo`]: Monte Carlo simulation of the nonlinear SDE (§8);
+//! - [`parking`]: the lateral linear system of the car at rest, for the parking map (§11).
 
 pub mod deterministic;
 pub mod error;
@@ -31,6 +32,7 @@ pub mod moments;
 pub mod monte_carlo;
 pub mod ode;
 pub mod parallel;
+pub mod parking;
 pub mod params;
 pub mod problem;
 pub mod real;

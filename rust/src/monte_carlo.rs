@@ -320,6 +320,16 @@ impl Plan {
         self.layout.labels(self.problem.filter.labels())
     }
 
+    /// The state units (the filter's own last).
+    pub fn units(&self) -> Vec<String> {
+        self.layout.units(self.problem.filter.units())
+    }
+
+    /// The travel profile L(t) of the run.
+    pub fn travel(&self) -> &crate::travel::Travel {
+        &self.problem.problem.travel
+    }
+
     /// Number of chunks.
     pub fn n_chunks(&self) -> usize {
         self.n_paths.div_ceil(CHUNK_PATHS)

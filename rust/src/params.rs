@@ -290,6 +290,7 @@ impl Params {
                 format!("must be ≤ {}", crate::layout::Layout::MAX_MODES),
             ));
         }
+        self.validate_models()?;
         match &self.travel {
             None => self.validate_length_history()?,
             Some(travel) => self.validate_travel(travel)?,
@@ -394,25 +395,118 @@ impl Params {
         Ok(())
     }
 
-    /// A given travel profile: 0 < L(t) < Z₀ and |a(t)| < g over [0, t_end] (exact extremes of
-    /// the cubic pieces); the error names the value and the time.
+    /// No scalar field is silently ignored: a field whose every use a given model replaces must
+    /// keep its default (docs/model §11, §12).
+    ///
+    /// - `travel` replaces `initial_length_m`, `speed_m_per_s`, `acceleration_m_per_s2`;
+    /// - `sway_filter` replaces `filter_damping_ratio`, `noise_intensity_m2_per_s3`;
+    /// - `sway_amplitude_m`, `sway_frequency_hz` give the harmonic sway (replaced by `sway`) and
+    ///   the harmonic the paper's filter is matched to (replaced by `sway_filter`): only both
+    ///   models together replace them.
+    fn validate_models(&self) -> Result<()> {
+        let d = Params::default();
+        let mut rules: Vec<(&str, f64, f64, &str)> = Vec::new();
+        if self.travel.is_some() {
+            let why = "`travel` is given (the travel profile replaces the scalar kinematics \
+                       initial_length_m, speed_m_per_s, acceleration_m_per_s2)";
+            rules.extend([
+                ("initial_length_m", self.initial_length_m, d.initial_length_m, why),
+                ("speed_m_per_s", self.speed_m_per_s, d.speed_m_per_s, why),
+                (
+                    "acceleration_m_per_s2",
+                    self.acceleration_m_per_s2,
+                    d.acceleration_m_per_s2,
+                    why,
+                ),
+            ]);
+        }
+        if self.sway_filter.is_some() {
+            let why = "`sway_filter` is given (it replaces the paper filter's \
+                       filter_damping_ratio and noise_intensity_m2_per_s3)";
+            rules.extend([
+                (
+                    "filter_damping_ratio",
+                    self.filter_damping_ratio,
+                    d.filter_damping_ratio,
+                    why,
+                ),
+                (
+                    "noise_intensity_m2_per_s3",
+                    self.noise_intensity_m2_per_s3,
+                    d.noise_intensity_m2_per_s3,
+                    why,
+                ),
+            ]);
+        }
+        if self.sway.is_some() && self.sway_filter.is_some() {
+            let why = "both `sway` and `sway_filter` are given (they replace the harmonic \
+                       sway and the harmonic the paper's filter is matched to)";
+            rules.extend([
+                (
+                    "sway_amplitude_m",
+                    self.sway_amplitude_m,
+                    d.sway_amplitude_m,
+                    why,
+                ),
+                (
+                    "sway_frequency_hz",
+                    self.sway_frequency_hz,
+                    d.sway_frequency_hz,
+                    why,
+                ),
+            ]);
+        }
+        for (name, value, default, why) in rules {
+            if value != default {
+                return Err(CablersError::invalid(
+                    name,
+                    value,
+                    format!("must keep its default {default} when {why}"),
+                ));
+            }
+        }
+        if let Some(filter) = &self.sway_filter {
+            let cable = crate::layout::Layout::deterministic(self.mode_count).labels(&[]);
+            if let Some(label) = filter.labels().iter().find(|l| cable.contains(l)) {
+                return Err(CablersError::invalid(
+                    "sway_filter.labels",
+                    format!("{label:?}"),
+                    format!(
+                        "must differ from the cable's state labels ({}): the filter's states \
+                         are appended to them",
+                        cable.join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// A given travel profile: defined over [0, t_end], 0 < L(t) < Z₀ and |a(t)| < g there
+    /// (exact extremes of the cubic pieces); the error names the value and the time.
     fn validate_travel(&self, travel: &Travel) -> Result<()> {
-        let ((l_min, t_min), (l_max, t_max), (a_min, ta_min), (a_max, ta_max)) =
-            travel.extremes(self.duration_s);
-        if l_min.is_nan() || l_min <= 0.0 {
+        let (start, end) = travel.domain_s();
+        if start > 0.0 || end < self.duration_s {
             return Err(CablersError::invalid(
                 "travel",
-                format!("L = {l_min} m at t = {t_min:.6} s"),
-                "the cable length must stay > 0 over the run",
+                format!("defined on [{start}, {end}] s"),
+                format!(
+                    "must cover the run [0, duration_s = {}] s (a tabulated profile is not \
+                     extrapolated)",
+                    self.duration_s
+                ),
             ));
         }
-        if l_max.is_nan() || l_max >= self.building_height_m {
+        let (_, _, (a_min, ta_min), (a_max, ta_max)) = travel.extremes(self.duration_s);
+        // The first time L(t) leaves (0, Z₀), and L there.
+        if let Some((t, l)) = travel.first_exit(self.duration_s, 0.0, self.building_height_m) {
             return Err(CablersError::invalid(
                 "travel",
-                format!("L = {l_max} m at t = {t_max:.6} s"),
+                format!("L = {l} m at t = {t:.6} s"),
                 format!(
-                    "the cable length must stay < building_height_m = {} over the run",
-                    self.building_height_m
+                    "the cable length must stay in (0, building_height_m = {}) over the run \
+                     [0, duration_s = {}] s",
+                    self.building_height_m, self.duration_s
                 ),
             ));
         }
@@ -553,6 +647,61 @@ mod tests {
         // 58.66 + 2.5 t − 0.05 t² = 0 → t ≈ 70.2 s
         let msg = braking.validate().unwrap_err().to_string();
         assert!(msg.contains("reaches 0 m"), "{msg}");
+    }
+
+    #[test]
+    fn models_replace_their_scalar_fields() {
+        let trip = Travel::from_pieces(
+            vec![0.0, f64::INFINITY],
+            vec![[100.0, 0.0, 0.0, 0.0]],
+        )
+        .unwrap();
+        let p = Params {
+            travel: Some(trip.clone()),
+            ..Params::paper()
+        };
+        p.validate().unwrap();
+        let bad = Params {
+            speed_m_per_s: 3.0,
+            ..p.clone()
+        };
+        let msg = bad.validate().unwrap_err().to_string();
+        assert!(msg.contains("speed_m_per_s") && msg.contains("travel"), "{msg}");
+        // A tabulated profile that ends before the run.
+        let short = Params {
+            travel: Some(Travel::from_pieces(vec![0.0, 10.0], vec![[100.0, 0.0, 0.0, 0.0]]).unwrap()),
+            ..Params::paper()
+        };
+        let msg = short.validate().unwrap_err().to_string();
+        assert!(msg.contains("must cover the run"), "{msg}");
+        // The sway scalars are replaced only by both sway models.
+        let filter = Filter::paper_matched(0.01, 0.9, 0.1, 0.105).unwrap();
+        let sway = DeterministicSway::harmonic(&Params::paper());
+        let one = Params {
+            sway: Some(sway.clone()),
+            sway_amplitude_m: 0.2,
+            ..Params::paper()
+        };
+        one.validate().unwrap();
+        let both = Params {
+            sway_filter: Some(filter.clone()),
+            ..one.clone()
+        };
+        assert!(both
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("sway_amplitude_m"));
+        let zeta = Params {
+            sway_filter: Some(filter),
+            filter_damping_ratio: 0.05,
+            ..Params::paper()
+        };
+        assert!(zeta
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("filter_damping_ratio"));
     }
 
     #[test]

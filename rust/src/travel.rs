@@ -31,6 +31,9 @@ pub struct Travel {
     breaks: Vec<f64>,
     /// (c₀, c₁, c₂, c₃) of each piece [m, m/s, m/s², m/s³].
     coefficients: Vec<[f64; 4]>,
+    /// [t_start, t_end] on which the profile is defined [s]: (−∞, +∞) unless given
+    /// ([`Travel::from_pieces`]; a tabulated profile is not extrapolated).
+    domain: (f64, f64),
 }
 
 impl Travel {
@@ -72,7 +75,65 @@ impl Travel {
         Ok(Travel {
             breaks,
             coefficients,
+            domain: (f64::NEG_INFINITY, f64::INFINITY),
         })
+    }
+
+    /// The profile from K + 1 breakpoints t₀ < … < t_K and K pieces, as the Python profiles give
+    /// them (`TravelProfile.pieces()`): piece k holds on [t_k, t_{k+1}), the profile is defined on
+    /// [t₀, t_K] (t_K = +∞: the last piece extends for ever); [`Params::validate`] requires the
+    /// run inside.
+    ///
+    /// [`Params::validate`]: crate::params::Params::validate
+    pub fn from_pieces(breakpoints: Vec<f64>, coefficients: Vec<[f64; 4]>) -> Result<Self> {
+        if breakpoints.len() != coefficients.len() + 1 || coefficients.is_empty() {
+            return Err(CablersError::invalid(
+                "travel",
+                format!(
+                    "{} breakpoints and {} pieces",
+                    breakpoints.len(),
+                    coefficients.len()
+                ),
+                "must hold K ≥ 1 pieces and K + 1 breakpoints",
+            ));
+        }
+        let k = coefficients.len();
+        let end = breakpoints[k];
+        if !(end > breakpoints[k - 1]) || end.is_nan() || end == f64::NEG_INFINITY {
+            return Err(CablersError::invalid(
+                "travel.breakpoints_s",
+                end,
+                format!(
+                    "the last breakpoint must exceed the one before ({}) or be +inf",
+                    breakpoints[k - 1]
+                ),
+            ));
+        }
+        let start = breakpoints[0];
+        let mut travel = Travel::new(breakpoints[..k].to_vec(), coefficients)?;
+        travel.domain = (start, end);
+        Ok(travel)
+    }
+
+    /// [t_start, t_end] on which the profile is defined [s].
+    pub fn domain_s(&self) -> (f64, f64) {
+        self.domain
+    }
+
+    /// L, V and a at each of `t_s` (the kinematics on a result's grid).
+    pub fn sample(&self, t_s: &[f64]) -> [Vec<f64>; 3] {
+        let mut out = [
+            Vec::with_capacity(t_s.len()),
+            Vec::with_capacity(t_s.len()),
+            Vec::with_capacity(t_s.len()),
+        ];
+        for &t in t_s {
+            let k = self.at(t);
+            out[0].push(k.length_m);
+            out[1].push(k.speed_m_per_s);
+            out[2].push(k.acceleration_m_per_s2);
+        }
+        out
     }
 
     /// L(t) = L₀ + V t + a t²/2 (the scalar fields; docs/model §2).
@@ -89,6 +150,7 @@ impl Travel {
                 0.5 * acceleration_m_per_s2,
                 0.0,
             ]],
+            domain: (f64::NEG_INFINITY, f64::INFINITY),
         }
     }
 
@@ -140,6 +202,64 @@ impl Travel {
     /// The pieces' coefficients.
     pub fn coefficients(&self) -> &[[f64; 4]] {
         &self.coefficients
+    }
+
+    /// The first time in [0, t_end] at which L leaves the open interval (lo, hi), with L there:
+    /// each piece's cubic is split at the roots of its derivative into monotone parts, the
+    /// first part that leaves is bisected to the crossing (to the last bit). `None` if L stays
+    /// inside.
+    pub fn first_exit(&self, t_end_s: f64, lo: f64, hi: f64) -> Option<(f64, f64)> {
+        let outside = |l: f64| l.is_nan() || l <= lo || l >= hi;
+        for k in 0..self.breaks.len() {
+            let t0 = self.breaks[k];
+            let start = if k == 0 { 0.0 } else { t0.max(0.0) };
+            let end = self
+                .breaks
+                .get(k + 1)
+                .copied()
+                .unwrap_or(f64::INFINITY)
+                .min(t_end_s);
+            if start > t_end_s || end < start {
+                continue;
+            }
+            let [c0, c1, c2, c3] = self.coefficients[k];
+            let l_at = |t: f64| {
+                let tau = t - t0;
+                c0 + c1 * tau + c2 * tau * tau + c3 * tau * tau * tau
+            };
+            let mut points = vec![start];
+            let mut roots: Vec<f64> = quadratic_roots(3.0 * c3, 2.0 * c2, c1)
+                .into_iter()
+                .map(|tau| t0 + tau)
+                .filter(|&t| t > start && t < end)
+                .collect();
+            roots.sort_by(f64::total_cmp);
+            points.extend(roots);
+            points.push(end);
+            for w in points.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                if outside(l_at(a)) {
+                    return Some((a, l_at(a)));
+                }
+                if outside(l_at(b)) {
+                    // Monotone on [a, b]: one crossing; bisect to it.
+                    let (mut inside, mut out) = (a, b);
+                    for _ in 0..200 {
+                        let mid = 0.5 * (inside + out);
+                        if mid <= inside || mid >= out {
+                            break;
+                        }
+                        if outside(l_at(mid)) {
+                            out = mid;
+                        } else {
+                            inside = mid;
+                        }
+                    }
+                    return Some((out, l_at(out)));
+                }
+            }
+        }
+        None
     }
 
     /// The extremes of L and of |a| over [0, t_end]: each piece's cubic at its ends and at the
@@ -252,5 +372,41 @@ mod tests {
         assert!(Travel::new(vec![0.0, 0.0], vec![[1.0; 4], [1.0; 4]]).is_err());
         assert!(Travel::new(vec![0.0], vec![[f64::NAN, 0.0, 0.0, 0.0]]).is_err());
         assert_eq!(tr.breakpoints_in(0.0, 80.0), vec![10.0]);
+    }
+
+    #[test]
+    fn first_exit_is_the_first_crossing() {
+        // 58.66 − 2.5 t reaches 0 at t = 23.464 s.
+        let tr = Travel::constant_acceleration(58.66, -2.5, 0.0);
+        let (t, l) = tr.first_exit(80.0, 0.0, 261.86).unwrap();
+        assert!((t - 58.66 / 2.5).abs() < 1e-12, "{t}");
+        assert!(l <= 0.0 && l > -1e-12, "{l}");
+        assert!(tr.first_exit(20.0, 0.0, 261.86).is_none());
+        // Up over the top of a cubic bump and back: the first crossing, not the extreme.
+        let bump = Travel::new(vec![0.0], vec![[100.0, 30.0, 0.0, -0.1]]).unwrap();
+        let (t, l) = bump.first_exit(100.0, 0.0, 200.0).unwrap();
+        assert!((l - 200.0).abs() < 1e-9 && t > 0.0 && t < 10.0, "{t} {l}");
+        // Outside already at t = 0.
+        assert_eq!(
+            Travel::constant_acceleration(300.0, 0.0, 0.0).first_exit(1.0, 0.0, 261.86),
+            Some((0.0, 300.0))
+        );
+    }
+
+    #[test]
+    fn from_pieces_keeps_the_domain() {
+        let tr = Travel::from_pieces(
+            vec![0.0, 10.0, f64::INFINITY],
+            vec![[100.0, 1.0, 0.0, 0.0], [110.0, 1.0, 0.0, -0.01]],
+        )
+        .unwrap();
+        assert_eq!(tr.domain_s(), (0.0, f64::INFINITY));
+        assert_eq!(tr.breakpoints(), &[0.0, 10.0]);
+        let tab = Travel::from_pieces(vec![-1.0, 5.0], vec![[100.0, 1.0, 0.0, 0.0]]).unwrap();
+        assert_eq!(tab.domain_s(), (-1.0, 5.0));
+        assert!(Travel::from_pieces(vec![0.0], vec![[1.0; 4]]).is_err());
+        assert!(Travel::from_pieces(vec![0.0, 0.0], vec![[1.0; 4]]).is_err());
+        let [l, v, a] = tab.sample(&[0.0, 1.0]);
+        assert_eq!((l, v, a), (vec![101.0, 102.0], vec![1.0, 1.0], vec![0.0, 0.0]));
     }
 }

@@ -37,7 +37,7 @@ fn detached<T: Send>(
         .map_err(|_| PyRuntimeError::new_err(PANIC_MESSAGE))??)
 }
 
-fn params(p: PyParams) -> PyResult<crate::Params> {
+fn params(p: PyParams<'_>) -> PyResult<crate::Params> {
     Ok(p.into_params()?)
 }
 
@@ -158,7 +158,7 @@ fn array2(py: Python<'_>, v: Vec<f64>, d: usize) -> PyResult<Bound<'_, numpy::Py
 
 /// The state labels and units of these parameters (stochastic: with the filter's states).
 #[pyfunction]
-fn state_layout(params_: PyParams, stochastic: bool) -> PyResult<(Vec<String>, Vec<String>)> {
+fn state_layout(params_: PyParams<'_>, stochastic: bool) -> PyResult<(Vec<String>, Vec<String>)> {
     let p = params(params_)?;
     if stochastic {
         let f = p.filter()?;
@@ -189,7 +189,7 @@ fn state_labels(mode_count: usize, stochastic: bool) -> PyResult<Vec<String>> {
 #[pyfunction]
 fn mode_end_values<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     t_s: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
     let p = params(params_)?;
@@ -201,7 +201,7 @@ fn mode_end_values<'py>(
 
 /// Validates parameters (docs/model §1); with `stochastic`, also the filter's rules.
 #[pyfunction]
-fn validate_params(params_: PyParams, stochastic: bool) -> PyResult<()> {
+fn validate_params(params_: PyParams<'_>, stochastic: bool) -> PyResult<()> {
     let p = params(params_)?;
     if stochastic {
         StochasticProblem::new(&p)?;
@@ -213,14 +213,14 @@ fn validate_params(params_: PyParams, stochastic: bool) -> PyResult<()> {
 
 /// λ_n [1/m] of the frequency equation at one length.
 #[pyfunction]
-fn eigenvalue(params_: PyParams, length_m: f64, n: usize) -> PyResult<f64> {
+fn eigenvalue(params_: PyParams<'_>, length_m: f64, n: usize) -> PyResult<f64> {
     let p = params(params_)?;
     Ok(modes::eigenvalue(&p, length_m, n)?)
 }
 
 /// F(λ) of eq. 9 [N/m].
 #[pyfunction]
-fn frequency_function(params_: PyParams, length_m: f64, lambda_per_m: f64) -> PyResult<f64> {
+fn frequency_function(params_: PyParams<'_>, length_m: f64, lambda_per_m: f64) -> PyResult<f64> {
     let p = params(params_)?;
     Ok(modes::frequency_function(&p, length_m, lambda_per_m))
 }
@@ -229,7 +229,7 @@ fn frequency_function(params_: PyParams, length_m: f64, lambda_per_m: f64) -> Py
 #[pyfunction]
 fn modal_properties<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     length_m: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
@@ -294,7 +294,7 @@ fn modal_properties<'py>(
 #[pyfunction]
 fn tune_tmd<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     length_m: f64,
     mass_ratio: f64,
     frequency: &str,
@@ -315,7 +315,7 @@ fn tune_tmd<'py>(
 
 /// Shortest length at which the chosen modal frequency equals Ω₀ [m].
 #[pyfunction]
-fn resonance_length(py: Python<'_>, params_: PyParams, frequency: &str) -> PyResult<f64> {
+fn resonance_length(py: Python<'_>, params_: PyParams<'_>, frequency: &str) -> PyResult<f64> {
     let p = params(params_)?;
     let f = TuningFrequency::parse(frequency)?;
     detached(py, || modes::resonance_length(&p, f))
@@ -325,7 +325,7 @@ fn resonance_length(py: Python<'_>, params_: PyParams, frequency: &str) -> PyRes
 #[pyfunction]
 fn deterministic_rhs<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     t_s: f64,
     y: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
@@ -340,7 +340,7 @@ fn deterministic_rhs<'py>(
 #[pyo3(signature = (params_, t_eval_s, rtol, atol, max_steps, first_step, max_step))]
 fn solve_deterministic<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     t_eval_s: Option<PyReadonlyArray1<'py, f64>>,
     rtol: f64,
     atol: PyAtol<'py>,
@@ -363,12 +363,24 @@ fn solve_deterministic<'py>(
 /// batch, on the worker threads).
 struct DeterministicArrays {
     labels: Vec<String>,
+    units: Vec<String>,
     t: Vec<f64>,
     state: Array2<f64>,
     v0: Vec<f64>,
-    length_m: Vec<f64>,
+    /// L, V, a on the output grid.
+    kinematics: [Vec<f64>; 3],
     stats: crate::ode::Stats,
     failure: Option<crate::ode::Failure>,
+}
+
+/// Sets `length_m`, `speed_m_per_s`, `acceleration_m_per_s2` of a result dict.
+fn kinematics_items(d: &Bound<'_, PyDict>, kinematics: [Vec<f64>; 3]) -> PyResult<()> {
+    let py = d.py();
+    let [l, v, a] = kinematics;
+    d.set_item("length_m", array1(py, l))?;
+    d.set_item("speed_m_per_s", array1(py, v))?;
+    d.set_item("acceleration_m_per_s2", array1(py, a))?;
+    Ok(())
 }
 
 impl DeterministicArrays {
@@ -381,9 +393,10 @@ impl DeterministicArrays {
         }
         Ok(DeterministicArrays {
             labels: problem.layout().labels(&[]),
+            units: problem.layout().units(&[]),
             state: Array2::from_shape_vec((sol.t.len(), dim), state).expect("n·dim values"),
             v0: sol.t.iter().map(|&t| problem.sway.at(t).v0).collect(),
-            length_m: sol.t.iter().map(|&t| problem.travel.length_m(t)).collect(),
+            kinematics: problem.travel.sample(&sol.t),
             t: sol.t,
             stats: sol.stats,
             failure: sol.failure,
@@ -394,10 +407,11 @@ impl DeterministicArrays {
     fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("labels", self.labels)?;
+        d.set_item("units", self.units)?;
         d.set_item("t_s", array1(py, self.t))?;
         d.set_item("state", self.state.into_pyarray(py))?;
         d.set_item("v0", array1(py, self.v0))?;
-        d.set_item("length_m", array1(py, self.length_m))?;
+        kinematics_items(&d, self.kinematics)?;
         d.set_item("stats", stats_dict(py, &self.stats)?)?;
         failure_items(&d, &self.failure)?;
         Ok(d)
@@ -406,19 +420,19 @@ impl DeterministicArrays {
 
 /// α of eq. 14 [1/s].
 #[pyfunction]
-fn filter_alpha(params_: PyParams) -> PyResult<f64> {
+fn filter_alpha(params_: PyParams<'_>) -> PyResult<f64> {
     let p = params(params_)?;
     Ok(filter::alpha(&p)?)
 }
 
 /// Stationary Var[v₀] of the filter [m²] for a given α.
 #[pyfunction]
-fn stationary_v0_variance(params_: PyParams, alpha: f64) -> PyResult<f64> {
+fn stationary_v0_variance(params_: PyParams<'_>, alpha: f64) -> PyResult<f64> {
     let p = params(params_)?;
     Ok(filter::stationary_v0_variance(&p, alpha))
 }
 
-fn stochastic(p: PyParams) -> PyResult<Stochastic> {
+fn stochastic(p: PyParams<'_>) -> PyResult<Stochastic> {
     Ok(Stochastic::new(&params(p)?)?)
 }
 
@@ -426,7 +440,7 @@ fn stochastic(p: PyParams) -> PyResult<Stochastic> {
 #[pyfunction]
 fn drift<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     t_s: f64,
     y: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
@@ -439,7 +453,7 @@ fn drift<'py>(
 #[pyfunction]
 fn diffusion<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     Ok(array1(py, stochastic(params_)?.diffusion()))
 }
@@ -448,7 +462,7 @@ fn diffusion<'py>(
 #[pyfunction]
 fn linearize<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     t_s: f64,
     mean: PyReadonlyArray1<'py, f64>,
     cov: PyReadonlyArray2<'py, f64>,
@@ -464,7 +478,7 @@ fn linearize<'py>(
 #[pyfunction]
 fn moment_rhs<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     t_s: f64,
     mean: PyReadonlyArray1<'py, f64>,
     cov: PyReadonlyArray2<'py, f64>,
@@ -480,7 +494,7 @@ fn moment_rhs<'py>(
 #[pyfunction]
 fn coefficients<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     length_m: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
@@ -508,7 +522,7 @@ fn coefficients<'py>(
 #[allow(clippy::too_many_arguments)]
 fn solve_moments<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     t_eval_s: Option<PyReadonlyArray1<'py, f64>>,
     rtol: f64,
     atol: PyAtol<'py>,
@@ -540,7 +554,7 @@ fn solve_moments<'py>(
 #[pyfunction]
 fn modal_matrices<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     length_m: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
@@ -602,6 +616,8 @@ fn modal_matrices<'py>(
 /// row by row]. Built without the GIL (in a batch, on the worker threads).
 struct MomentArrays {
     labels: Vec<String>,
+    units: Vec<String>,
+    kinematics: [Vec<f64>; 3],
     t: Vec<f64>,
     mean: Array2<f64>,
     cov: Array3<f64>,
@@ -632,6 +648,8 @@ impl MomentArrays {
         }
         Ok(MomentArrays {
             labels: layout.labels(filter.labels()),
+            units: layout.units(filter.units()),
+            kinematics: p.travel_profile().sample(&sol.t),
             mean: Array2::from_shape_vec((n, dim), means).expect("n·dim values"),
             cov: Array3::from_shape_vec((n, dim, dim), covs).expect("n·dim² values"),
             std: Array2::from_shape_vec((n, dim), stds).expect("n·dim values"),
@@ -645,6 +663,8 @@ impl MomentArrays {
     fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("labels", self.labels)?;
+        d.set_item("units", self.units)?;
+        kinematics_items(&d, self.kinematics)?;
         d.set_item("t_s", array1(py, self.t))?;
         d.set_item("mean", self.mean.into_pyarray(py))?;
         d.set_item("cov", self.cov.into_pyarray(py))?;
@@ -702,7 +722,7 @@ fn run_batch<T: Send>(
 #[allow(clippy::too_many_arguments)]
 fn solve_deterministic_batch<'py>(
     py: Python<'py>,
-    params_list: Vec<PyParams>,
+    params_list: Vec<PyParams<'py>>,
     t_eval_s: Option<PyReadonlyArray1<'py, f64>>,
     rtol: f64,
     atol: PyAtol<'py>,
@@ -733,7 +753,7 @@ fn solve_deterministic_batch<'py>(
 #[allow(clippy::too_many_arguments)]
 fn solve_moments_batch<'py>(
     py: Python<'py>,
-    params_list: Vec<PyParams>,
+    params_list: Vec<PyParams<'py>>,
     t_eval_s: Option<PyReadonlyArray1<'py, f64>>,
     rtol: f64,
     atol: PyAtol<'py>,
@@ -762,7 +782,7 @@ fn solve_moments_batch<'py>(
 #[pyo3(signature = (params_, n_paths, seed, t_eval_s, step_s, threads))]
 fn monte_carlo<'py>(
     py: Python<'py>,
-    params_: PyParams,
+    params_: PyParams<'_>,
     n_paths: usize,
     seed: u64,
     t_eval_s: PyReadonlyArray1<'py, f64>,
@@ -803,7 +823,9 @@ fn monte_carlo<'py>(
     }
     let dim = plan.layout().dim();
     d.set_item("labels", plan.labels())?;
+    d.set_item("units", plan.units())?;
     let result = plan.finish(total);
+    kinematics_items(&d, plan.travel().sample(&result.t))?;
     let flat = |v: Vec<Vec<f64>>| v.into_iter().flatten().collect::<Vec<f64>>();
     let n = result.t.len();
     d.set_item("t_s", array1(py, result.t))?;
@@ -816,7 +838,50 @@ fn monte_carlo<'py>(
     Ok(d)
 }
 
+/// The lateral linear systems at rest (docs/model §11) at each length: a dict with labels,
+/// units, drift (n, d, d), diffusion (n, d), output rows v_bar_M, tmd_stroke, v0 (n, d),
+/// end_values (n, N), bending_at_car (n,).
+#[pyfunction]
+fn rest_systems<'py>(
+    py: Python<'py>,
+    params_: PyParams<'_>,
+    lengths_m: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p = params(params_)?;
+    let lengths = vec1(&lengths_m);
+    let systems = detached(py, || crate::parking::rest_systems(&p, &lengths))?;
+    let n = systems.len();
+    let dim = Layout::stochastic(p.mode_count, p.filter()?.dim()).dim() - 2;
+    let d = PyDict::new(py);
+    let (labels, units) = match systems.first() {
+        Some(s) => (s.labels.clone(), s.units.clone()),
+        None => (Vec::new(), Vec::new()),
+    };
+    d.set_item("labels", labels)?;
+    d.set_item("units", units)?;
+    let stack = |f: fn(&crate::parking::RestSystem) -> &Vec<f64>| -> Vec<f64> {
+        systems.iter().flat_map(|s| f(s).iter().copied()).collect()
+    };
+    let drift = Array3::from_shape_vec((n, dim, dim), stack(|s| &s.drift))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    d.set_item("drift", drift.into_pyarray(py))?;
+    d.set_item("diffusion", array2(py, stack(|s| &s.diffusion), dim)?)?;
+    d.set_item("v_bar_M", array2(py, stack(|s| &s.v_bar_m), dim)?)?;
+    d.set_item("tmd_stroke", array2(py, stack(|s| &s.tmd_stroke), dim)?)?;
+    d.set_item("v0", array2(py, stack(|s| &s.v0), dim)?)?;
+    d.set_item(
+        "end_values",
+        array2(py, stack(|s| &s.end_values), p.mode_count)?,
+    )?;
+    d.set_item(
+        "bending_at_car",
+        array1(py, systems.iter().map(|s| s.bending_at_car).collect()),
+    )?;
+    Ok(d)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(rest_systems, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;
     m.add_function(wrap_pyfunction!(state_layout, m)?)?;
     m.add_function(wrap_pyfunction!(state_labels, m)?)?;
