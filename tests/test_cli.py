@@ -22,6 +22,7 @@ import cablers
 from cablers import config, paper, plot
 from cablers.cli import format_summary, main
 from cablers.output import MANIFEST_NAME
+from cablers.params import MODEL_FIELDS
 
 MC_PATHS = 200
 ZETAS = ("0.05", "0.01", "0.005", "0.001")
@@ -420,6 +421,9 @@ def test_params_subprocess_round_trip() -> None:
     assert cfg.run == config.PAPER_RUN
     lines = text.splitlines()
     for f in dataclasses.fields(cablers.Params):
+        if f.name in MODEL_FIELDS:  # tables of their own ([travel], ...), absent by default
+            assert f"[{f.name}]" not in lines
+            continue
         k = next(i for i, line in enumerate(lines) if line.startswith(f"{f.name} = "))
         assert lines[k - 1].startswith("# "), f.name  # one comment line per field
 

@@ -9,14 +9,18 @@ import pytest
 
 import cablers
 from cablers import _core
+from cablers.params import MODEL_FIELDS
 
 import reference
 
 
 def test_fields_and_defaults_match_model_md_table() -> None:
     fields = [f.name for f in dataclasses.fields(cablers.Params)]
-    assert fields == list(reference.DEFAULTS)
     assert fields == list(_core.PARAMS_FIELDS)
+    # The scalar fields are the table's; the models (travel, sway, sway_filter) default to None.
+    assert [f for f in fields if f not in MODEL_FIELDS] == list(reference.DEFAULTS)
+    assert fields[-3:] == list(MODEL_FIELDS)
+    assert all(getattr(cablers.Params(), name) is None for name in MODEL_FIELDS)
     p = cablers.Params.paper()
     for name, value in reference.DEFAULTS.items():
         assert getattr(p, name) == value, name

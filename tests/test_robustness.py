@@ -36,6 +36,7 @@ import cablers
 from cablers import config, design, limits
 from cablers.cli import main
 from cablers.output import MANIFEST_NAME
+from cablers.params import MODEL_FIELDS
 
 DOCUMENTED = (ValueError, TypeError, cablers.IntegrationError)
 #: No message may carry a number of more than 20 characters (issue 18: %g style).
@@ -61,7 +62,7 @@ def _check_message(exc: BaseException) -> None:
 FLOAT_FIELDS = [
     f.name
     for f in dataclasses.fields(cablers.Params)
-    if f.name not in {"rope_count", "mode", "mode_count", "formulation"}
+    if f.name not in {"rope_count", "mode", "mode_count", "formulation", *MODEL_FIELDS}
 ]
 HOSTILE_FLOATS = st.one_of(
     st.sampled_from([0.0, -0.0, -1.0, 1e-300, 1e300, math.inf, -math.inf, math.nan, 5e-324]),
@@ -145,7 +146,8 @@ def test_hostile_parameters_give_results_or_documented_errors(changes: dict[str,
         _check_message(exc)
         return
     for f in dataclasses.fields(params):  # plain Python values, whatever was given
-        assert type(getattr(params, f.name)) in (int, float, str), f.name
+        if f.name not in MODEL_FIELDS:
+            assert type(getattr(params, f.name)) in (int, float, str), f.name
     _call_everything(params)
     assert time.perf_counter() - start < 20.0
 
@@ -574,7 +576,8 @@ def test_hostile_run_files(text: str) -> None:
     again = config.loads(config.params_toml(cfg.params, cfg.run))
     assert again.params == cfg.params and again.run == cfg.run
     for f in dataclasses.fields(cfg.params):
-        assert type(getattr(cfg.params, f.name)) in (int, float, str)
+        if f.name not in MODEL_FIELDS:
+            assert type(getattr(cfg.params, f.name)) in (int, float, str)
 
 
 GRID_SPECS = st.one_of(

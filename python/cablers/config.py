@@ -780,10 +780,20 @@ def _model_toml(name: str, model: Any) -> list[str]:
 
 def params_toml(params: Params | None = None, run: RunOptions | None = None) -> str:
     """A commented TOML run file with every field of ``params`` (default ``Params()``) and the
-    run options ``run`` (default: those of ``cablers paper``). :func:`loads` accepts it and gives
-    back the same ``params`` and ``run``. Options that are ``None`` are written as comments."""
+    run options ``run`` (default: those of ``cablers paper``, without its ζ_f values if
+    ``params.sway_filter`` is given). The models of ``params`` are written as the [travel],
+    [sway] and [sway_filter] tables. :func:`loads` accepts it and gives back the same ``params``
+    and ``run``. Options that are ``None`` are written as comments."""
     params = Params() if params is None else params
-    run = PAPER_RUN if run is None else run
+    if run is None:
+        # The paper's run; its ζ_f values belong to the paper's filter only.
+        run = (
+            PAPER_RUN
+            if params.sway_filter is None
+            else dataclasses.replace(
+                PAPER_RUN, filter_damping_ratios=None, mc_filter_damping_ratio=None
+            )
+        )
     out = [
         "# cablers run file (TOML), SI units. Run it with: cablers run THIS_FILE --out DIR",
         "# [params]: the model parameters (cablers.Params); a missing key keeps its default.",

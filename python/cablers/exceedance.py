@@ -116,7 +116,14 @@ def _bending_slope(eta: FloatArray) -> FloatArray:
 
 
 def _kinematics(params: Params, t_s: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """L(t) and V(t) = L̇ of the travel profile L₀ + V t + a t²/2 (docs/model §2)."""
+    """L(t) and V(t) = L̇ of the travel profile: ``params.travel`` (docs/model §11), or
+    L₀ + V t + a t²/2 of the scalar fields (docs/model §2)."""
+    if params.travel is not None:
+        t = np.asarray(t_s, dtype=np.float64)
+        return (
+            np.asarray(params.travel.length_m(t), dtype=np.float64),
+            np.asarray(params.travel.speed_m_per_s(t), dtype=np.float64),
+        )
     v, a = params.speed_m_per_s, params.acceleration_m_per_s2
     length = params.initial_length_m + v * t_s + 0.5 * a * t_s * t_s
     return np.asarray(length), np.asarray(v + a * t_s)
@@ -530,7 +537,11 @@ def _bandwidth(params: Params, lin: LinearResponse) -> FloatArray:
     keep = [i for i in range(len(labs)) if i not in axial]
     linear = params.replace(rope_axial_stiffness_n=0.0)
     n = lin.t_s.size
-    parked = params.speed_m_per_s == 0.0 and params.acceleration_m_per_s2 == 0.0
+    if params.travel is None:
+        parked = params.speed_m_per_s == 0.0 and params.acceleration_m_per_s2 == 0.0
+    else:
+        (v_lo, _), (v_hi, _) = params.travel.extremes(0.0, params.duration_s, 1)
+        parked = v_lo == 0.0 and v_hi == 0.0
     count = 1 if parked else min(n, BANDWIDTH_NODES)
     nodes = np.unique(np.round(np.linspace(0, n - 1, count)).astype(np.intp))
     a = np.empty((nodes.size, len(keep), len(keep)))

@@ -621,7 +621,10 @@ mod tests {
         };
         let tau: f64 = 0.25;
         let v = s.at(1.0 + tau);
-        assert_eq!(v.v0, 1.0 + 2.0 * tau + 3.0 * tau * tau + 4.0 * tau * tau * tau);
+        assert_eq!(
+            v.v0,
+            1.0 + 2.0 * tau + 3.0 * tau * tau + 4.0 * tau * tau * tau
+        );
         assert_eq!(v.v0_dot, 2.0 + 2.0 * 3.0 * tau + 3.0 * 4.0 * tau * tau);
         assert_eq!(v.v0_ddot, 2.0 * 3.0 + 6.0 * 4.0 * tau);
         assert_eq!(s.breakpoints_in(0.0, 2.0), vec![1.0]);

@@ -410,7 +410,12 @@ impl Params {
             let why = "`travel` is given (the travel profile replaces the scalar kinematics \
                        initial_length_m, speed_m_per_s, acceleration_m_per_s2)";
             rules.extend([
-                ("initial_length_m", self.initial_length_m, d.initial_length_m, why),
+                (
+                    "initial_length_m",
+                    self.initial_length_m,
+                    d.initial_length_m,
+                    why,
+                ),
                 ("speed_m_per_s", self.speed_m_per_s, d.speed_m_per_s, why),
                 (
                     "acceleration_m_per_s2",
@@ -651,11 +656,8 @@ mod tests {
 
     #[test]
     fn models_replace_their_scalar_fields() {
-        let trip = Travel::from_pieces(
-            vec![0.0, f64::INFINITY],
-            vec![[100.0, 0.0, 0.0, 0.0]],
-        )
-        .unwrap();
+        let trip =
+            Travel::from_pieces(vec![0.0, f64::INFINITY], vec![[100.0, 0.0, 0.0, 0.0]]).unwrap();
         let p = Params {
             travel: Some(trip.clone()),
             ..Params::paper()
@@ -666,10 +668,15 @@ mod tests {
             ..p.clone()
         };
         let msg = bad.validate().unwrap_err().to_string();
-        assert!(msg.contains("speed_m_per_s") && msg.contains("travel"), "{msg}");
+        assert!(
+            msg.contains("speed_m_per_s") && msg.contains("travel"),
+            "{msg}"
+        );
         // A tabulated profile that ends before the run.
         let short = Params {
-            travel: Some(Travel::from_pieces(vec![0.0, 10.0], vec![[100.0, 0.0, 0.0, 0.0]]).unwrap()),
+            travel: Some(
+                Travel::from_pieces(vec![0.0, 10.0], vec![[100.0, 0.0, 0.0, 0.0]]).unwrap(),
+            ),
             ..Params::paper()
         };
         let msg = short.validate().unwrap_err().to_string();

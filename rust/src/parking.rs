@@ -55,7 +55,7 @@ pub fn rest_systems(p: &Params, lengths_m: &[f64]) -> Result<Vec<RestSystem>> {
 }
 
 fn rest_system(p: &Params, length_m: f64) -> Result<RestSystem> {
-    if !(length_m.is_finite() && length_m > 0.0 && length_m < p.building_height_m) {
+    if !length_m.is_finite() || length_m <= 0.0 || length_m >= p.building_height_m {
         return Err(CablersError::invalid(
             "lengths_m",
             length_m,
@@ -169,7 +169,11 @@ mod tests {
                 .enumerate()
                 .map(|(b, &j)| sys.drift[a * d + b] * y[j])
                 .sum();
-            assert!((ax - c[i]).abs() <= 1e-12 * c[i].abs().max(1.0), "{i}: {ax} {}", c[i]);
+            assert!(
+                (ax - c[i]).abs() <= 1e-12 * c[i].abs().max(1.0),
+                "{i}: {ax} {}",
+                c[i]
+            );
         }
         // The stroke row: z_d − Σ U q − W_L v₀.
         assert_eq!(sys.tmd_stroke[2 * n], 1.0);

@@ -99,7 +99,7 @@ impl Travel {
         }
         let k = coefficients.len();
         let end = breakpoints[k];
-        if !(end > breakpoints[k - 1]) || end.is_nan() || end == f64::NEG_INFINITY {
+        if end.is_nan() || end <= breakpoints[k - 1] {
             return Err(CablersError::invalid(
                 "travel.breakpoints_s",
                 end,
@@ -407,6 +407,9 @@ mod tests {
         assert!(Travel::from_pieces(vec![0.0], vec![[1.0; 4]]).is_err());
         assert!(Travel::from_pieces(vec![0.0, 0.0], vec![[1.0; 4]]).is_err());
         let [l, v, a] = tab.sample(&[0.0, 1.0]);
-        assert_eq!((l, v, a), (vec![101.0, 102.0], vec![1.0, 1.0], vec![0.0, 0.0]));
+        assert_eq!(
+            (l, v, a),
+            (vec![101.0, 102.0], vec![1.0, 1.0], vec![0.0, 0.0])
+        );
     }
 }
