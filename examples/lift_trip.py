@@ -35,7 +35,9 @@ from cablers.travel import Trip
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default: a temp dir)")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="output folder (default: a temp dir)"
+    )
     parser.add_argument(
         "--zeta", type=float, default=0.01, help="filter damping ratio ζ_f (default: 0.01)"
     )
@@ -54,8 +56,13 @@ def main() -> None:
         f"peak V = {trip.peak_speed_m_per_s:g} m/s; run 0–{params.duration_s:.1f} s"
     )
     resonance = cablers.resonance_length(params)
-    t_res = float(np.interp(resonance, trip.length_m(np.linspace(2.0, trip.end_time_s, 2001)),
-                            np.linspace(2.0, trip.end_time_s, 2001)))
+    t_res = float(
+        np.interp(
+            resonance,
+            trip.length_m(np.linspace(2.0, trip.end_time_s, 2001)),
+            np.linspace(2.0, trip.end_time_s, 2001),
+        )
+    )
     print(
         f"first-mode resonance ω̃₁ = Ω₀ at L = {resonance:.1f} m, passed at t ≈ {t_res:.1f} s "
         f"(V = {trip.speed_m_per_s(t_res):.2f} m/s)"

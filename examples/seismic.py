@@ -37,7 +37,9 @@ from cablers.excitation import KanaiTajimiBuilding, PaperFilter, psd_figure
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default: a temp dir)")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="output folder (default: a temp dir)"
+    )
     parser.add_argument("--paths", type=int, default=4000, help="Monte Carlo paths (default 4000)")
     args = parser.parse_args()
     out = Path(tempfile.mkdtemp(prefix="cablers-seismic-")) if args.out is None else args.out

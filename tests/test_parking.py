@@ -179,7 +179,7 @@ def test_run_file_round_trip_with_models(index: int) -> None:
 
 def test_run_file_model_errors_name_file_line_and_key(tmp_path: Path) -> None:
     text = (
-        "[params]\nduration_s = 60.0\n\n[travel]\nkind = \"trip\"\nstart_length_m = 58.66\n"
+        '[params]\nduration_s = 60.0\n\n[travel]\nkind = "trip"\nstart_length_m = 58.66\n'
         "end_length_m = 200.0\nmax_speed_m_per_s = -4.0\nmax_acceleration_m_per_s2 = 0.8\n"
         "max_jerk_m_per_s3 = 1.0\n"
     )

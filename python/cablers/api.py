@@ -423,12 +423,15 @@ def solve_deterministic(
     first_step: float | None = None,
     max_step: float = math.inf,
 ) -> DeterministicSolution:
-    """Deterministic nonlinear response to the harmonic sway v₀ = A₀ sin(Ω₀t) (docs/model §4, §5).
+    """Deterministic nonlinear response to the sway v₀(t) (docs/model §4, §5, §12).
 
-    Integrated from the zero state over [0, ``params.duration_s``] by the Rust Dormand–Prince
-    5(4) stepper (SciPy's ``RK45`` controller constants); the GIL is released and Ctrl-C works.
-    ``params.formulation`` chooses the printed (§4) or the consistent (§5) equations,
-    ``params.mode_count`` the number of modes N (§9).
+    The sway is ``params.sway`` (:class:`~cablers.Harmonic`, :class:`~cablers.Harmonics`,
+    :class:`~cablers.Recorded`), by default A₀ sin(Ω₀t) of the scalar fields; the travel L(t) is
+    ``params.travel`` (docs/model §11), by default L₀ + V t + a t²/2. Integrated from the zero
+    state over [0, ``params.duration_s``] by the Rust Dormand–Prince 5(4) stepper (SciPy's
+    ``RK45`` controller constants), landing exactly on every breakpoint of the travel and the
+    record; the GIL is released and Ctrl-C works. ``params.formulation`` chooses the printed (§4)
+    or the consistent (§5, §10) equations, ``params.mode_count`` the number of modes N (§9).
 
     Parameters
     ----------
@@ -941,14 +944,18 @@ def solve_moments(
     """Mean and covariance of the response by equivalent (Gaussian) linearization (docs/model §7).
 
     Integrates μ̇ = E[c(Y)], Σ̇ = BΣ + ΣBᵀ + bbᵀ (the means and the distinct covariances, so Σ
-    stays exactly symmetric) by the Rust Dormand–Prince 5(4) stepper, with ζ_f and S₀ from
-    ``params``; ``mode_count`` N > 1 solves the N-mode system of §9.6. Σ is checked for positive
+    stays exactly symmetric) by the Rust Dormand–Prince 5(4) stepper, under the stochastic sway
+    ``params.sway_filter`` (default the paper's filter of ζ_f and S₀, docs/model §6, §12) and
+    along ``params.travel`` (landing on its breakpoints); ``mode_count`` N > 1 solves the
+    N-mode system of §9.6. With an F-state filter the state has d = 2N + 4 + F components
+    (2N + 7 for the paper's filter), the filter's own last. Σ is checked for positive
     semi-definiteness along the solve. The GIL is released and Ctrl-C works.
 
     Parameters
     ----------
     params : Params
-        The model parameters; must satisfy π S₀ > ζ_f Ω₀³ A₀² (eq. 14).
+        The model parameters; the paper's filter (no ``sway_filter``) must satisfy
+        π S₀ > ζ_f Ω₀³ A₀² (eq. 14).
     t_eval_s : array_like of float, optional
         Output times [s], sorted, in [0, ``duration_s``]; ``None`` (default) reports every
         accepted step.
@@ -960,7 +967,8 @@ def solve_moments(
         :data:`DEFAULT_MOMENT_ATOL` (1e-13), which resolves covariances of order 1e-9 to about
         1e-4 relative.
     mean0 : array_like of float, shape (d,), optional
-        Initial mean; ``None`` (default): μ(0) = [0, …, 0, v₀ = 0, v̇₀ = A₀Ω₀, X = 0] (§7).
+        Initial mean; ``None`` (default): the mechanical state at rest and the filter's own
+        initial mean (the paper's filter: v₀ = 0, v̇₀ = A₀Ω₀, X = 0, §7).
     cov0 : array_like of float, shape (d, d), optional
         Initial covariance; ``None`` (default): Σ(0) = 0.
     max_steps : int, default 1_000_000

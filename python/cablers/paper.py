@@ -19,6 +19,7 @@ Files written to the output directory (those that the run's options make relevan
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import math
 import sys
@@ -301,7 +302,7 @@ def compute(
                 )
         lengths = options.modal_lengths_m
         if lengths is None:
-            lengths = (params.initial_length_m,) + (
+            lengths = (params.length_m(0.0),) + (
                 (tuning_length,) if tuning_length is not None else ()
             )
         table = modal_properties(params, np.asarray(lengths, dtype=np.float64))
@@ -327,13 +328,7 @@ def compute(
 
 
 def _curve_lengths(params: Params, n: int = 401) -> FloatArray:
-    ts = np.linspace(0.0, params.duration_s, 2001)
-    ls = (
-        params.initial_length_m
-        + params.speed_m_per_s * ts
-        + 0.5 * params.acceleration_m_per_s2 * ts**2
-    )
-    lo, hi = float(ls.min()), float(ls.max())
+    (lo, _), (hi, _) = params.travel_profile.extremes(0.0, params.duration_s)
     if hi - lo < 1e-9:
         lo, hi = 0.9 * lo, min(1.1 * hi, 0.999 * params.building_height_m)
     return np.linspace(lo, hi, n)
@@ -343,6 +338,8 @@ def _time_at_length(params: Params, length_m: float | None) -> float | None:
     """The first time in [0, duration_s] at which L(t) = length_m (``None`` if never)."""
     if length_m is None:
         return None
+    if params.travel is not None:
+        return _travel_time_at_length(params, length_m)
     a, v, c = 0.5 * params.acceleration_m_per_s2, params.speed_m_per_s, params.initial_length_m
     c -= length_m
     if a == 0.0:
@@ -354,6 +351,39 @@ def _time_at_length(params: Params, length_m: float | None) -> float | None:
         )
     ok = sorted(r for r in roots if -1e-9 <= r <= params.duration_s + 1e-9)
     return max(0.0, ok[0]) if ok else None
+
+
+def _travel_time_at_length(params: Params, length_m: float) -> float | None:
+    """The first time at which ``params.travel`` passes ``length_m`` (piece by piece: the first
+    piece whose range over its part of the run holds the length, then bisection)."""
+    profile = params.travel_profile
+    breaks, _ = profile.pieces()
+    edges = sorted({0.0, params.duration_s, *(b for b in breaks if 0.0 < b < params.duration_s)})
+    for t0, t1 in itertools.pairwise(edges):
+        (lo, _), (hi, _) = profile.extremes(t0, t1)
+        if not lo <= length_m <= hi:
+            continue
+        # The first crossing on [t0, t1]: a fine scan, then bisection on the bracketing cell.
+        ts = np.linspace(t0, t1, 257)
+        side = np.sign(profile.length_m(ts) - length_m)
+        hit = np.flatnonzero(side[:-1] * side[1:] <= 0)
+        if hit.size == 0:
+            continue
+        a, b = float(ts[hit[0]]), float(ts[hit[0] + 1])
+        if side[hit[0]] == 0:
+            return a
+        fa = float(profile.length_m(a)) - length_m
+        for _ in range(60):
+            mid = 0.5 * (a + b)
+            fm = float(profile.length_m(mid)) - length_m
+            if fm == 0.0:
+                return mid
+            if (fm > 0) == (fa > 0):
+                a, fa = mid, fm
+            else:
+                b = mid
+        return 0.5 * (a + b)
+    return None
 
 
 # --------------------------------------------------------------------------------------------
