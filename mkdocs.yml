@@ -125,6 +125,7 @@ nav:
       - Parameters: api/params.md
       - Modes and matrices: api/modes.md
       - Solvers: api/solvers.md
+      - Travel, sway and parking: api/models.md
       - Model building blocks: api/building-blocks.md
       - Design studies: api/design.md
       - Results: api/results.md

@@ -82,6 +82,7 @@ def test_hand_written_linear_filter_gives_the_same_moments(name: str) -> None:
     b = cablers.solve_moments(cablers.Params(sway_filter=copy, duration_s=20.0), t_eval_s=T_SHORT)
     assert a.labels == b.labels
     scale = np.sqrt(np.einsum("kii->ki", a.cov).max(axis=0))
+    scale = np.where(scale > 0.0, scale, 1.0)
     np.testing.assert_allclose(a.mean / scale, b.mean / scale, rtol=0, atol=1e-7)
     np.testing.assert_allclose(
         a.cov / np.outer(scale, scale), b.cov / np.outer(scale, scale), rtol=0, atol=1e-7
@@ -203,3 +204,9 @@ def test_params_with_sway_models_round_trip() -> None:
     assert pickle.loads(pickle.dumps(p)) == p
     assert hash(p) == hash(pickle.loads(pickle.dumps(p)))
     assert cablers.Params.from_dict(p.to_dict()) == p
+    q = pickle.loads(
+        pickle.dumps(cablers.Params(sway=Recorded([0.0, 40.0, 81.0], [0.0, 0.1, 0.0])))
+    )
+    assert isinstance(q.sway, Recorded) and not q.sway.sway_m.flags.writeable
+    lf = pickle.loads(pickle.dumps(PRESETS["kanai_tajimi"])).to_linear_filter()
+    assert not lf.a.flags.writeable and not lf.b.flags.writeable

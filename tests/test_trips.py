@@ -171,6 +171,16 @@ def test_params_with_models_are_frozen_hashable_picklable() -> None:
         travel=Tabulated(np.linspace(0.0, 10.0, 11), np.linspace(60, 70, 11)), duration_s=10.0
     )
     assert hash(tab) != hash(tab.replace(duration_s=9.0))
+    # The models' arrays stay read-only after pickle and deepcopy (like the results').
+    import copy
+
+    for again in (pickle.loads(pickle.dumps(tab)), copy.deepcopy(tab)):
+        assert again == tab
+        travel = again.travel
+        assert isinstance(travel, Tabulated)
+        assert not travel.times_s.flags.writeable
+        assert not travel.pieces()[1].flags.writeable
+        assert not travel._curve.coefficients.flags.writeable
 
 
 @pytest.mark.parametrize(
@@ -226,7 +236,9 @@ def test_wrong_model_types_are_type_errors() -> None:
 def test_consistent_model_against_the_pde_on_a_jerk_limited_trip() -> None:
     # docs/model §10: the consistent model at N = 4, ζ_r = 0, EA = 0 against the finite-element
     # solution of the moving-boundary PDE, with L(t), V(t), a(t) of a jerk-limited trip; the
-    # PDE on two coarse meshes, Richardson-extrapolated (as paper_run_extrapolated).
+    # PDE on two coarse meshes, Richardson-extrapolated (as paper_run_extrapolated). Measured:
+    # 5.2e-5 (v̄_M) and 3.5e-5 (z_d) of the peaks; the extrapolated PDE itself agrees with the
+    # (32, 64) pair to 6e-6. The bar is 1e-3.
     from reference.pde import CableFE, Travel, extrapolate
 
     trip = Trip(58.66, 200.0, 4.0, 0.8, 1.0, start_time_s=2.0)

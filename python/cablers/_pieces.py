@@ -193,7 +193,26 @@ def _cubic_roots_in(c: Sequence[float], lo: float, hi: float) -> list[float]:
 # ---------------------------------------------------------------------------------------------
 
 
-class PiecewiseCubic:
+class ReadOnlyState:
+    """Mixin of the model classes: the arrays they hold are read-only when built, and again
+    after ``pickle`` and ``copy.deepcopy`` (which rebuild arrays as writeable ones)."""
+
+    __slots__ = ()
+
+    def __setstate__(self, state: Any) -> None:
+        items: dict[str, Any] = {}
+        if isinstance(state, tuple):  # (dict, slots) of the default protocol
+            items.update(state[0] or {})
+            items.update(state[1] or {})
+        else:
+            items.update(state or {})
+        for key, value in items.items():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            object.__setattr__(self, key, value)
+
+
+class PiecewiseCubic(ReadOnlyState):
     """y(t) on [t₀, t_K] from (K + 1,) breakpoints and (K, 4) coefficients (module docstring).
 
     ``owner`` names the profile in error messages; ``note`` is appended to the message for a

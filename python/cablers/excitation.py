@@ -53,6 +53,7 @@ from numpy.typing import ArrayLike
 from cablers._pieces import (
     FloatArray,
     PiecewiseCubic,
+    ReadOnlyState,
     float_array,
     frozen,
     non_negative,
@@ -98,7 +99,7 @@ def _omega(frequency_hz: float) -> float:
 # =============================================================================================
 
 
-class DeterministicSway(abc.ABC):
+class DeterministicSway(ReadOnlyState, abc.ABC):
     """v₀(t) given in time [m]: the common interface of the deterministic sway models."""
 
     kind: ClassVar[str]
@@ -509,7 +510,7 @@ def _lyapunov_kron(a: FloatArray, q: FloatArray) -> FloatArray:
     return np.asarray(0.5 * (p + p.T), dtype=np.float64)
 
 
-class StochasticSway(abc.ABC):
+class StochasticSway(ReadOnlyState, abc.ABC):
     """A stationary Gaussian sway given as a linear filter: the common interface."""
 
     kind: ClassVar[str]

@@ -45,6 +45,7 @@ from numpy.typing import ArrayLike
 from cablers._pieces import (
     FloatArray,
     PiecewiseCubic,
+    ReadOnlyState,
     concatenate,
     float_array,
     non_negative,
@@ -72,7 +73,7 @@ __all__ = [
 ]
 
 
-class TravelProfile(abc.ABC):
+class TravelProfile(ReadOnlyState, abc.ABC):
     """A cable length L(t) [m]: the common interface of every travel profile.
 
     Subclasses are frozen dataclasses; their piecewise cubic is built (and their fields checked)
