@@ -7,8 +7,8 @@ Deterministic models (``v0(t)``, ``v0_dot(t)``, ``v0_ddot(t)``, vectorised over 
 - :class:`Harmonic` — v₀ = A₀ sin(2π f₀ t), the paper's sway;
 - :class:`Harmonics` — v₀ = Σ_k A_k sin(2π f_k t + φ_k);
 - :class:`Recorded` — a C² not-a-knot cubic spline through samples (tᵢ, v₀ᵢ) (from arrays or
-  :meth:`Recorded.from_csv`), given as the same piecewise cubic as a travel profile
-  (:meth:`Recorded.pieces`); the run must lie inside the record.
+  :meth:`~cablers.excitation.Recorded.from_csv`), given as the same piecewise cubic as a travel profile
+  (:meth:`~cablers.excitation.Recorded.pieces`); the run must lie inside the record.
 
 Stochastic models, each one linear filter (:class:`LinearFilter`)
 
@@ -23,11 +23,11 @@ c₂ = Aᵀc₁), since v̈₀ drives the cable:
 - :class:`WindBuilding` — a building mode driven by first-order filtered wind noise;
 - :class:`LinearFilter` — any filter, given by its matrices.
 
-Each has :meth:`~StochasticSway.to_linear_filter`, :meth:`~StochasticSway.psd` (the two-sided
+Each has :meth:`~cablers.excitation.StochasticSway.to_linear_filter`, :meth:`~cablers.excitation.StochasticSway.psd` (the two-sided
 spectrum S(ω) = |c₀ᵀ(iω − A)⁻¹B|²/(2π) [m² s], so that Var[v₀] = ∫ S dω over −∞…∞),
-:meth:`~StochasticSway.stationary_covariance` (the Lyapunov solution),
-:attr:`~StochasticSway.stationary_variance_m2` and
-:meth:`~StochasticSway.scaled_to_mean_square`. :func:`psd_figure` draws the spectra.
+:meth:`~cablers.excitation.StochasticSway.stationary_covariance` (the Lyapunov solution),
+:attr:`~cablers.excitation.StochasticSway.stationary_variance_m2` and
+:meth:`~cablers.excitation.StochasticSway.scaled_to_mean_square`. :func:`psd_figure` draws the spectra.
 
 Noise convention (the paper's): a white noise w "of intensity S" is w = √(2πS) ξ, i.e.
 E[w(t) w(t + τ)] = 2πS δ(τ), so its two-sided spectrum is S.
@@ -345,6 +345,7 @@ class Recorded(DeterministicSway):
         return result
 
     def check_run(self, duration_s: float) -> None:
+        """``ValueError`` unless the record covers the run [0, duration_s] (no extrapolation)."""
         t_end = positive("Recorded", "check_run.duration_s", duration_s)
         t0, t1 = float(self.times_s[0]), float(self.times_s[-1])
         if t0 > 0.0 or t1 < t_end:

@@ -138,12 +138,13 @@ class ParkingMap:
 
     @property
     def best_length_m(self) -> float:
-        """The length with the smallest σ[v̄_M] [m]: the safest place to park."""
+        """The length (in m) with the smallest σ of v̄_M: the safest place to park."""
         return self.best("v_bar_M")
 
     @property
     def worst_length_m(self) -> float:
-        """The length with the largest σ[v̄_M] [m] (near the resonance ω̃ = Ω)."""
+        """The length (in m) with the largest σ of v̄_M (near the resonance ω̃₁ = Ω₀ unless the
+        TMD suppresses it)."""
         return self.worst("v_bar_M")
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:

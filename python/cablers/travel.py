@@ -2,7 +2,7 @@
 
 The car's motion enters the model through L(t), V(t) = L̇ and a(t) = L̈ (V > 0: the car goes
 down and the cable lengthens). Every profile here is, and is evaluated as, **one piecewise cubic**:
-:meth:`TravelProfile.pieces` returns
+:meth:`~cablers.travel.TravelProfile.pieces` returns
 
 ``breakpoints_s``
     (K + 1,) float64, t₀ < t₁ < … < t_K [s];
@@ -13,7 +13,7 @@ with L(t) = c₀ + c₁ τ + c₂ τ² + c₃ τ³, τ = t − t_k on [t_k, t_{k
 to t_K. A profile is defined on [t₀, t_K]: t₀ = 0 (the start of the run) and t_K = ``inf`` (the
 last piece extends to +∞) for every profile except :class:`Tabulated`, whose pieces span its
 samples, t₀ the first and t_K the last sample time. Evaluating outside [t₀, t_K] is a
-``ValueError`` (nothing is extrapolated); :meth:`TravelProfile.check_run` requires the run
+``ValueError`` (nothing is extrapolated); :meth:`~cablers.travel.TravelProfile.check_run` requires the run
 [0, duration] inside. The jerk changes at the breakpoints, so a solver must step exactly
 onto each finite breakpoint. ``length_m``, ``speed_m_per_s`` and ``acceleration_m_per_s2``
 evaluate the same pieces with the same formula as the Rust core (c₀ + c₁τ + c₂ττ + c₃τττ).
@@ -27,7 +27,7 @@ after the other) and :class:`Tabulated` (a C² not-a-knot cubic spline through s
 
 Constructing a profile checks its own fields (``TypeError`` for a wrong type, ``ValueError``
 naming the field, its value and the rule). What depends on the run — L(t) inside (0, Z₀), |a| < g,
-the samples covering the run — is checked by :meth:`TravelProfile.check_run`, exactly (extremes of
+the samples covering the run — is checked by :meth:`~cablers.travel.TravelProfile.check_run`, exactly (extremes of
 the cubics from the roots of their derivatives, not sampled). Nothing is ever clipped.
 """
 
@@ -176,7 +176,7 @@ class TravelProfile(ReadOnlyState, abc.ABC):
         self, t0_s: float, t1_s: float, derivative: int = 0
     ) -> tuple[tuple[float, float], tuple[float, float]]:
         """((min, t_min), (max, t_max)) of L (``derivative`` 0), V (1), a (2) or the jerk (3)
-        over [t0, t1] [s], exactly: each cubic at its ends and at the roots of its derivative."""
+        over t0 ≤ t ≤ t1 (in s), exactly: each cubic at its ends and at the roots of its derivative."""
         a = real(type(self).__name__, "extremes.t0_s", t0_s)
         b = real(type(self).__name__, "extremes.t1_s", t1_s)
         if b < a:
@@ -355,8 +355,11 @@ class ConstantAcceleration(TravelProfile):
         "acceleration_m_per_s2": "constant_acceleration_m_per_s2",
     }
 
+    #: L(0) = L₀ [m].
     initial_length_m: float
+    #: V(0) [m/s] (the ``speed_m_per_s`` argument).
     initial_speed_m_per_s: float
+    #: The constant a [m/s²] (the ``acceleration_m_per_s2`` argument).
     constant_acceleration_m_per_s2: float
 
     def __init__(
@@ -411,7 +414,9 @@ class ConstantSpeed(TravelProfile):
         "speed_m_per_s": "constant_speed_m_per_s",
     }
 
+    #: L(0) = L₀ [m].
     initial_length_m: float
+    #: The constant V [m/s] (the ``speed_m_per_s`` argument).
     constant_speed_m_per_s: float
 
     def __init__(self, initial_length_m: float, speed_m_per_s: float) -> None:
@@ -444,6 +449,7 @@ class Parked(TravelProfile):
     kind: ClassVar[str] = "parked"
     _ALIASES: ClassVar[dict[str, str]] = {"length_m": "parked_length_m"}
 
+    #: The cable length L [m] (the ``length_m`` argument).
     parked_length_m: float
 
     def __init__(self, length_m: float) -> None:
@@ -881,7 +887,7 @@ _KINDS: dict[str, type[Any]] = {
 
 
 def travel_from_dict(data: Mapping[str, Any]) -> TravelProfile:
-    """A profile from its :meth:`TravelProfile.to_dict` form (a ``[travel]`` table).
+    """A profile from its :meth:`~cablers.travel.TravelProfile.to_dict` form (a ``[travel]`` table).
 
     ``kind`` is one of ``constant_speed``, ``constant_acceleration``, ``parked``, ``trip``,
     ``journey`` (with ``legs``: trips and ``{kind = "dwell", duration_s = …}``) or
