@@ -99,8 +99,12 @@ def test_parking_map_outputs_and_sign_conventions() -> None:
     assert untuned.v_bar_M_std_m.max() > 3.0 * park.v_bar_M_std_m.max()
     assert isinstance(park.plot(), Figure)
     text = park.to_csv().splitlines()
-    assert text[0].startswith("length_m,v_bar_M_std_m,z_d_std_m,tmd_stroke_std_m,std_q1")
-    assert len(text) == 2 + 40
+    assert text[0] == (
+        "length_m,v_bar_M_std_m,z_d_std_m,tmd_stroke_std_m,std_q1,std_q2,std_q1_dot_per_s,"
+        "std_q2_dot_per_s,std_z_d_m,std_z_d_dot_m_per_s,std_v0_m,std_v0_dot_m_per_s,std_X_m_per_s2"
+    )
+    assert len(text) == 1 + 40
+    assert float(text[1].split(",")[3]) == park.tmd_stroke_std_m[0]
 
 
 def test_parking_map_to_xarray() -> None:
@@ -228,9 +232,9 @@ def test_parking_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert main(["parking", str(run), "--n", "30", "--out", str(out)]) == 0
     assert (out / "parking.csv").is_file() and (out / "parking.png").is_file()
     lines = (out / "parking.csv").read_text().splitlines()
-    assert len(lines) == 32
+    assert len(lines) == 31
     # The default range is the travel's: 60 → 220 m.
-    assert float(lines[2].split(",")[0]) == pytest.approx(60.0)
+    assert float(lines[1].split(",")[0]) == pytest.approx(60.0)
     assert float(lines[-1].split(",")[0]) == pytest.approx(220.0)
     printed = capsys.readouterr().out
     assert "best length" in printed and "files in" in printed

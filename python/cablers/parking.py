@@ -49,6 +49,15 @@ __all__ = ["ParkingMap", "parking_map"]
 #: The responses :meth:`ParkingMap.best_length_m` can rank by.
 Criterion = Literal["v_bar_M", "tmd_stroke", "z_d"]
 
+#: State units as column-name suffixes.
+_UNIT_NAMES: dict[str, str] = {
+    "-": "",
+    "1/s": "per_s",
+    "m": "m",
+    "m/s": "m_per_s",
+    "m/s^2": "m_per_s2",
+}
+
 _CRITERIA: dict[str, str] = {
     "v_bar_M": "v_bar_M_std_m",
     "tmd_stroke": "tmd_stroke_std_m",
@@ -158,15 +167,18 @@ class ParkingMap:
         return cols
 
     def to_csv(self) -> str:
-        """The map as CSV text: length_m, the three σ and the σ of every state, one row per
-        length (units in the header's second line, after ``#``)."""
-        cols = self._columns()
+        """The map as CSV text, one row per length: ``length_m``, the three σ and the σ of every
+        state, with the unit in each column's name (as the other CSV files of cablers)."""
+        names = ["length_m", "v_bar_M_std_m", "z_d_std_m", "tmd_stroke_std_m"]
+        columns = [self.length_m, self.v_bar_M_std_m, self.z_d_std_m, self.tmd_stroke_std_m]
+        for label, unit in zip(self.labels, self.units, strict=True):
+            suffix = _UNIT_NAMES.get(unit, unit.replace("/", "_per_").replace("^", ""))
+            names.append(f"std_{label}" + (f"_{suffix}" if suffix else ""))
+            columns.append(self.std(label))
         out = io.StringIO()
-        out.write(",".join(["length_m", *cols]) + "\n")
-        out.write("# m," + ",".join(u for _, u in cols.values()) + "\n")
-        data = np.column_stack([self.length_m, *(v for v, _ in cols.values())])
-        for row in data:
-            out.write(",".join(f"{x:.12g}" for x in row) + "\n")
+        out.write(",".join(names) + "\n")
+        for row in np.column_stack(columns):
+            out.write(",".join(repr(float(x)) for x in row) + "\n")
         return out.getvalue()
 
     def to_xarray(self) -> Any:
