@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +71,8 @@ def test_parking_map_outputs_and_sign_conventions() -> None:
     for arr in (park.cov, park.length_m, park.v_bar_M_std_m, park.tmd_stroke_std_m, park.q_std):
         assert not arr.flags.writeable
     np.testing.assert_array_equal(park.cov, np.swapaxes(park.cov, 1, 2))
+    again = pickle.loads(pickle.dumps(park))
+    assert not again.cov.flags.writeable and again.best_length_m == park.best_length_m
     # The stationary sway is the filter's: Var[v₀] = A₀²/2 (eq. 14).
     assert park.v0_std_m == pytest.approx(0.1 / math.sqrt(2.0), rel=1e-9)
     # v̄_M = Σ U_n(L) q_n (relative to the building), stroke = z_d − v̄_M − W_L v₀ (z_d and v_M

@@ -129,6 +129,22 @@ def test_journey_round_trip_in_every_solver() -> None:
     assert mc.length_m[-1] == pytest.approx(58.66, abs=1e-9)
 
 
+def test_tabulated_samples_of_a_trip_reproduce_it() -> None:
+    # The C² spline through the trip sampled every 0.25 s: the stepper lands on every sample,
+    # and the response is the trip's to the spline's accuracy (its a(t) smooths the jerk steps).
+    times = np.arange(0.0, 40.0 + 1e-9, 0.25)
+    tab = Tabulated(times, DOWN.length_m(times))
+    t = np.linspace(0.0, 40.0, 401)
+    a = cablers.solve_deterministic(cablers.Params(travel=DOWN, duration_s=40.0), t_eval_s=t)
+    b = cablers.solve_deterministic(cablers.Params(travel=tab, duration_s=40.0), t_eval_s=t)
+    np.testing.assert_allclose(b.length_m, a.length_m, rtol=0, atol=1e-3)
+    np.testing.assert_allclose(b.speed_m_per_s, a.speed_m_per_s, rtol=0, atol=1e-2)
+    peak = np.abs(a.v_bar_M).max()
+    assert np.abs(b.v_bar_M - a.v_bar_M).max() < 5e-3 * peak
+    steps = cablers.solve_deterministic(cablers.Params(travel=tab, duration_s=40.0))
+    assert np.all(np.isin(times[1:-1], steps.t_s))
+
+
 def _el_against_mc(n_paths: int, seed: int, tol_var: float) -> None:
     p = _moment_params(travel=ROUND_TRIP, duration_s=60.0)
     times = np.arange(10.0, 60.0 + 1e-9, 10.0)

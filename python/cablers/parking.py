@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike
 from cablers import _core
 from cablers.excitation import _lyapunov
 from cablers.params import Params
-from cablers.results import FloatArray
+from cablers.results import FloatArray, ReadOnlyArrays
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -72,7 +72,7 @@ def _frozen(a: Any) -> FloatArray:
 
 
 @dataclass(frozen=True)
-class ParkingMap:
+class ParkingMap(ReadOnlyArrays):
     """The stationary response of the car parked at each length (docs/model §11).
 
     Attributes
@@ -100,7 +100,8 @@ class ParkingMap:
     The best and worst lengths rank by σ[v̄_M], the car's deflection relative to the building,
     which is what the clearances in the shaft limit (:attr:`best_length_m`,
     :attr:`worst_length_m`); :meth:`best` and :meth:`worst` rank by any of ``"v_bar_M"``,
-    ``"tmd_stroke"`` or ``"z_d"``. All arrays are read-only.
+    ``"tmd_stroke"`` or ``"z_d"``. All arrays are read-only (also after ``pickle`` and
+    ``copy.deepcopy``).
     """
 
     length_m: FloatArray
@@ -113,12 +114,6 @@ class ParkingMap:
     q_std: FloatArray
     v0_std_m: float
     params: Params = dataclasses.field(repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, np.ndarray):
-                value.setflags(write=False)
 
     @property
     def mode_count(self) -> int:

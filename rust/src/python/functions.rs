@@ -851,12 +851,12 @@ fn rest_systems<'py>(
     let lengths = vec1(&lengths_m);
     let systems = detached(py, || crate::parking::rest_systems(&p, &lengths))?;
     let n = systems.len();
-    let dim = Layout::stochastic(p.mode_count, p.filter()?.dim()).dim() - 2;
     let d = PyDict::new(py);
     let (labels, units) = match systems.first() {
         Some(s) => (s.labels.clone(), s.units.clone()),
         None => (Vec::new(), Vec::new()),
     };
+    let dim = labels.len();
     d.set_item("labels", labels)?;
     d.set_item("units", units)?;
     let stack = |f: fn(&crate::parking::RestSystem) -> &Vec<f64>| -> Vec<f64> {
