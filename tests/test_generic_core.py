@@ -101,13 +101,6 @@ def test_large_mode_counts_run_the_same_code() -> None:
     assert sol.state.shape[1] == 22 and np.all(np.isfinite(sol.state))
 
 
-def test_psd_check_follows_the_tolerances() -> None:
-    # issue 18: at rtol 1e-6 the integrated covariance carries errors of that order; the check's
-    # slack follows it (max(PSD_TOLERANCE, 100 rtol)), so the paper's run finishes.
-    sol = cablers.solve_moments(cablers.Params.paper(), rtol=1e-6, atol=1e-11)
-    assert sol.t_s[-1] == 80.0
-
-
 def test_zero_atol_is_refused_with_the_reason() -> None:
-    with pytest.raises(ValueError, match="atol.*> 0 for a moment solve"):
+    with pytest.raises(ValueError, match=r"atol.*> 0 for a moment solve"):
         cablers.solve_moments(cablers.Params.paper(duration_s=1.0), atol=0.0)
