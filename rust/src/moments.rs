@@ -671,7 +671,7 @@ pub fn solve(
     let floor = variance_floor(options, l)?;
     let zero_atol = match &options.atol {
         Atol::Scalar(a) => *a == 0.0,
-        Atol::PerComponent(v) => v.iter().any(|a| *a == 0.0),
+        Atol::PerComponent(v) => v.contains(&0.0),
     };
     if zero_atol {
         return Err(CablersError::invalid(
