@@ -109,5 +109,5 @@ def test_psd_check_follows_the_tolerances() -> None:
 
 
 def test_zero_atol_is_refused_with_the_reason() -> None:
-    with pytest.raises(ValueError, match="atol.*> 0 for a moment solve"):
+    with pytest.raises(ValueError, match=r"atol.*> 0 for a moment solve"):
         cablers.solve_moments(cablers.Params.paper(duration_s=1.0), atol=0.0)
