@@ -38,7 +38,7 @@ wheel-test: $(PY)  ## Build the release abi3 wheel, install it in a fresh venv w
 	$(VENV)/bin/maturin build --release -o dist
 	python3 -m venv $(WHEEL_VENV)
 	$(WHEEL_VENV)/bin/pip install -q --upgrade pip
-	$(WHEEL_VENV)/bin/pip install -q "$$(ls dist/cablers-*.whl)[test]"
+	$(WHEEL_VENV)/bin/pip install -q "$$(ls dist/cablers-*.whl)[test,dataframe,design,xarray]"
 	out=$$(mktemp -d) && cd "$$out" && env -i HOME="$$HOME" PATH=/usr/bin:/bin $(abspath $(WHEEL_VENV))/bin/cablers paper --out "$$out/paper" --quiet && ls "$$out/paper" >/dev/null && rm -rf "$$out"
 	env -i HOME="$$HOME" PATH=/usr/bin:/bin $(abspath $(WHEEL_VENV))/bin/python -m pytest -q -m "not slow" -p no:cacheprovider
 

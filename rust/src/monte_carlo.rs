@@ -567,6 +567,20 @@ impl Plan {
         let mut stats = self.empty_moments();
         self.simulate_chunk(first, last, &mut stats, cancel)?;
         stats.count = last - first;
+        // Finite paths can still have squares beyond f64 (states of ~1e160): the statistics
+        // must be finite too; reported like a diverged path (the chunk's first), at the first
+        // output time where they overflow.
+        if let Some(k) = (0..stats.m2.len()).find(|&k| {
+            !stats.m2[k]
+                .iter()
+                .chain(&stats.mean[k])
+                .all(|v| v.is_finite())
+        }) {
+            return Err(CablersError::PathDiverged {
+                path: first,
+                t_s: self.output_times[k],
+            });
+        }
         Ok(stats)
     }
 
