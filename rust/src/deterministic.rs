@@ -54,8 +54,7 @@ pub fn rhs(problem: &Problem, t_s: f64, y: &[f64]) -> Result<Vec<f64>> {
     crate::solve::check_state_len("y", y.len(), problem.layout().dim())?;
     let y = DVector::from_column_slice(y);
     let mut dy = y.clone();
-    crate::with_mode_count!(problem.params.mode_count, |N, K| {
-        let _ = K;
+    crate::with_mode_count!(problem.params.mode_count, |N| {
         let system = Deterministic::<N>::new(problem);
         system.rhs(&mut system.workspace(), t_s, &y, &mut dy);
     });
@@ -72,8 +71,7 @@ pub fn solve(
     let problem = Problem::new(p)?;
     let dim = problem.layout().dim();
     let stops = problem.breakpoints_in(0.0, p.duration_s);
-    crate::with_mode_count!(p.mode_count, |N, K| {
-        let _ = K;
+    crate::with_mode_count!(p.mode_count, |N| {
         integrate(
             &Deterministic::<N>::new(&problem),
             DVector::zeros(dim),

@@ -135,8 +135,7 @@ impl Stochastic {
         let filter = &self.problem.filter;
         let xf = &y[l.filter(0)..];
         let sway = filter.outputs(xf);
-        crate::with_mode_count!(l.n_modes, |N, K| {
-            let _ = K;
+        crate::with_mode_count!(l.n_modes, |N| {
             mechanical_rhs_nonlinear::<f64, N>(
                 c.packed(),
                 &y[..l.mechanical_dim()],

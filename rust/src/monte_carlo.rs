@@ -492,8 +492,7 @@ impl Plan {
         cancel: &Cancel,
     ) -> Result<()> {
         let three_states = self.layout.filter_dim == 3;
-        crate::with_mode_count!(self.layout.n_modes, |N, K| {
-            let _ = K;
+        crate::with_mode_count!(self.layout.n_modes, |N| {
             if three_states {
                 self.simulate_chunk_generic::<N, 3>(first, last, stats, cancel)
             } else {

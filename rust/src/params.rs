@@ -336,7 +336,7 @@ impl Params {
         // The frequency equation's coefficients over the run (L lies in (0, Z₀)).
         let a = self.guide_stiffness_n_per_m * self.building_height_m / tension;
         let travel = self.travel_profile();
-        let ((min_length, _), (max_length, t_max), _, _) = travel.extremes(self.duration_s);
+        let ((min_length, _), (max_length, _), _, _) = travel.extremes(self.duration_s);
         let beta = self.car_mass_kg / (m * min_length);
         let omega2 = tension / m;
         if !(a.is_finite()
@@ -356,7 +356,6 @@ impl Params {
         }
         // The mode must exist and be stable (k_r + K_rr > 0) along the run; L is monotone
         // between its extremes, so the ends and the turning point of L(t) cover it.
-        let _ = t_max;
         let mut lengths = vec![
             self.initial_length_m,
             travel.length_m(self.duration_s),

@@ -116,11 +116,14 @@ impl StochasticProblem {
 }
 
 /// Runs `$body` with `$n` as a constant: `const $N: usize` is the mode count for 1..=8 and 0
-/// (read at run time) above, `const $K: usize` the dual-number width 2N + 7 (the mechanical
-/// state and v₀, v̇₀, v̈₀) or its maximum for run-time counts.
+/// (read at run time) above, `const $K: usize` (optional) the dual-number width 2N + 7 (the
+/// mechanical state and v₀, v̇₀, v̈₀) or its maximum for run-time counts.
 #[macro_export]
 #[doc(hidden)]
 macro_rules! with_mode_count {
+    ($n:expr, |$N:ident| $body:expr) => {
+        $crate::with_mode_count!($n, |$N, _K| $body)
+    };
     ($n:expr, |$N:ident, $K:ident| $body:expr) => {{
         match $n {
             1 => {
