@@ -98,7 +98,7 @@ fn bench_moment_rhs(c: &mut Criterion) {
     .unwrap();
     let y = sol.y[0].clone();
     let model = Stochastic::new(&p).unwrap();
-    let system = MomentSystem::<1, 9, 9>::new(&model, moments::DEFAULT_ATOL);
+    let system = MomentSystem::<1, 9, 9>::new(&model, vec![moments::DEFAULT_ATOL; 9]);
     let mut dy = y.clone();
     let mut workspace = system.workspace();
     let times = stage_times();

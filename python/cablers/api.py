@@ -658,7 +658,7 @@ def solve_moments_batch(
         Relative tolerance [-] (1e-8).
     atol : float or array_like of float, optional
         Absolute tolerance, a scalar or one value per unknown (means, then the upper triangle of
-        Σ row by row); ``None`` (default): :data:`DEFAULT_MOMENT_ATOL` (1e-13).
+        Σ row by row); ``None`` (default): as in :func:`solve_moments`, for each configuration.
     max_steps : int, default 1_000_000
         Limit on the step attempts of each solve, ≥ 1.
     first_step : float, optional
@@ -692,7 +692,7 @@ def solve_moments_batch(
         items,
         t_eval,
         _rtol(rtol),
-        DEFAULT_MOMENT_ATOL if atol is None else _atol(atol),
+        None if atol is None else _atol(atol),
         *_step_limits(max_steps, first_step, max_step),
         _threads(threads),
     )
@@ -965,7 +965,9 @@ def solve_moments(
         Absolute tolerance, a scalar or one value per unknown: the d = 2N + 7 means, then the upper
         triangle of Σ row by row (d(d + 3)/2 values, 54 for N = 1); ``None`` (default):
         :data:`DEFAULT_MOMENT_ATOL` (1e-13), which resolves covariances of order 1e-9 to about
-        1e-4 relative.
+        1e-4 relative, for one mode; for N > 1 it is scaled per mode as the modes' static
+        response falls off, 1e-13·wᵢwⱼ on Σᵢⱼ with w = (λ₁/λ_r)³ on q_r and (λ₁/λ_r)² on q̇_r
+        (docs/model §9.9), so the small variances of high modes are resolved too.
     mean0 : array_like of float, shape (d,), optional
         Initial mean; ``None`` (default): the mechanical state at rest and the filter's own
         initial mean (the paper's filter: v₀ = 0, v̇₀ = A₀Ω₀, X = 0, §7).
@@ -1005,7 +1007,7 @@ def solve_moments(
         params,
         t,
         _rtol(rtol),
-        DEFAULT_MOMENT_ATOL if atol is None else _atol(atol),
+        None if atol is None else _atol(atol),
         None if mean0 is None else _float_array("mean0", mean0, 1),
         None if cov0 is None else _float_array("cov0", cov0, 2),
         *_step_limits(max_steps, first_step, max_step),

@@ -33,10 +33,37 @@ use nalgebra::{DMatrix, DVector};
 pub const PSD_CHECK_INTERVAL: usize = 8;
 /// Relative slack of the PSD check on each variance (the variance floor adds the absolute part).
 pub const PSD_TOLERANCE: f64 = 1e-6;
+/// The PSD check allows each variance an error of `PSD_SLACK_FACTOR` × its absolute tolerance
+/// (the global error of an adaptive solve is a modest multiple of the local tolerance).
+pub const PSD_SLACK_FACTOR: f64 = 100.0;
 /// Default relative tolerance of a moment solve.
 pub const DEFAULT_RTOL: f64 = 1e-8;
-/// Default absolute tolerance of a moment solve (resolves variances of ~1e-10 m²).
+/// Default absolute tolerance of a moment solve for the first mode and the other states
+/// (resolves variances of ~1e-10 m²); higher modes get it scaled, see [`default_atol`].
 pub const DEFAULT_ATOL: f64 = 1e-13;
+
+/// The default absolute tolerance of a moment solve (docs/model §9.9): [`DEFAULT_ATOL`] for one
+/// mode; for N > 1 one value per unknown, `DEFAULT_ATOL·wᵢ` on the mean of state i and
+/// `DEFAULT_ATOL·wᵢwⱼ` on Σᵢⱼ, with w = (λ₁/λ_r)³ on q_r, (λ₁/λ_r)² on q̇_r (λ the roots at
+/// L(0)) and 1 elsewhere: a mode's response to the sway falls off like its static response, so
+/// one absolute tolerance for all would leave the high modes' variances unresolved (below it).
+pub fn default_atol(p: &Params) -> Result<Atol> {
+    let l = StochasticProblem::new(p)?.layout();
+    if l.n_modes == 1 {
+        return Ok(Atol::Scalar(DEFAULT_ATOL));
+    }
+    let length = crate::problem::Problem::new(p)?.kinematics(0.0).length_m;
+    let first = crate::modes::eigenvalue(p, length, 1)?;
+    let mut w = vec![1.0; l.dim()];
+    for r in 0..l.n_modes {
+        let ratio = first / crate::modes::eigenvalue(p, length, r + 1)?;
+        w[l.q(r)] = ratio.powi(3);
+        w[l.q_dot(r)] = ratio.powi(2);
+    }
+    let mut atol: Vec<f64> = w.iter().map(|wi| DEFAULT_ATOL * wi).collect();
+    atol.extend(l.upper_triangle().map(|(i, j)| DEFAULT_ATOL * w[i] * w[j]));
+    Ok(Atol::PerComponent(atol))
+}
 
 /// The stochastic model of a validated problem.
 #[derive(Debug, Clone)]
@@ -506,7 +533,7 @@ pub fn unpack(l: Layout, y: &[f64]) -> (Vec<f64>, Vec<f64>) {
 /// accepted steps.
 pub struct MomentSystem<'a, const N: usize, const K: usize, const D: usize> {
     model: &'a Stochastic,
-    variance_floor: f64,
+    variance_floor: Vec<f64>,
     psd_tolerance: f64,
     accepted: std::sync::atomic::AtomicUsize,
 }
@@ -520,8 +547,9 @@ impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, 
         self
     }
 
-    /// The system of `model`, its PSD check with absolute slack `variance_floor` [state units²].
-    pub fn new(model: &'a Stochastic, variance_floor: f64) -> Self {
+    /// The system of `model`, its PSD check with the absolute tolerance `variance_floor` of each
+    /// variance [state units²] (see [`variance_floor`]).
+    pub fn new(model: &'a Stochastic, variance_floor: Vec<f64>) -> Self {
         MomentSystem {
             model,
             variance_floor,
@@ -570,26 +598,29 @@ impl<const N: usize, const K: usize, const D: usize> OdeSystem for MomentSystem<
         psd_check_slice(
             &cov,
             l.dim(),
-            self.variance_floor,
+            &self.variance_floor,
             self.psd_tolerance,
             &mut work,
         )
     }
 }
 
-/// Whether Σ + slack is positive definite (Cholesky), slack = 10·floor + tolerance·|Σᵢᵢ| on the
-/// diagonal; else the smallest eigenvalue of the normalised Σ.
+/// Whether Σ + slack is positive definite (Cholesky), slack =
+/// [`PSD_SLACK_FACTOR`]·floorᵢ + tolerance·|Σᵢᵢ| on the diagonal, floorᵢ the absolute tolerance
+/// of the variance Σᵢᵢ; else the smallest eigenvalue of the normalised Σ.
 pub fn psd_check_slice(
     cov: &[f64],
     d: usize,
-    floor: f64,
+    floor: &[f64],
     tolerance: f64,
     work: &mut [f64],
 ) -> Result<(), FailureKind> {
     if cov.iter().any(|x| !x.is_finite()) {
         return Err(FailureKind::NonFinite);
     }
-    let slack = |i: usize| 10.0 * floor + tolerance * cov[i * d + i].abs() + f64::MIN_POSITIVE;
+    let slack = |i: usize| {
+        PSD_SLACK_FACTOR * floor[i] + tolerance * cov[i * d + i].abs() + f64::MIN_POSITIVE
+    };
     work.copy_from_slice(cov);
     for i in 0..d {
         work[i * d + i] += slack(i);
@@ -618,7 +649,7 @@ pub fn psd_check_slice(
         return Ok(());
     }
     let scale: Vec<f64> = (0..d)
-        .map(|i| 1.0 / (cov[i * d + i].max(0.0) + 10.0 * floor).sqrt())
+        .map(|i| 1.0 / (cov[i * d + i].max(0.0) + PSD_SLACK_FACTOR * floor[i]).sqrt())
         .collect();
     let normalised = DMatrix::from_fn(d, d, |i, j| cov[i * d + j] * scale[i] * scale[j]);
     let min_eigenvalue = nalgebra::SymmetricEigen::new(normalised).eigenvalues.min();
@@ -628,14 +659,14 @@ pub fn psd_check_slice(
     })
 }
 
-/// The PSD check's absolute slack from the tolerances: the scalar atol, or the largest atol of
-/// the covariance entries.
-pub fn variance_floor(options: &Options, layout: Layout) -> Result<f64> {
+/// The absolute tolerance of each variance Σᵢᵢ (the PSD check's absolute slack follows it).
+pub fn variance_floor(options: &Options, layout: Layout) -> Result<Vec<f64>> {
+    let d = layout.dim();
     Ok(match &options.atol {
-        Atol::Scalar(a) => *a,
+        Atol::Scalar(a) => vec![*a; d],
         Atol::PerComponent(v) => {
             check_state_len("atol", v.len(), layout.moment_dim())?;
-            v[layout.dim()..].iter().copied().fold(0.0, f64::max)
+            (0..d).map(|i| v[layout.packed_index(i, i)]).collect()
         }
     })
 }
@@ -882,10 +913,25 @@ mod tests {
     fn psd_check_flags_an_indefinite_matrix() {
         let (_, mut cov) = random_gaussian(9, 4);
         let mut work = vec![0.0; 81];
-        assert!(psd_check_slice(&cov, 9, 1e-15, PSD_TOLERANCE, &mut work).is_ok());
-        assert!(psd_check_slice(&[0.0; 81], 9, 0.0, PSD_TOLERANCE, &mut work).is_ok());
+        assert!(psd_check_slice(&cov, 9, &[1e-15; 9], PSD_TOLERANCE, &mut work).is_ok());
+        assert!(psd_check_slice(&[0.0; 81], 9, &[0.0; 9], PSD_TOLERANCE, &mut work).is_ok());
         cov[1] = 2.0 * (cov[0] * cov[10]).sqrt();
         cov[9] = cov[1];
-        assert!(psd_check_slice(&cov, 9, 1e-15, PSD_TOLERANCE, &mut work).is_err());
+        assert!(psd_check_slice(&cov, 9, &[1e-15; 9], PSD_TOLERANCE, &mut work).is_err());
+    }
+
+    #[test]
+    fn psd_slack_follows_each_variances_tolerance() {
+        // Two perfectly correlated variances of 1e-8 whose correlation is off by δ: the smallest
+        // eigenvalue is −δ·1e-8. Allowed when δ·1e-8 is within 100·atol of the variance, refused
+        // when it is far beyond; a loose atol on one of the two variances covers it (the error
+        // may sit in that variance), and a relative slack of 1e-4 does not cover δ = 1e-2.
+        let d = 2;
+        let cov = |delta: f64| vec![1e-8, 1e-8 * (1.0 + delta), 1e-8 * (1.0 + delta), 1e-8];
+        let mut work = vec![0.0; 4];
+        assert!(psd_check_slice(&cov(1e-5), d, &[1e-13; 2], PSD_TOLERANCE, &mut work).is_ok());
+        assert!(psd_check_slice(&cov(1e-2), d, &[1e-13; 2], PSD_TOLERANCE, &mut work).is_err());
+        assert!(psd_check_slice(&cov(1e-3), d, &[1e-13, 1e-6], PSD_TOLERANCE, &mut work).is_ok());
+        assert!(psd_check_slice(&cov(1e-2), d, &[1e-13, 1e-13], 1e-4, &mut work).is_err());
     }
 }

@@ -8,7 +8,7 @@ use crate::layout::Layout;
 use crate::modes::{self, TuningFrequency};
 use crate::moments::Stochastic;
 use crate::monte_carlo as mc;
-use crate::ode::{OdeState, Options, Output, Solution};
+use crate::ode::{Atol, OdeState, Options, Output, Solution};
 use crate::problem::{Problem, StochasticProblem};
 use crate::solve::Cancel;
 use crate::{deterministic, filter, galerkin, moments};
@@ -112,19 +112,27 @@ fn output(t_eval: Option<PyReadonlyArray1<'_, f64>>) -> Output {
 
 fn options(
     rtol: f64,
-    atol: PyAtol<'_>,
+    atol: Atol,
     max_steps: usize,
     first_step: Option<f64>,
     max_step: f64,
 ) -> Options {
     Options {
         rtol,
-        atol: atol.into_atol(),
+        atol,
         max_steps,
         first_step,
         max_step,
         ..Options::default()
     }
+}
+
+/// The moment solve's absolute tolerance: the caller's, or the core's default for `p`.
+fn moment_atol(p: &crate::params::Params, atol: Option<PyAtol<'_>>) -> PyResult<Atol> {
+    Ok(match atol {
+        Some(a) => a.into_atol(),
+        None => moments::default_atol(p)?,
+    })
 }
 
 fn failure_items(d: &Bound<'_, PyDict>, failure: &Option<crate::ode::Failure>) -> PyResult<()> {
@@ -349,7 +357,7 @@ fn solve_deterministic<'py>(
     max_step: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
-    let opts = options(rtol, atol, max_steps, first_step, max_step);
+    let opts = options(rtol, atol.into_atol(), max_steps, first_step, max_step);
     let out = output(t_eval_s);
     let (arrays, core_s) = timed_solve(py, |cancel| {
         let sol = deterministic::solve(&p, out, &opts, cancel)?;
@@ -525,7 +533,7 @@ fn solve_moments<'py>(
     params_: PyParams<'_>,
     t_eval_s: Option<PyReadonlyArray1<'py, f64>>,
     rtol: f64,
-    atol: PyAtol<'py>,
+    atol: Option<PyAtol<'py>>,
     mean0: Option<PyReadonlyArray1<'py, f64>>,
     cov0: Option<PyReadonlyArray2<'py, f64>>,
     max_steps: usize,
@@ -533,7 +541,7 @@ fn solve_moments<'py>(
     max_step: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
-    let opts = options(rtol, atol, max_steps, first_step, max_step);
+    let opts = options(rtol, moment_atol(&p, atol)?, max_steps, first_step, max_step);
     let out = output(t_eval_s);
     let mean0 = mean0.map(|m| vec1(&m));
     let cov0 = match cov0 {
@@ -735,7 +743,7 @@ fn solve_deterministic_batch<'py>(
         .into_iter()
         .map(params)
         .collect::<PyResult<Vec<_>>>()?;
-    let opts = options(rtol, atol, max_steps, first_step, max_step);
+    let opts = options(rtol, atol.into_atol(), max_steps, first_step, max_step);
     let out = output(t_eval_s);
     let sols = run_batch(py, threads, ps.len(), |i, cancel| {
         let sol = deterministic::solve(&ps[i], out.clone(), &opts, cancel)?;
@@ -756,20 +764,30 @@ fn solve_moments_batch<'py>(
     params_list: Vec<PyParams<'py>>,
     t_eval_s: Option<PyReadonlyArray1<'py, f64>>,
     rtol: f64,
-    atol: PyAtol<'py>,
+    atol: Option<PyAtol<'py>>,
     max_steps: usize,
     first_step: Option<f64>,
     max_step: f64,
     threads: Option<usize>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let opts = options(rtol, atol, max_steps, first_step, max_step);
+    let atol = atol.map(PyAtol::into_atol);
     let ps = params_list
         .into_iter()
         .map(params)
         .collect::<PyResult<Vec<_>>>()?;
+    let opts = ps
+        .iter()
+        .map(|p| {
+            let atol = match &atol {
+                Some(a) => a.clone(),
+                None => moments::default_atol(p)?,
+            };
+            Ok(options(rtol, atol, max_steps, first_step, max_step))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
     let out = output(t_eval_s);
     let sols = run_batch(py, threads, ps.len(), |i, cancel| {
-        let sol = moments::solve(&ps[i], None, None, out.clone(), &opts, cancel)?;
+        let sol = moments::solve(&ps[i], None, None, out.clone(), &opts[i], cancel)?;
         MomentArrays::new(&ps[i], sol)
     })?;
     sols.into_iter()
