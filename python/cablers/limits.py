@@ -53,7 +53,7 @@ MAX_COUNT: int = 1_000_000
 #: Largest number of worker threads of one call.
 MAX_THREADS: int = 256
 #: Largest number of float64 values one call may return (10⁸ values = 800 MB).
-MAX_OUTPUT_VALUES: int = 100_000_000
+MAX_OUTPUT_VALUES: int = int(_core.MAX_OUTPUT_VALUES)
 #: Largest number of configurations of one batch call.
 MAX_BATCH_SIZE: int = 10_000
 #: Largest ``max_steps`` of a solve.

@@ -5,6 +5,11 @@ use crate::error::{CablersError, Result};
 use crate::ode::{Dopri5, OdeSystem, Options, Output, Progress, Solution};
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// Largest number of float64 values one call may return (10⁸ values = 800 MB), summed over a
+/// batch: the cap of an output of every accepted step (`Options::max_output_values`) and of the
+/// output sizes Python checks before calling.
+pub const MAX_OUTPUT_VALUES: usize = 100_000_000;
+
 /// Step attempts between checks of the cancel token (well under a millisecond of work).
 pub const STEPS_PER_CANCEL_CHECK: usize = 64;
 

@@ -304,7 +304,10 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
                 factor = factor.min(1.0);
             }
             self.previous_error = error.max(1e-4);
-            stats.n_accepted += 1;
+            if matches!(self.output, Output::Steps) {
+                self.reserve_step_output()?;
+            }
+            self.solution.stats.n_accepted += 1;
             self.accept(t_new, h);
             self.h_abs = h.abs() * factor;
             self.system.check(self.t, &self.y)?;
@@ -394,6 +397,24 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
                 .sum(),
         };
         (sum / n as f64).sqrt()
+    }
+
+    /// Room for one more step in an output of every step, within `max_output_values` and
+    /// without aborting when memory runs out.
+    fn reserve_step_output(&mut self) -> Result<(), FailureKind> {
+        let dim = self.y.as_slice().len().max(1);
+        let limit = FailureKind::OutputLimit {
+            max_values: self.options.max_output_values,
+        };
+        let steps = self.solution.t.len() + 1;
+        if steps.saturating_mul(dim) > self.options.max_output_values {
+            return Err(limit);
+        }
+        let sol = &mut self.solution;
+        if sol.t.try_reserve(1).is_err() || sol.y.try_reserve(1).is_err() {
+            return Err(limit);
+        }
+        Ok(())
     }
 
     /// Reports the accepted step (t, y) → (t_new, y_new) and moves to t_new.
@@ -687,6 +708,37 @@ mod tests {
         ));
         assert_eq!(sol.t.len(), sol.stats.n_accepted + 1);
         assert!(failure.t > 0.0 && failure.t < 100.0);
+    }
+
+    #[test]
+    fn output_of_every_step_stops_at_its_value_limit() {
+        let opts = Options {
+            rtol: 1e-12,
+            atol: Atol::Scalar(1e-14),
+            max_output_values: 2 * 25,
+            ..Options::default()
+        };
+        let run = |output| {
+            integrate(
+                &Oscillator,
+                0.0,
+                SVector::from([0.0, 1.0]),
+                100.0,
+                output,
+                &opts,
+            )
+        };
+        let sol = run(Output::Steps).unwrap();
+        let failure = sol.failure.unwrap();
+        assert!(matches!(
+            failure.kind,
+            FailureKind::OutputLimit { max_values: 50 }
+        ));
+        assert_eq!(sol.t.len(), 25);
+        assert!(failure.to_string().contains("t_eval_s"));
+        // Output times are bounded by their own count, not by the steps.
+        let sol = run(Output::Times(vec![0.0, 50.0, 100.0])).unwrap();
+        assert!(sol.failure.is_none() && sol.stats.n_accepted > 25);
     }
 
     /// y′ = 1/(1 − t): blows up at t = 1.

@@ -111,6 +111,9 @@ pub struct Options {
     pub max_factor: f64,
     /// PI-controller exponent on the previous error (0 = elementary controller).
     pub beta: f64,
+    /// Largest number of values (times × state size) the output may hold; an output of every
+    /// accepted step stops with [`FailureKind::OutputLimit`] before it grows past it.
+    pub max_output_values: usize,
 }
 
 impl Default for Options {
@@ -125,6 +128,7 @@ impl Default for Options {
             min_factor: 0.2,
             max_factor: 10.0,
             beta: 0.0,
+            max_output_values: usize::MAX,
         }
     }
 }
@@ -239,6 +243,12 @@ pub enum FailureKind {
     },
     /// The state or its error estimate became NaN or infinite.
     NonFinite,
+    /// The output of every accepted step would grow past `max_output_values`, or memory for it
+    /// could not be had.
+    OutputLimit {
+        /// The limit (values).
+        max_values: usize,
+    },
     /// A covariance lost positive semi-definiteness beyond the stated tolerance.
     NotPositiveSemidefinite {
         /// Smallest eigenvalue of the correlation matrix.
@@ -271,6 +281,12 @@ impl std::fmt::Display for Failure {
                 )
             }
             FailureKind::NonFinite => write!(f, "non-finite state at t = {} s", self.t),
+            FailureKind::OutputLimit { max_values } => write!(
+                f,
+                "the output of every accepted step would exceed {max_values:e} values (or the \
+                 memory for it ran out) at t = {} s; pass output times (t_eval_s) instead",
+                self.t
+            ),
             FailureKind::NotPositiveSemidefinite {
                 min_eigenvalue,
                 tolerance,

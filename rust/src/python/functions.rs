@@ -123,8 +123,15 @@ fn options(
         max_steps,
         first_step,
         max_step,
+        max_output_values: crate::solve::MAX_OUTPUT_VALUES,
         ..Options::default()
     }
+}
+
+/// A batch of `n` solves shares the output cap.
+fn batch_share(mut opts: Options, n: usize) -> Options {
+    opts.max_output_values /= n.max(1);
+    opts
 }
 
 /// The moment solve's absolute tolerance: the caller's, or the core's default for `p`.
@@ -541,7 +548,13 @@ fn solve_moments<'py>(
     max_step: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
-    let opts = options(rtol, moment_atol(&p, atol)?, max_steps, first_step, max_step);
+    let opts = options(
+        rtol,
+        moment_atol(&p, atol)?,
+        max_steps,
+        first_step,
+        max_step,
+    );
     let out = output(t_eval_s);
     let mean0 = mean0.map(|m| vec1(&m));
     let cov0 = match cov0 {
@@ -743,7 +756,10 @@ fn solve_deterministic_batch<'py>(
         .into_iter()
         .map(params)
         .collect::<PyResult<Vec<_>>>()?;
-    let opts = options(rtol, atol.into_atol(), max_steps, first_step, max_step);
+    let opts = batch_share(
+        options(rtol, atol.into_atol(), max_steps, first_step, max_step),
+        ps.len(),
+    );
     let out = output(t_eval_s);
     let sols = run_batch(py, threads, ps.len(), |i, cancel| {
         let sol = deterministic::solve(&ps[i], out.clone(), &opts, cancel)?;
@@ -782,7 +798,10 @@ fn solve_moments_batch<'py>(
                 Some(a) => a.clone(),
                 None => moments::default_atol(p)?,
             };
-            Ok(options(rtol, atol, max_steps, first_step, max_step))
+            Ok(batch_share(
+                options(rtol, atol, max_steps, first_step, max_step),
+                ps.len(),
+            ))
         })
         .collect::<PyResult<Vec<_>>>()?;
     let out = output(t_eval_s);

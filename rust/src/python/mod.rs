@@ -19,6 +19,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         crate::layout::Layout::stochastic(1, 3).labels(&["v0".into(), "v0_dot".into(), "X".into()]),
     )?;
     m.add("MAX_MODES", crate::layout::Layout::MAX_MODES)?;
+    m.add("MAX_OUTPUT_VALUES", crate::solve::MAX_OUTPUT_VALUES)?;
     m.add("PARAMS_FIELDS", convert::PARAMS_FIELDS.to_vec())?;
     m.add("DEFAULT_MOMENT_RTOL", crate::moments::DEFAULT_RTOL)?;
     m.add("DEFAULT_MOMENT_ATOL", crate::moments::DEFAULT_ATOL)?;
