@@ -258,14 +258,26 @@ impl Stochastic {
         let fdim = d - mech;
         let f0 = l.filter(0);
         let u = l.u_m();
-        let sigma = &s.sigma;
+        // The scratch as slices of their exact lengths (with constant N and D the index checks
+        // fold away).
+        let sigma = &s.sigma[..d * d];
+        let mz = &mut s.mz[..nz];
+        let s_mz = &mut s.s_mz[..nz];
+        let szu = &mut s.szu[..nz];
+        let g_mz = &mut s.g_mz[..n];
+        let g_szu = &mut s.g_szu[..n];
+        let szz = &mut s.szz[..nz * nz];
+        let gszz = &mut s.gszz[..n * nz];
+        let gszzs = &mut s.gszzs[..n * nz];
+        let mean_dot = &mut s.mean_dot[..d];
+        let accel_rows = &mut s.accel_rows[..(n + 2) * d];
         let ms = &c.modes;
         let ea = c.axial_stiffness_n;
         let length = ms.kinematics.length_m;
         // The mean and the covariances of z = [q, v₀] and u_M (v₀ = c₀ᵀx_f).
         let sway_mean = filter.outputs(&mean[f0..]);
-        s.mz[..n].copy_from_slice(&mean[..n]);
-        s.mz[n] = sway_mean.v0;
+        mz[..n].copy_from_slice(&mean[..n]);
+        mz[n] = sway_mean.v0;
         for i in 0..nz {
             let row_i = if i < n { i } else { usize::MAX };
             for j in 0..=i {
@@ -286,10 +298,10 @@ impl Stochastic {
                         acc
                     }
                 };
-                s.szz[i * nz + j] = v;
-                s.szz[j * nz + i] = v;
+                szz[i * nz + j] = v;
+                szz[j * nz + i] = v;
             }
-            s.szu[i] = if i < n {
+            szu[i] = if i < n {
                 sigma[i * d + u]
             } else {
                 filter.v0(&sigma[u * d + f0..u * d + f0 + fdim])
@@ -315,34 +327,34 @@ impl Stochastic {
         for i in 0..nz {
             let mut acc = 0.0;
             for j in 0..nz {
-                acc += sz(i, j) * s.mz[j];
-                trace += sz(i, j) * s.szz[j * nz + i];
+                acc += sz(i, j) * mz[j];
+                trace += sz(i, j) * szz[j * nz + i];
             }
-            s.s_mz[i] = acc;
-            quad += s.mz[i] * acc;
+            s_mz[i] = acc;
+            quad += mz[i] * acc;
         }
         let e_strain = mean[u] / length + 0.5 * (quad + trace);
         for r in 0..n {
             let (mut gm, mut gu) = (0.0, 0.0);
             for j in 0..nz {
-                gm += g(r, j) * s.mz[j];
-                gu += g(r, j) * s.szu[j];
+                gm += g(r, j) * mz[j];
+                gu += g(r, j) * szu[j];
             }
-            s.g_mz[r] = gm;
-            s.g_szu[r] = gu;
+            g_mz[r] = gm;
+            g_szu[r] = gu;
             for j in 0..nz {
                 let mut acc = 0.0;
                 for k in 0..nz {
-                    acc += g(r, k) * s.szz[k * nz + j];
+                    acc += g(r, k) * szz[k * nz + j];
                 }
-                s.gszz[r * nz + j] = acc;
+                gszz[r * nz + j] = acc;
             }
             for j in 0..nz {
                 let mut acc = 0.0;
                 for k in 0..nz {
-                    acc += s.gszz[r * nz + k] * sz(k, j);
+                    acc += gszz[r * nz + k] * sz(k, j);
                 }
-                s.gszzs[r * nz + j] = acc;
+                gszzs[r * nz + j] = acc;
             }
         }
         // The expected stretching forces as duals over [mechanical state, v₀, v̇₀, v̈₀].
@@ -350,21 +362,21 @@ impl Stochastic {
         let zero = Dual::<K>::splat(0.0);
         let mut modal = [zero; K];
         for r in 0..n {
-            let mut e_modal = e_strain * s.g_mz[r] + s.g_szu[r] / length;
+            let mut e_modal = e_strain * g_mz[r] + g_szu[r] / length;
             for j in 0..nz {
-                e_modal += s.gszzs[r * nz + j] * s.mz[j];
+                e_modal += gszzs[r * nz + j] * mz[j];
             }
             let m = &mut modal[r];
             m.v = ea * e_modal;
             for j in 0..nz {
-                let dz = s.g_mz[r] * s.s_mz[j] + e_strain * g(r, j) + s.gszzs[r * nz + j];
+                let dz = g_mz[r] * s_mz[j] + e_strain * g(r, j) + gszzs[r * nz + j];
                 m.d[if j < n { j } else { v0_var }] = ea * dz;
             }
-            m.d[u] = ea * s.g_mz[r] / length;
+            m.d[u] = ea * g_mz[r] / length;
         }
         let mut axial = Dual::<K>::splat(ea * e_strain);
         for j in 0..nz {
-            axial.d[if j < n { j } else { v0_var }] = ea * s.s_mz[j];
+            axial.d[if j < n { j } else { v0_var }] = ea * s_mz[j];
         }
         axial.d[u] = ea / length;
         let mut x = [zero; K];
@@ -387,18 +399,18 @@ impl Stochastic {
         );
         // E[c].
         for r in 0..n {
-            s.mean_dot[l.q(r)] = mean[l.q_dot(r)];
-            s.mean_dot[l.q_dot(r)] = acc[r].v;
+            mean_dot[l.q(r)] = mean[l.q_dot(r)];
+            mean_dot[l.q_dot(r)] = acc[r].v;
         }
-        s.mean_dot[l.z_d()] = mean[l.z_d_dot()];
-        s.mean_dot[l.z_d_dot()] = acc[n].v;
-        s.mean_dot[l.u_m()] = mean[l.u_m_dot()];
-        s.mean_dot[l.u_m_dot()] = acc[n + 1].v;
-        filter.drift(&mean[f0..], &sway_mean, &mut s.mean_dot[f0..]);
+        mean_dot[l.z_d()] = mean[l.z_d_dot()];
+        mean_dot[l.z_d_dot()] = acc[n].v;
+        mean_dot[l.u_m()] = mean[l.u_m_dot()];
+        mean_dot[l.u_m_dot()] = acc[n + 1].v;
+        filter.drift(&mean[f0..], &sway_mean, &mut mean_dot[f0..]);
         // The acceleration rows of B; the filter columns by the chain rule through c₀, c₁, c₂.
         let [c0, c1, c2] = filter.outputs_matrix();
         for (k, a) in acc[..n + 2].iter().enumerate() {
-            let row = &mut s.accel_rows[k * d..(k + 1) * d];
+            let row = &mut accel_rows[k * d..(k + 1) * d];
             row[..mech].copy_from_slice(&a.d[..mech]);
             let (dv, dvd, dvdd) = (a.d[v0_var], a.d[v0_dot_var], a.d[v0_ddot_var]);
             for j in 0..fdim {
@@ -423,19 +435,25 @@ impl Stochastic {
         let d = state_dim::<D>(l);
         let fdim = d - (2 * n + 4);
         let f0 = l.filter(0);
-        // Unpack Σ (the upper triangle, row by row).
-        let mut k = d;
-        for i in 0..d {
-            for j in i..d {
-                s.sigma[i * d + j] = y[k];
-                s.sigma[j * d + i] = y[k];
-                k += 1;
+        // Unpack Σ (the upper triangle, row by row). Slices of their exact lengths, so that with
+        // a constant D the index checks fold away.
+        {
+            let sigma = &mut s.sigma[..d * d];
+            let packed = &y[d..d + d * (d + 1) / 2];
+            let mut k = 0;
+            for i in 0..d {
+                for j in i..d {
+                    sigma[i * d + j] = packed[k];
+                    sigma[j * d + i] = packed[k];
+                    k += 1;
+                }
             }
         }
         self.linearized::<N, K, D>(c, &y[..d], s);
-        dy[..d].copy_from_slice(&s.mean_dot);
+        dy[..d].copy_from_slice(&s.mean_dot[..d]);
         // Q = BΣ row by row.
-        let (sigma, q) = (&s.sigma, &mut s.q);
+        let (sigma, q) = (&s.sigma[..d * d], &mut s.q[..d * d]);
+        let accel_rows = &s.accel_rows[..(n + 2) * d];
         let copy_row = |q: &mut [f64], dst: usize, src: usize| {
             q[dst * d..(dst + 1) * d].copy_from_slice(&sigma[src * d..(src + 1) * d]);
         };
@@ -457,7 +475,7 @@ impl Stochastic {
             let dst = accel_targets(k);
             let out = &mut q[dst * d..(dst + 1) * d];
             out.fill(0.0);
-            for (m, &b) in s.accel_rows[k * d..(k + 1) * d].iter().enumerate() {
+            for (m, &b) in accel_rows[k * d..(k + 1) * d].iter().enumerate() {
                 if b != 0.0 {
                     for (x, sv) in out.iter_mut().zip(&sigma[m * d..(m + 1) * d]) {
                         *x += b * sv;
@@ -478,10 +496,12 @@ impl Stochastic {
                 }
             }
         }
-        let mut k = d;
+        let q: &[f64] = q;
+        let out = &mut dy[d..d + d * (d + 1) / 2];
+        let mut k = 0;
         for i in 0..d {
             for j in i..d {
-                dy[k] = q[j * d + i] + q[i * d + j];
+                out[k] = q[j * d + i] + q[i * d + j];
                 k += 1;
             }
         }
