@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 import cablers
 from cablers import design
 from cablers.cli import main
+from cablers.design import execution
 from cablers.output import MANIFEST_NAME
 
 SHORT = cablers.Params.paper(initial_length_m=100.0, duration_s=30.0)
@@ -213,27 +214,34 @@ def test_sweep_over_mode_count() -> None:
 
 def test_sweep_failures(monkeypatch: pytest.MonkeyPatch) -> None:
     bad = 150.0
+    solved: list[float] = []
 
     def fake_batch(items: list[cablers.Params], *args: Any, **kwargs: Any) -> Any:
-        if any(p.tmd_stiffness_n_per_m == bad for p in items):
-            raise cablers.IntegrationError("configuration 1: lost PSD", time_s=12.5)
-        return real_batch(items, *args, **kwargs)
+        solved.extend(p.tmd_stiffness_n_per_m for p in items)
+        sols = real_batch(items, *args, **kwargs)
+        failed = tuple(
+            (i, "lost PSD", 12.5) for i, p in enumerate(items) if p.tmd_stiffness_n_per_m == bad
+        )
+        if failed:
+            raise cablers.IntegrationError(
+                f"configuration {failed[0][0]}: lost PSD",
+                partial=sols,
+                time_s=12.5,
+                failures=failed,
+            )
+        return sols
 
-    def fake_single(p: cablers.Params, *args: Any, **kwargs: Any) -> Any:
-        if p.tmd_stiffness_n_per_m == bad:
-            raise cablers.IntegrationError("lost PSD", time_s=12.5)
-        return real_single(p, *args, **kwargs)
-
-    real_batch, real_single = design.solve_moments_batch, design.solve_moments
-    monkeypatch.setattr(design, "solve_moments_batch", fake_batch)
-    monkeypatch.setattr(design, "solve_moments", fake_single)
+    real_batch = execution.solve_moments_batch
+    monkeypatch.setattr(execution, "solve_moments_batch", fake_batch)
     grid = {K: [100.0, 150.0, 200.0], C: [60.0]}
     res = cablers.sweep(SHORT, grid, on_failure="nan", chunk_size=2, as_xarray=False)
     assert np.isnan(res.values[1, 0]) and np.all(np.isfinite(res.values[[0, 2], 0]))
     assert res.attrs["n_failed"] == 1
+    assert sorted(solved) == [100.0, 150.0, 200.0]  # each configuration solved once
     with pytest.raises(cablers.IntegrationError, match="tmd_stiffness_n_per_m = 150") as info:
         cablers.sweep(SHORT, grid, as_xarray=False)
     assert info.value.time_s == 12.5
+    assert info.value.failures == ((1, "lost PSD", 12.5),)
 
 
 def test_progress_bar(capsys: pytest.CaptureFixture[str]) -> None:

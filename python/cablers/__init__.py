@@ -7,6 +7,8 @@ Weber, Kaczmarczyk & Iwankiewicz, Meccanica (2020); see ``docs/model/`` (the num
 
 from cablers import _core, excitation, limits, travel
 from cablers.api import (
+    DEFAULT_DETERMINISTIC_ATOL,
+    DEFAULT_DETERMINISTIC_RTOL,
     DEFAULT_MOMENT_ATOL,
     DEFAULT_MOMENT_RTOL,
     PSD_TOLERANCE,
@@ -80,6 +82,8 @@ from cablers.travel import (
 __version__: str = _core.__version__
 
 __all__ = [
+    "DEFAULT_DETERMINISTIC_ATOL",
+    "DEFAULT_DETERMINISTIC_RTOL",
     "DEFAULT_MOMENT_ATOL",
     "DEFAULT_MOMENT_RTOL",
     "PSD_TOLERANCE",

@@ -32,6 +32,15 @@ FloatArray = NDArray[np.float64]
 # ---------------------------------------------------------------------------------------------
 
 
+#: 2π.
+TWO_PI: float = 2.0 * math.pi
+
+
+def angular_frequency(frequency_hz: float) -> float:
+    """Ω = 2π f [rad/s] of a frequency f [Hz], as the Rust core computes it."""
+    return 2.0 * math.pi * frequency_hz
+
+
 def real(owner: str, name: str, value: Any) -> float:
     """``value`` as a finite float; ``TypeError`` if it is not a real number (bool included)."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):

@@ -11,11 +11,10 @@ from typing import Any, Literal, ParamSpec, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cablers import _core
+from cablers import _checks, _core
 from cablers.errors import IntegrationError
 from cablers.limits import (
     MAX_BATCH_SIZE,
-    MAX_OUTPUT_VALUES,
     MAX_PATHS,
     MAX_STEPS,
     check_atol,
@@ -38,12 +37,24 @@ from cablers.results import (
     TmdTuning,
 )
 
+# The argument checks (cablers._checks) under the names used below.
+_check_params = _checks.check_params
+_real = _checks.real
+_int = _checks.integer
+_float_array = _checks.float_array
+_times = _checks.times
+_check_output = _checks.check_output
+
 Frequency = Literal["omega", "omega_tilde"]
 
 #: Default relative tolerance of :func:`solve_moments`.
 DEFAULT_MOMENT_RTOL: float = _core.DEFAULT_MOMENT_RTOL
 #: Default absolute tolerance of :func:`solve_moments` (resolves covariances of order 1e-9).
 DEFAULT_MOMENT_ATOL: float = _core.DEFAULT_MOMENT_ATOL
+#: Default relative tolerance of :func:`solve_deterministic` and the deterministic runs.
+DEFAULT_DETERMINISTIC_RTOL: float = 1e-8
+#: Default absolute tolerance of :func:`solve_deterministic` and the deterministic runs.
+DEFAULT_DETERMINISTIC_ATOL: float = 1e-10
 #: Allowed negative eigenvalue of the correlation matrix before a solve fails as not PSD.
 PSD_TOLERANCE: float = _core.PSD_TOLERANCE
 
@@ -73,77 +84,6 @@ def _tidy_errors(fn: Callable[_P, _R]) -> Callable[_P, _R]:
     return wrapper
 
 
-def _check_params(params: Any) -> Params:
-    if not isinstance(params, Params):
-        raise TypeError(f"params must be a cablers.Params, got {type(params).__name__}")
-    return params
-
-
-def _real(name: str, value: Any) -> float:
-    if isinstance(value, bool | np.bool_) or not isinstance(
-        value, int | float | np.floating | np.integer
-    ):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    try:
-        return float(value)
-    except OverflowError:  # an int beyond the float range
-        raise ValueError(f"invalid `{name}` = {fmt(value)}: must be finite") from None
-
-
-def _int(name: str, value: Any, minimum: int, maximum: int | None = None, cap: str = "") -> int:
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
-        raise TypeError(f"{name} must be an int, got {type(value).__name__}")
-    n = int(value)
-    if n < minimum:
-        raise ValueError(f"invalid `{name}` = {fmt(n)}: must be ≥ {minimum}")
-    if maximum is not None and n > maximum:
-        raise ValueError(f"invalid `{name}` = {fmt(n)}: must be ≤ {maximum:.3g} ({cap})")
-    return n
-
-
-def _float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nesting
-        raise TypeError(f"{name} must be an array of real numbers: {exc}") from None
-    if raw.dtype.kind not in "iuf":
-        raise TypeError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
-    if raw.size > MAX_OUTPUT_VALUES:  # its float64 copy alone would pass the cap
-        raise ValueError(
-            f"invalid `{name}` with {raw.size:.3g} entries: an array argument holds at most "
-            f"{MAX_OUTPUT_VALUES:.3g} values (cablers.limits.MAX_OUTPUT_VALUES)"
-        )
-    arr = raw.astype(np.float64, copy=False)
-    if arr.ndim != ndim:
-        raise ValueError(f"invalid `{name}` with shape {arr.shape}: must be {ndim}-dimensional")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"invalid `{name}`: all entries must be finite")
-    return np.ascontiguousarray(arr)
-
-
-def _times(
-    params: Params, t_eval_s: ArrayLike | None, row: int | None = None, n_configs: int = 1
-) -> FloatArray | None:
-    """The checked output times; with ``row`` (values per output time), the size of the
-    output too, before the times are copied (a huge broadcast array costs nothing until then)."""
-    if t_eval_s is None:
-        return None
-    if row is not None and isinstance(t_eval_s, np.ndarray):
-        _check_output(t_eval_s, row, n_configs)
-    t = _float_array("t_eval_s", t_eval_s, 1)
-    if row is not None:
-        _check_output(t, row, n_configs)
-    if t.size and (t[0] < 0.0 or t[-1] > params.duration_s):
-        bad = t[0] if t[0] < 0.0 else t[-1]
-        raise ValueError(
-            f"invalid `t_eval_s` entry {fmt(bad)}: every time must lie in "
-            f"[0, duration_s = {fmt(params.duration_s)}]"
-        )
-    if np.any(np.diff(t) < 0):
-        raise ValueError("invalid `t_eval_s`: must be sorted ascending")
-    return t
-
-
 def _deterministic_row(params: Params) -> int:
     """Values per output time of a deterministic solution: time, state, v₀ and L."""
     return 2 * params.mode_count + 7
@@ -151,22 +91,6 @@ def _deterministic_row(params: Params) -> int:
 
 def _moment_row(params: Params) -> int:
     return moment_row_values(2 * params.mode_count + 7)
-
-
-def _check_output(t: Any, row: int, n_configs: int = 1) -> None:
-    """The size check of a solve's output at the times ``t`` (an array; ``None``: every
-    accepted step, not known in advance, bounded by ``max_steps``)."""
-    if t is None:
-        return
-    size = int(t.size)
-    if n_configs == 1:
-        what = f"`t_eval_s`: {size} output times × {row} values"
-    else:
-        what = (
-            f"output of {n_configs} configurations (`params_list`) × {size} output times "
-            f"(`t_eval_s`) × {row} values"
-        )
-    check_output_size(what, float(size) * row * n_configs)
 
 
 def _rtol(value: Any) -> float:
@@ -416,8 +340,8 @@ def _raise_on_failure(raw: dict[str, Any], partial: Any) -> None:
 def solve_deterministic(
     params: Params,
     t_eval_s: ArrayLike | None = None,
-    rtol: float = 1e-8,
-    atol: float | ArrayLike = 1e-10,
+    rtol: float = DEFAULT_DETERMINISTIC_RTOL,
+    atol: float | ArrayLike = DEFAULT_DETERMINISTIC_ATOL,
     *,
     max_steps: int = 1_000_000,
     first_step: float | None = None,
@@ -551,21 +475,29 @@ def _batch_times(items: list[Params], t_eval_s: ArrayLike | None, row: int) -> F
 
 
 def _raise_on_batch_failure(raws: list[dict[str, Any]], results: list[Any]) -> None:
-    for i, raw in enumerate(raws):
-        if raw["failure"] is not None:
-            raise IntegrationError(
-                f"configuration {i}: {raw['failure']}",
-                partial=results,
-                time_s=raw["failure_time_s"],
-            )
+    """One IntegrationError for the whole batch: the message names the first failed
+    configuration, ``failures`` lists every one as (index, message, time_s)."""
+    failures = tuple(
+        (i, str(raw["failure"]), raw["failure_time_s"])
+        for i, raw in enumerate(raws)
+        if raw["failure"] is not None
+    )
+    if failures:
+        i, message, time_s = failures[0]
+        raise IntegrationError(
+            f"configuration {i}: {message}",
+            partial=results,
+            time_s=time_s,
+            failures=failures,
+        )
 
 
 @_tidy_errors
 def solve_deterministic_batch(
     params_list: Sequence[Params],
     t_eval_s: ArrayLike | None = None,
-    rtol: float = 1e-8,
-    atol: float | ArrayLike = 1e-10,
+    rtol: float = DEFAULT_DETERMINISTIC_RTOL,
+    atol: float | ArrayLike = DEFAULT_DETERMINISTIC_ATOL,
     *,
     max_steps: int = 1_000_000,
     first_step: float | None = None,
@@ -610,8 +542,9 @@ def solve_deterministic_batch(
     ValueError
         An argument is out of range for some configuration.
     IntegrationError
-        A solve failed; the message names the first failed configuration, and ``.partial`` is
-        the list of all solutions (the failed ones up to their failure).
+        A solve failed; the message names the first failed configuration, ``.failures`` lists
+        every failed one as ``(index, message, time_s)``, and ``.partial`` is the list of all
+        solutions (the failed ones up to their failure).
     KeyboardInterrupt
         Ctrl-C during the batch.
     """
@@ -682,7 +615,8 @@ def solve_moments_batch(
         An argument is out of range, or a configuration violates eq. 14.
     IntegrationError
         A solve failed (including a covariance that lost positive semi-definiteness); the
-        message names the first failed configuration, ``.partial`` is the list of all solutions.
+        message names the first failed configuration, ``.failures`` lists every failed one as
+        ``(index, message, time_s)``, and ``.partial`` is the list of all solutions.
     KeyboardInterrupt
         Ctrl-C during the batch.
     """

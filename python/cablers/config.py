@@ -42,11 +42,8 @@ message names the file, the line and the key. :func:`params_toml` writes a comme
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import json
 import math
-import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -54,8 +51,24 @@ from typing import Any
 import numpy as np
 
 from cablers import _core
-from cablers.api import DEFAULT_MOMENT_ATOL, DEFAULT_MOMENT_RTOL, filter_alpha
-from cablers.excitation import DeterministicSway, Recorded, StochasticSway, sway_from_dict
+from cablers.api import (
+    DEFAULT_DETERMINISTIC_ATOL,
+    DEFAULT_DETERMINISTIC_RTOL,
+    DEFAULT_MOMENT_ATOL,
+    DEFAULT_MOMENT_RTOL,
+    filter_alpha,
+)
+from cablers.files.params import MODEL_TABLES, load_models, load_params
+from cablers.files.toml import (
+    MAX_TOML_DEPTH,
+    ConfigError,
+    TomlFile,
+    describe,
+    is_int,
+    is_real,
+    parse_toml,
+    read_text,
+)
 from cablers.limits import (
     MAX_PATHS,
     check_atol,
@@ -66,9 +79,7 @@ from cablers.limits import (
     moment_row_values,
     short,
 )
-from cablers.output import read_input_file
 from cablers.params import MODEL_FIELDS, Params
-from cablers.travel import travel_from_dict
 
 __all__ = [
     "MAX_TOML_DEPTH",
@@ -88,26 +99,6 @@ __all__ = [
 
 #: The filter damping ratios of the paper's Fig. 2–4.
 PAPER_FILTER_DAMPING_RATIOS: tuple[float, ...] = (0.05, 0.01, 0.005, 0.001)
-
-
-class ConfigError(ValueError):
-    """A run file could not be used. ``str(err)`` is one line: ``file:line: message``.
-
-    Attributes
-    ----------
-    path : the file name (``"<string>"`` for text).
-    line : 1-based line number, or ``None`` if the problem has no line (e.g. unreadable file).
-    key : the offending key as ``table.key`` (``None`` if none).
-    """
-
-    def __init__(self, message: str, *, path: str, line: int | None, key: str | None) -> None:
-        message = " ".join(message.split())  # always one line
-        where = f"{path}:{line}" if line is not None else path
-        super().__init__(f"{where}: {message}")
-        self.path = path
-        self.line = line
-        self.key = key
-        self.message = message
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -140,8 +131,8 @@ class RunOptions:
     monte_carlo: bool = False
     filter_damping_ratios: tuple[float, ...] | None = None
     output_step_s: float = 0.05
-    rtol: float = 1e-8
-    atol: float = 1e-10
+    rtol: float = DEFAULT_DETERMINISTIC_RTOL
+    atol: float = DEFAULT_DETERMINISTIC_ATOL
     moment_rtol: float = DEFAULT_MOMENT_RTOL
     moment_atol: float = DEFAULT_MOMENT_ATOL
     mc_paths: int = 2000
@@ -246,199 +237,8 @@ RUN_DOCS: dict[str, str] = {
 _BOOL_RUN = ("deterministic", "moments", "monte_carlo", "svg")
 
 
-# --------------------------------------------------------------------------------------------
-# line numbers
-# --------------------------------------------------------------------------------------------
-
-_HEADER = re.compile(r"^\s*\[\s*([^\[\]]+?)\s*\]\s*(#.*)?$")
-_ARRAY_HEADER = re.compile(r"^\s*\[\[\s*([^\[\]]+?)\s*\]\]\s*(#.*)?$")
-_KEY = re.compile(
-    r"^\s*((?:[A-Za-z0-9_\-]+|\"[^\"]*\"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_\-]+|\"[^\"]*\"|'[^']*'))*)\s*="
-)
-
-
-def _split_key(text: str) -> list[str]:
-    parts = re.findall(r"\"[^\"]*\"|'[^']*'|[A-Za-z0-9_\-]+", text)
-    return [p[1:-1] if p[:1] in "\"'" else p for p in parts]
-
-
-def _line_index(text: str) -> dict[tuple[str, ...], int]:
-    """Line number of each table header and key, keyed by its dotted path (first occurrence).
-
-    A light scan, good enough for error messages: it does not follow multi-line strings.
-    """
-    index: dict[tuple[str, ...], int] = {}
-    table: tuple[str, ...] = ()
-    for n, line in enumerate(text.splitlines(), start=1):
-        m = _ARRAY_HEADER.match(line)  # [[table]]: its first occurrence
-        if m:
-            table = tuple(_split_key(m.group(1)))
-            index.setdefault(table, n)
-            continue
-        m = _HEADER.match(line)
-        if m:
-            table = tuple(_split_key(m.group(1)))
-            index.setdefault(table, n)
-            continue
-        m = _KEY.match(line)
-        if m:
-            index.setdefault((*table, *_split_key(m.group(1))), n)
-    return index
-
-
-# --------------------------------------------------------------------------------------------
-# loading
-# --------------------------------------------------------------------------------------------
-
-
-class _Ctx:
-    def __init__(self, text: str, path: str) -> None:
-        self.path = path
-        self.lines = _line_index(text)
-
-    def line(self, *key: str) -> int | None:
-        """The line of ``key`` (a dotted path), else of its table, else ``None``."""
-        path = tuple(k for k in key if k)
-        for k in (path, path[:1]):
-            if k and k in self.lines:
-                return self.lines[k]
-        return None
-
-    def error(self, table: str, key: str | None, message: str) -> ConfigError:
-        line = self.line(table, key or "")
-        name = ".".join(k for k in (table, key) if k)
-        return ConfigError(message, path=self.path, line=line, key=name or None)
-
-
-def _describe(value: Any) -> str:
-    kind = {
-        bool: "boolean",
-        int: "integer",
-        float: "float",
-        str: "string",
-        list: "array",
-        dict: "table",
-    }.get(type(value), type(value).__name__)
-    return f"{kind} {short(value)}"
-
-
-def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def _is_real(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
-
-
-def _unknown(ctx: _Ctx, table: str, key: str, known: list[str]) -> ConfigError:
-    hint = difflib.get_close_matches(key, known, n=1)
-    where = f"in [{table}]" if table else "at the top level"
-    return ctx.error(
-        table,
-        key,
-        f"unknown key `{key}` {where}" + (f" (did you mean `{hint[0]}`?)" if hint else ""),
-    )
-
-
-#: The model tables: table name → what it holds.
-MODEL_TABLES: dict[str, str] = {
-    "travel": "a travel profile (kind = constant_speed, constant_acceleration, parked, trip, "
-    "journey or tabulated)",
-    "sway": "a deterministic sway (kind = harmonic, harmonics or recorded)",
-    "sway_filter": "a stochastic sway (kind = paper, kanai_tajimi, clough_penzien, wind or "
-    "linear_filter)",
-}
-
-
-def _model_error(ctx: _Ctx, table: str, data: dict[str, Any], msg: str) -> ConfigError:
-    """A model table's error, at the line of the first of its keys the message names."""
-    for key in data:
-        if re.search(rf"\b{re.escape(key)}\b", msg):
-            return ctx.error(table, key, f"[{table}]: {msg}")
-    return ctx.error(table, None, f"[{table}]: {msg}")
-
-
-def _load_model(ctx: _Ctx, table: str, data: Any) -> Any:
-    """The model of a [travel], [sway] or [sway_filter] table."""
-    if not isinstance(data, dict):
-        raise ctx.error(table, None, f"`{table}` must be a table [{table}], got {_describe(data)}")
-    if "kind" not in data:
-        raise ctx.error(table, None, f"[{table}] needs a `kind`: {MODEL_TABLES[table]}")
-    try:
-        if table == "travel":
-            return travel_from_dict(data)
-        if data.get("kind") == "recorded" and "csv" in data:
-            extra = sorted(set(data) - {"kind", "csv", "time_column", "sway_column"})
-            if extra:
-                raise ValueError(
-                    f"unknown key(s) {', '.join(extra)} for a recorded sway read from a CSV "
-                    "(allowed: csv, time_column, sway_column)"
-                )
-            csv = data["csv"]
-            if not isinstance(csv, str):
-                raise TypeError(f"`csv` must be a string (a file name), got {_describe(csv)}")
-            base = Path(ctx.path).parent if ctx.path != "<string>" else Path.cwd()
-            return Recorded.from_csv(
-                base / csv,
-                time_column=data.get("time_column", 0),
-                sway_column=data.get("sway_column", 1),
-            )
-        model = sway_from_dict(data)
-    except (ValueError, TypeError) as exc:
-        raise _model_error(ctx, table, data, str(exc)) from None
-    wanted = DeterministicSway if table == "sway" else StochasticSway
-    if not isinstance(model, wanted):
-        raise ctx.error(
-            table, "kind", f"[{table}] kind = {data['kind']!r} does not fit: {MODEL_TABLES[table]}"
-        )
-    return model
-
-
-def _load_models(ctx: _Ctx, data: dict[str, Any]) -> dict[str, Any]:
-    """The models of the run file's [travel], [sway] and [sway_filter] tables (if any)."""
-    return {name: _load_model(ctx, name, data[name]) for name in MODEL_FIELDS if name in data}
-
-
-def _load_params(ctx: _Ctx, table: dict[str, Any], models: dict[str, Any] | None = None) -> Params:
-    fields = {f.name: str(f.type) for f in dataclasses.fields(Params) if f.name not in MODEL_FIELDS}
-    kwargs: dict[str, Any] = {}
-    for key, value in table.items():
-        if key in MODEL_FIELDS:
-            raise ctx.error(
-                "params", key, f"`{key}` is a table of its own: write it as [{key}] with a `kind`"
-            )
-        if key not in fields:
-            raise _unknown(ctx, "params", key, list(fields))
-        kind = fields[key]
-        if kind == "int" and not _is_int(value):
-            raise ctx.error("params", key, f"`{key}` must be an integer, got {_describe(value)}")
-        if kind == "float" and not _is_real(value):
-            raise ctx.error("params", key, f"`{key}` must be a number, got {_describe(value)}")
-        if kind not in ("int", "float") and not isinstance(value, str):
-            raise ctx.error("params", key, f"`{key}` must be a string, got {_describe(value)}")
-        kwargs[key] = value
-    models = models or {}
-    try:
-        return Params(**kwargs, **models)
-    except (ValueError, TypeError) as exc:
-        msg = str(exc)
-        m = re.search(r"`(\w+)", msg) or re.search(r"Params\.(\w+)", msg)
-        if m and m.group(1) in models:
-            # the model's own rule over the run (e.g. L(t) leaving (0, Z0) on a trip)
-            raise ctx.error(m.group(1), None, f"[{m.group(1)}]: {msg}") from None
-        bad: str | None = m.group(1) if m and m.group(1) in fields else None
-        if bad is not None and bad not in table:
-            # a rule between fields (e.g. L(t) < Z0): point at a related field of the file
-            related = [k for k in table if k in fields and re.search(rf"\b{k}\b", msg)]
-            msg += f" (`{bad}` has its default value" + (
-                f"; see `{related[0]}`)" if related else ")"
-            )
-            bad = related[0] if related else bad
-        raise ctx.error("params", bad, msg) from None
-
-
 def _real_option(
-    ctx: _Ctx,
+    ctx: TomlFile,
     key: str,
     value: Any,
     *,
@@ -448,8 +248,8 @@ def _real_option(
     hi_open: bool = True,
     entry: bool = False,
 ) -> float:
-    if not _is_real(value):
-        raise ctx.error("run", key, f"`{key}` must be a number, got {_describe(value)}")
+    if not is_real(value):
+        raise ctx.error("run", key, f"`{key}` must be a number, got {describe(value)}")
     try:
         x = float(value)
     except OverflowError:  # an integer beyond the float range
@@ -479,9 +279,9 @@ def _real_option(
     return x
 
 
-def _int_option(ctx: _Ctx, key: str, value: Any, *, lo: int, hi: int, cap: str = "") -> int:
-    if not _is_int(value):
-        raise ctx.error("run", key, f"`{key}` must be an integer, got {_describe(value)}")
+def _int_option(ctx: TomlFile, key: str, value: Any, *, lo: int, hi: int, cap: str = "") -> int:
+    if not is_int(value):
+        raise ctx.error("run", key, f"`{key}` must be an integer, got {describe(value)}")
     if value < lo:
         raise ctx.error("run", key, f"invalid `{key}` = {fmt(value)}: must be ≥ {lo}")
     if value > hi:
@@ -490,43 +290,41 @@ def _int_option(ctx: _Ctx, key: str, value: Any, *, lo: int, hi: int, cap: str =
     return int(value)
 
 
-def _checked(ctx: _Ctx, key: str, check: Any, value: Any) -> Any:
+def _checked(ctx: TomlFile, key: str, check: Any, value: Any) -> Any:
     """``check(key, value)`` (a rule of :mod:`cablers.limits`), its error as a ConfigError."""
-    if not (_is_real(value) or value is None):
-        raise ctx.error("run", key, f"`{key}` must be a number, got {_describe(value)}")
+    if not (is_real(value) or value is None):
+        raise ctx.error("run", key, f"`{key}` must be a number, got {describe(value)}")
     try:
         return check(key, value)
     except (ValueError, TypeError) as exc:
         raise ctx.error("run", key, str(exc)) from None
 
 
-def _list_option(ctx: _Ctx, key: str, value: Any, check: Any) -> tuple[float, ...]:
+def _list_option(ctx: TomlFile, key: str, value: Any, check: Any) -> tuple[float, ...]:
     if not isinstance(value, list) or not value:
         raise ctx.error(
-            "run", key, f"`{key}` must be a non-empty array of numbers, got {_describe(value)}"
+            "run", key, f"`{key}` must be a non-empty array of numbers, got {describe(value)}"
         )
     out = []
     for item in value:
-        if not _is_real(item):
+        if not is_real(item):
             raise ctx.error(
-                "run", key, f"`{key}` must be an array of numbers, has {_describe(item)}"
+                "run", key, f"`{key}` must be an array of numbers, has {describe(item)}"
             )
         out.append(check(float(item)))
     return tuple(out)
 
 
-def _load_run(ctx: _Ctx, table: dict[str, Any], params: Params) -> RunOptions:
+def _load_run(ctx: TomlFile, table: dict[str, Any], params: Params) -> RunOptions:
     known = [f.name for f in dataclasses.fields(RunOptions)]
     opts: dict[str, Any] = {}
     z0, t_end = params.building_height_m, params.duration_s
     for key, value in table.items():
         if key not in known:
-            raise _unknown(ctx, "run", key, known)
+            raise ctx.unknown("run", key, known)
         if key in _BOOL_RUN:
             if not isinstance(value, bool):
-                raise ctx.error(
-                    "run", key, f"`{key}` must be true or false, got {_describe(value)}"
-                )
+                raise ctx.error("run", key, f"`{key}` must be true or false, got {describe(value)}")
             opts[key] = value
         elif key in ("rtol", "moment_rtol"):
             opts[key] = _checked(ctx, key, check_rtol, value)
@@ -541,8 +339,8 @@ def _load_run(ctx: _Ctx, table: dict[str, Any], params: Params) -> RunOptions:
         elif key == "mc_seed":
             opts[key] = _int_option(ctx, key, value, lo=0, hi=2**64 - 1)
         elif key == "mc_threads":
-            if not _is_int(value):
-                raise ctx.error("run", key, f"`{key}` must be an integer, got {_describe(value)}")
+            if not is_int(value):
+                raise ctx.error("run", key, f"`{key}` must be an integer, got {describe(value)}")
             opts[key] = _checked(ctx, key, check_threads, value)
         elif key == "mc_filter_damping_ratio":
             opts[key] = _real_option(ctx, key, value, lo=0.0, lo_open=False)
@@ -597,7 +395,7 @@ def _load_run(ctx: _Ctx, table: dict[str, Any], params: Params) -> RunOptions:
     return run
 
 
-def _check_sizes(ctx: _Ctx, table: dict[str, Any], params: Params, run: RunOptions) -> None:
+def _check_sizes(ctx: TomlFile, table: dict[str, Any], params: Params, run: RunOptions) -> None:
     """The outputs a run file asks for, against the caps of :mod:`cablers.limits` (before any
     solve allocates them)."""
     state = 2 * params.mode_count + 7
@@ -644,60 +442,6 @@ def _check_sizes(ctx: _Ctx, table: dict[str, Any], params: Params, run: RunOptio
             raise ctx.error("run", key, str(exc)) from None
 
 
-#: Deepest nesting of arrays and tables a run or study file may have.
-MAX_TOML_DEPTH: int = 100
-
-
-def _depth_ok(value: Any) -> bool:
-    """Whether ``value`` (parsed TOML) nests at most :data:`MAX_TOML_DEPTH` deep."""
-    stack = [(value, 0)]
-    while stack:
-        v, d = stack.pop()
-        if d > MAX_TOML_DEPTH:
-            return False
-        if isinstance(v, dict):
-            stack.extend((x, d + 1) for x in v.values())
-        elif isinstance(v, list):
-            stack.extend((x, d + 1) for x in v)
-    return True
-
-
-def parse_toml(text: str, path: str) -> dict[str, Any]:
-    """``tomllib.loads(text)`` with every failure as a one-line :class:`ConfigError` (a syntax
-    error with its line; numbers beyond Python's limits; nesting deeper than
-    :data:`MAX_TOML_DEPTH`)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        m = re.search(r"\(at line (\d+), column \d+\)", msg)
-        line = int(m.group(1)) if m else None
-        if m:
-            msg = msg[: m.start()].rstrip()
-        elif "end of document" in msg:
-            line = text.count("\n") + 1
-            msg = msg.replace("(at end of document)", "").rstrip()
-        raise ConfigError(f"malformed TOML: {msg}", path=path, line=line, key=None) from None
-    except RecursionError:
-        raise ConfigError(
-            f"malformed TOML: arrays or tables nested too deeply (at most {MAX_TOML_DEPTH})",
-            path=path,
-            line=None,
-            key=None,
-        ) from None
-    except (ValueError, MemoryError) as exc:  # e.g. an integer of more than 4300 digits
-        msg = str(exc).split(";")[0] if isinstance(exc, ValueError) else "out of memory"
-        raise ConfigError(f"malformed TOML: {msg}", path=path, line=None, key=None) from None
-    if not _depth_ok(data):
-        raise ConfigError(
-            f"malformed TOML: arrays or tables nested too deeply (at most {MAX_TOML_DEPTH})",
-            path=path,
-            line=None,
-            key=None,
-        )
-    return data
-
-
 def loads(text: str, path: str = "<string>") -> RunConfig:
     """Parse and validate the text of a run file (see the module docstring).
 
@@ -706,13 +450,13 @@ def loads(text: str, path: str = "<string>") -> RunConfig:
     ConfigError : with a one-line message ``path:line: ...`` naming the key.
     """
     data = parse_toml(text, path)
-    ctx = _Ctx(text, path)
+    ctx = TomlFile(text, path)
     tables = ["params", *MODEL_FIELDS, "run"]
     for key, value in data.items():
         if key in tables:
             if not isinstance(value, dict):
                 raise ctx.error(
-                    key, None, f"`{key}` must be a table [{key}], got {_describe(value)}"
+                    key, None, f"`{key}` must be a table [{key}], got {describe(value)}"
                 )
         elif isinstance(value, dict):
             raise ctx.error(
@@ -721,20 +465,10 @@ def loads(text: str, path: str = "<string>") -> RunConfig:
                 f"unknown table [{key}] (expected {', '.join(f'[{t}]' for t in tables)})",
             )
         else:
-            raise _unknown(ctx, "", key, tables)
-    params = _load_params(ctx, data.get("params", {}), _load_models(ctx, data))
+            raise ctx.unknown("", key, tables)
+    params = load_params(ctx, data.get("params", {}), load_models(ctx, data))
     run = _load_run(ctx, data.get("run", {}), params)
     return RunConfig(params=params, run=run, path=path)
-
-
-def read_text(path: str | Path, what: str = "run file") -> str:
-    """The text of a run or study file: a regular UTF-8 file of at most
-    :data:`cablers.limits.MAX_RUN_FILE_BYTES` bytes (a FIFO or a device is refused without
-    blocking). Raises :class:`ConfigError`."""
-    try:
-        return read_input_file(path, what)
-    except ValueError as exc:
-        raise ConfigError(str(exc), path=str(path), line=None, key=None) from None
 
 
 def load(path: str | Path) -> RunConfig:

@@ -98,32 +98,11 @@ class ConvergenceResult(ReadOnlyArrays):
         return "\n".join(rows) + "\n"
 
     def figure(self) -> Figure:
-        """Extremes (top) and peak variances (bottom) against N, one panel per quantity."""
-        from matplotlib.figure import Figure
+        """Extremes (top) and peak variances (bottom) against N, one panel per quantity
+        (:func:`cablers.figures.modes.mode_convergence_figure`)."""
+        from cablers.figures.modes import mode_convergence_figure
 
-        fig = Figure(figsize=(11, 5.5), layout="constrained")
-        axes = fig.subplots(2, len(QUANTITIES), sharex=True)
-        change = self.relative_change()
-        for j, (k, u) in enumerate(QUANTITIES):
-            top, bottom = axes[0, j], axes[1, j]
-            n, c = self.mode_counts[:-1], change[k][:-1]
-            if n.size:
-                top.semilogy(n, np.maximum(c, 1e-12), "o-", label="extremes vs N_max")
-            else:  # a single N: nothing to compare yet
-                top.set_yscale("log")
-                top.set_ylim(1e-6, 1.0)
-                top.autoscale(enable=False, axis="y")
-            top.axhline(0.01, color="0.5", ls=":", lw=1, label="1 %")
-            top.set_title(k.replace("v_bar_M", "v̄_M"))
-            top.set_ylabel("relative change of extreme [-]")
-            top.grid(alpha=0.3, which="both")
-            bottom.plot(self.mode_counts, self.peak_variance[k], "o-", color="C2")
-            bottom.set_ylabel(f"peak variance [{u}²]" if u != "-" else "peak variance [-]")
-            bottom.set_xlabel("number of modes N")
-            bottom.grid(alpha=0.3)
-        axes[0, 0].legend(fontsize="small")
-        fig.suptitle("Convergence in the number of Galerkin modes (docs/model §9.8)")
-        return fig
+        return mode_convergence_figure(self)
 
 
 def convergence(params: Params, max_modes: int = 6, **solver_options: Any) -> ConvergenceResult:

@@ -518,6 +518,10 @@ class OutputDir:
         with self.open(name, "w") as fh:
             fh.write(text)
 
+    def write_json(self, name: str, data: Any) -> None:
+        """Write ``data`` as indented UTF-8 JSON with a final newline as ``name``."""
+        self.write_text(name, json.dumps(data, indent=2, ensure_ascii=False) + "\n")
+
     def write_bytes(self, name: str, data: bytes) -> None:
         """Write ``data`` as ``name``."""
         with self.open(name, "wb") as fh:

@@ -26,7 +26,8 @@ from cablers.travel import TravelProfile, travel_from_dict
 
 Formulation = Literal["paper", "frozen", "consistent"]
 
-_INT_FIELDS = frozenset({"rope_count", "mode", "mode_count"})
+#: The integer fields of Params.
+INT_FIELDS: frozenset[str] = frozenset({"rope_count", "mode", "mode_count"})
 
 #: The fields that hold a model object (or ``None``); every other field is a scalar.
 MODEL_FIELDS: tuple[str, ...] = ("travel", "sway", "sway_filter")
@@ -310,7 +311,7 @@ def _plain(name: str, value: Any) -> Any:
         if not isinstance(value, str):
             raise TypeError(f"Params.formulation must be a str, got {type(value).__name__}")
         return str(value)
-    if name in _INT_FIELDS:
+    if name in INT_FIELDS:
         if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
             raise TypeError(
                 f"Params.{name} must be an int, got {type(value).__name__} ({fmt(value)})"

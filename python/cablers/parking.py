@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from cablers import _core
-from cablers.excitation import _lyapunov
+from cablers.excitation.stochastic import lyapunov
 from cablers.params import Params
 from cablers.results import FloatArray, ReadOnlyArrays
 
@@ -221,43 +221,9 @@ class ParkingMap(ReadOnlyArrays):
         -------
         matplotlib.figure.Figure
         """
-        from matplotlib.figure import Figure
+        from cablers.figures.parking import parking_figure
 
-        if ax is None:
-            fig = Figure(figsize=(7.5, 4.5), layout="constrained")
-            axis = fig.subplots()
-        else:
-            parent = ax.get_figure()
-            if not isinstance(parent, Figure):
-                raise TypeError("ax must belong to a matplotlib Figure")
-            fig, axis = parent, ax
-        L = self.length_m
-        axis.plot(L, self.v_bar_M_std_m, label=r"$\sigma[\bar v_M]$ (car, relative)")
-        axis.plot(L, self.z_d_std_m, label=r"$\sigma[z_d]$ (TMD, absolute)")
-        axis.plot(L, self.tmd_stroke_std_m, label=r"$\sigma[z_d - v_M]$ (TMD stroke)")
-        for x, style, name in (
-            (self.best_length_m, ":", "best"),
-            (self.worst_length_m, "--", "worst"),
-        ):
-            axis.axvline(x, color="0.4", linestyle=style, linewidth=1.0)
-            axis.annotate(
-                f"{name} {x:.1f} m",
-                (x, 1.0),
-                xycoords=("data", "axes fraction"),
-                rotation=90,
-                va="top",
-                ha="right",
-                fontsize=8,
-            )
-        axis.set_xlabel("cable length $L$ [m] (car parked)")
-        axis.set_ylabel("stationary standard deviation [m]")
-        axis.set_title(
-            f"parking map ({self.params.formulation}, N = {self.mode_count}, "
-            f"σ[v₀] = {self.v0_std_m:.3g} m)"
-        )
-        axis.grid(True, alpha=0.3)
-        axis.legend()
-        return fig
+        return parking_figure(self, ax)
 
 
 def parking_map(params: Params, lengths_m: ArrayLike) -> ParkingMap:
@@ -318,7 +284,7 @@ def parking_map(params: Params, lengths_m: ArrayLike) -> ParkingMap:
                 "an undamped mode, e.g. cable_damping_ratio = 0), so it has no stationary "
                 "covariance"
             )
-        cov[k] = _lyapunov(a, np.outer(diffusion[k], diffusion[k]))
+        cov[k] = lyapunov(a, np.outer(diffusion[k], diffusion[k]))
 
     def output_std(rows: FloatArray) -> FloatArray:
         var = np.einsum("ki,kij,kj->k", rows, cov, rows)
