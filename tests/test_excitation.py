@@ -24,10 +24,10 @@ from cablers.excitation import (
     Recorded,
     StochasticSway,
     WindBuilding,
-    _lyapunov_kron,
     psd_figure,
     sway_from_dict,
 )
+from cablers.excitation.stochastic import lyapunov_kron
 
 #: The issue's seismic example: firm ground through a building mode at the paper's 0.105 Hz.
 KT = KanaiTajimiBuilding(15.6, 0.6, 0.02, 0.105, 0.02, participation=1.3)
@@ -89,7 +89,7 @@ def test_integrated_psd_equals_the_lyapunov_variance(name: str) -> None:
     residual = lf.a @ p + p @ lf.a.T + np.outer(lf.b, lf.b)
     assert np.abs(residual).max() <= 1e-12 * np.abs(np.outer(lf.b, lf.b)).max() * lf.dim
     # both solvers agree (SciPy's Bartels–Stewart and the Kronecker fallback)
-    kron = _lyapunov_kron(lf.a, np.outer(lf.b, lf.b))
+    kron = lyapunov_kron(lf.a, np.outer(lf.b, lf.b))
     assert kron == pytest.approx(p, rel=1e-8, abs=1e-10 * np.abs(p).max())
     assert var == pytest.approx(float(lf.c0 @ p @ lf.c0), rel=1e-15)
 

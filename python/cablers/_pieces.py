@@ -17,6 +17,7 @@ piece before t₀ and the last after t_K; the run [0, t_end] is checked to lie i
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -219,6 +220,17 @@ class ReadOnlyState:
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
             object.__setattr__(self, key, value)
+
+
+def model_dict(model: Any) -> dict[str, Any]:
+    """A model (a dataclass with a ``kind``) as a plain dict of ``kind`` and its constructor
+    fields, arrays as lists (the form of a run file's model table)."""
+    out: dict[str, Any] = {"kind": model.kind}
+    for f in dataclasses.fields(model):
+        if f.init:
+            value = getattr(model, f.name)
+            out[f.name] = value.tolist() if isinstance(value, np.ndarray) else value
+    return out
 
 
 class PiecewiseCubic(ReadOnlyState):

@@ -10,36 +10,7 @@ are in :mod:`cablers.report`.
 import sys
 
 from cablers.report import paper as _paper
-from cablers.report.paper import (
-    PRINTED_TMD,
-    REFERENCE_FIG3,
-    REFERENCE_MODAL,
-    RunResults,
-    build_figures,
-    compute,
-    mc_grid,
-    output_grid,
-    report_markdown,
-    run,
-    run_paper,
-    summarize,
-    write,
-)
-
-__all__ = [
-    "PRINTED_TMD",
-    "REFERENCE_FIG3",
-    "REFERENCE_MODAL",
-    "RunResults",
-    "build_figures",
-    "compute",
-    "mc_grid",
-    "output_grid",
-    "report_markdown",
-    "run",
-    "run_paper",
-    "summarize",
-    "write",
-]
+from cablers.report.paper import *
+from cablers.report.paper import __all__  # noqa: F401
 
 sys.modules[__name__] = _paper

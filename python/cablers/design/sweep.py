@@ -11,7 +11,7 @@ import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Literal, overload
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -182,32 +182,6 @@ def _want_xarray(as_xarray: bool | None) -> bool:
     except ImportError:
         return False
     return True
-
-
-@overload
-def sweep(
-    params: Params,
-    grid: Mapping[str, ArrayLike],
-    quantity: str | None = ...,
-    component: str = ...,
-    *,
-    options: SweepOptions | None = ...,
-    as_xarray: Literal[False],
-    **keywords: Any,
-) -> SweepResult: ...
-
-
-@overload
-def sweep(
-    params: Params,
-    grid: Mapping[str, ArrayLike],
-    quantity: str | None = ...,
-    component: str = ...,
-    *,
-    options: SweepOptions | None = ...,
-    as_xarray: bool | None = ...,
-    **keywords: Any,
-) -> Any: ...
 
 
 def sweep(

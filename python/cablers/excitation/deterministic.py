@@ -21,6 +21,7 @@ from cablers._pieces import (
     angular_frequency,
     float_array,
     frozen,
+    model_dict,
     non_negative,
     not_a_knot_spline,
     positive,
@@ -79,12 +80,7 @@ class DeterministicSway(ReadOnlyState, abc.ABC):
 
     def to_dict(self) -> dict[str, Any]:
         """The model as a plain dict with its ``kind`` (inverse: :func:`sway_from_dict`)."""
-        out: dict[str, Any] = {"kind": self.kind}
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            if f.init:
-                value = getattr(self, f.name)
-                out[f.name] = value.tolist() if isinstance(value, np.ndarray) else value
-        return out
+        return model_dict(self)
 
 
 @dataclass(frozen=True)

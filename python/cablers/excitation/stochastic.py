@@ -20,6 +20,7 @@ from cablers._pieces import (
     angular_frequency,
     float_array,
     frozen,
+    model_dict,
     non_negative,
     positive,
     real,
@@ -89,12 +90,7 @@ class StochasticSway(ReadOnlyState, abc.ABC):
 
     def to_dict(self) -> dict[str, Any]:
         """The model as a plain dict with its ``kind`` (inverse: :func:`sway_from_dict`)."""
-        out: dict[str, Any] = {"kind": self.kind}
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            if f.init:
-                value = getattr(self, f.name)
-                out[f.name] = value.tolist() if isinstance(value, np.ndarray) else value
-        return out
+        return model_dict(self)
 
 
 def rtol_zero(value: float, scale: float) -> bool:

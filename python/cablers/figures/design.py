@@ -218,35 +218,26 @@ def convergence_figure(result: TmdOptimum) -> Figure:
         ax_p.plot([r.start[kx]], [r.start[cx]], "o", mfc="none", mec=c, markersize=8)
         ax_p.plot([r.optimum[kx]], [r.optimum[cx]], "*", color=c, markersize=11)
     ct = result.classic_tuning
-    ax_p.plot(
-        [ct.stiffness_n_per_m],
-        [ct.damping_n_s_per_m],
-        "X",
-        color="#d62728",
-        markersize=9,
-        label="classic tuning",
-        linestyle="none",
-    )
     printed = Params.paper()
-    ax_p.plot(
-        [printed.tmd_stiffness_n_per_m],
-        [printed.tmd_damping_n_s_per_m],
-        "P",
-        color="black",
-        markersize=9,
-        label="printed TMD",
-        linestyle="none",
+    points: tuple[tuple[float, float, str, dict[str, Any], str], ...] = (
+        (ct.stiffness_n_per_m, ct.damping_n_s_per_m, "X", {"color": "#d62728"}, "classic tuning"),
+        (
+            printed.tmd_stiffness_n_per_m,
+            printed.tmd_damping_n_s_per_m,
+            "P",
+            {"color": "black"},
+            "printed TMD",
+        ),
+        (
+            result.stiffness_n_per_m,
+            result.damping_n_s_per_m,
+            "*",
+            {"color": "white", "markeredgecolor": "black", "markersize": 15},
+            "optimum",
+        ),
     )
-    ax_p.plot(
-        [result.stiffness_n_per_m],
-        [result.damping_n_s_per_m],
-        "*",
-        color="white",
-        markeredgecolor="black",
-        markersize=15,
-        label="optimum",
-        linestyle="none",
-    )
+    for x, y, marker, look, label in points:
+        ax_p.plot([x], [y], marker, label=label, linestyle="none", **{"markersize": 9, **look})
     (k0, k1), (c0, c1) = result.bounds[kx], result.bounds[cx]
     ax_p.plot(
         [k0, k1, k1, k0, k0],

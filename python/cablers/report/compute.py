@@ -224,7 +224,7 @@ def compute(
     moments: dict[float, MomentSolution] = {}
     if options.moments:
         for z in options.zetas(params):
-            with timed(timings, f"moments ζjson_float={zkey(z)}", prog):
+            with timed(timings, f"moments ζ_f={zkey(z)}", prog):
                 moments[z] = solve_moments(
                     params.replace(filter_damping_ratio=z),
                     t,

@@ -133,7 +133,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
             "artefact; the maximum over all t is in brackets)."
         )
         add("")
-        add("| ζjson_float | q [%] | z_d [%] | u_M [%] |")
+        add("| ζ_f | q [%] | z_d [%] | u_M [%] |")
         add("|---|---|---|---|")
         for z, row in f3["by_zeta"].items():
             cells = []
@@ -146,7 +146,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
             add(
                 "docs/model §7 (read from the paper's Fig. 3): about "
                 + "; ".join(
-                    f"ζjson_float = {z:g}: {v['q']:g}, {v['z_d']:g}, {v['u_M']:g} %"
+                    f"ζ_f = {z:g}: {v['q']:g}, {v['z_d']:g}, {v['u_M']:g} %"
                     for z, v in REFERENCE_FIG3.items()
                 )
                 + "."
@@ -160,7 +160,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
         add("## Variances (Fig. 4)")
         add("")
         add(
-            "| ζjson_float | max Var[q] | at t [s] | max Var[z_d] [m²] | at t [s] | max Var[v0] [m²] | at t [s] |"
+            "| ζ_f | max Var[q] | at t [s] | max Var[z_d] [m²] | at t [s] | max Var[v0] [m²] | at t [s] |"
         )
         add("|---|---|---|---|---|---|---|")
         for z, row in s["fig4_max"].items():
@@ -187,7 +187,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
     if "monte_carlo" in s:
         m = s["monte_carlo"]
         add(
-            f"## Equivalent linearization against Monte Carlo (ζjson_float = {_g(m['filter_damping_ratio'])})"
+            f"## Equivalent linearization against Monte Carlo (ζ_f = {_g(m['filter_damping_ratio'])})"
         )
         add("")
         add(

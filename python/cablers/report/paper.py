@@ -123,8 +123,8 @@ def run_paper(
     """``cablers paper``: reproduce Fig. 2–4 of the paper and its numbers into ``out_dir``.
 
     Default :class:`~cablers.Params`; deterministic solve and moment solutions for
-    ζjson_float ∈ {0.05, 0.01, 0.005, 0.001} on ``np.linspace(0, 80, 1601)``; a Monte Carlo check
-    (ζjson_float = 0.001, ``mc_paths`` paths, seed 20200101, every 0.5 s); modal data at L₀ and 161 m;
+    ζ_f ∈ {0.05, 0.01, 0.005, 0.001} on ``np.linspace(0, 80, 1601)``; a Monte Carlo check
+    (ζ_f = 0.001, ``mc_paths`` paths, seed 20200101, every 0.5 s); modal data at L₀ and 161 m;
     the TMD tuning at 161 m against the printed m_d, k_d, c_d; resonance lengths; extremes;
     Fig. 3 and Fig. 4 maxima; run times. Returns the summary dict (``summary.json``).
     """

@@ -4,6 +4,8 @@ its files (CSV, JSON summary, figure), written all at once into an output folder
 from __future__ import annotations
 
 import csv
+import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -22,10 +24,22 @@ from cablers.params import Params
 __all__ = ["run_optimize_study", "run_sweep_study"]
 
 
-def _output(out_dir: str | Path | OutputDir, command: str, study_path: str) -> OutputDir:
+def _write(
+    out_dir: str | Path | OutputDir,
+    command: str,
+    study_path: str,
+    files: Callable[[OutputDir], dict[str, Any]],
+) -> dict[str, Any]:
+    """``files(out)`` into the output folder, committed only when it returns."""
     if isinstance(out_dir, OutputDir):
-        return out_dir
-    return OutputDir(out_dir, command, protect=[study_path] if Path(study_path).exists() else [])
+        out = out_dir
+    else:
+        protect = [study_path] if Path(study_path).exists() else []
+        out = OutputDir(out_dir, command, protect=protect)
+    with out:
+        summary = files(out)
+        out.commit()
+    return summary
 
 
 def _tmd_markers(res: SweepResult, params: Params) -> dict[str, dict[str, float]]:
@@ -54,10 +68,7 @@ def run_sweep_study(study: SweepStudy, out_dir: str | Path | OutputDir) -> dict[
     :class:`cablers.output.OutputDir`; a folder holding files cablers did not write is refused)
     or an ``OutputDir``.
     Nothing is written if the sweep fails or is interrupted."""
-    with _output(out_dir, "sweep", study.path) as out:
-        summary = _sweep_files(study, out)
-        out.commit()
-    return summary
+    return _write(out_dir, "sweep", study.path, lambda out: _sweep_files(study, out))
 
 
 def _sweep_files(study: SweepStudy, out: OutputDir) -> dict[str, Any]:
@@ -114,28 +125,13 @@ def run_optimize_study(study: OptimizeStudy, out_dir: str | Path | OutputDir) ->
     """``cablers optimize``: run :func:`optimize_tmd`, write ``optimize.json`` (the summary),
     ``optimize_history.csv`` and ``optimize.png`` (the convergence plot) into ``out_dir``, as
     :func:`run_sweep_study` does; return the summary."""
-    with _output(out_dir, "optimize", study.path) as out:
-        summary = _optimize_files(study, out)
-        out.commit()
-    return summary
+    return _write(out_dir, "optimize", study.path, lambda out: _optimize_files(study, out))
 
 
 def _optimize_files(study: OptimizeStudy, out: OutputDir) -> dict[str, Any]:
-    res = optimize_tmd(
-        study.params,
-        study.objective,
-        study.bounds,
-        optimize_mass=study.optimize_mass,
-        mass_budget_kg=study.mass_budget_kg,
-        starts=study.starts,
-        n_starts=study.n_starts,
-        method=study.method,
-        classic_length_m=study.classic_length_m,
-        classic_mass_ratio=study.classic_mass_ratio,
-        output_step_s=study.output_step_s,
-        threads=study.threads,
-        max_evaluations=study.max_evaluations,
-    )
+    arguments = {f.name: getattr(study, f.name) for f in dataclasses.fields(study)}
+    del arguments["path"]  # every other field is an argument of optimize_tmd
+    res = optimize_tmd(**arguments)
     fig = convergence_figure(res)
     with out.open("optimize_history.csv", "w", newline="") as fh:
         w = csv.writer(fh)
