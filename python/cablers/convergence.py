@@ -99,7 +99,7 @@ class ConvergenceResult(ReadOnlyArrays):
 
     def figure(self) -> Figure:
         """Extremes (top) and peak variances (bottom) against N, one panel per quantity
-        (:func:`cablers.figures.modes.mode_convergence_figure`)."""
+        (``cablers.figures.modes.mode_convergence_figure``)."""
         from cablers.figures.modes import mode_convergence_figure
 
         return mode_convergence_figure(self)

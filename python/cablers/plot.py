@@ -9,7 +9,7 @@ expression.
 The curves of the moment solutions are keyed by the filter damping ratio ζ_f. Each ζ_f keeps the
 same colour and line style in every figure (largest ζ_f first).
 
-The functions live in :mod:`cablers.figures`; this module is their public namespace.
+The functions live in ``cablers.figures``; this module is their public namespace.
 """
 
 from cablers.figures.design import convergence_figure, sweep_figure
