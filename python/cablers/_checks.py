@@ -8,28 +8,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cablers.limits import MAX_OUTPUT_VALUES, check_output_size, fmt
+from cablers._pieces import real_array
+from cablers.limits import MAX_OUTPUT_VALUES, as_real, check_output_size, fmt
 from cablers.params import Params
 from cablers.results import FloatArray
 
 __all__ = ["check_output", "check_params", "float_array", "integer", "real", "times"]
+
+#: A real number argument: ``float(value)``; ``TypeError`` for another type, ``ValueError`` for an
+#: int beyond the float range.
+real = as_real
 
 
 def check_params(params: Any) -> Params:
     if not isinstance(params, Params):
         raise TypeError(f"params must be a cablers.Params, got {type(params).__name__}")
     return params
-
-
-def real(name: str, value: Any) -> float:
-    if isinstance(value, bool | np.bool_) or not isinstance(
-        value, int | float | np.floating | np.integer
-    ):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    try:
-        return float(value)
-    except OverflowError:  # an int beyond the float range
-        raise ValueError(f"invalid `{name}` = {fmt(value)}: must be finite") from None
 
 
 def integer(name: str, value: Any, minimum: int, maximum: int | None = None, cap: str = "") -> int:
@@ -44,12 +38,7 @@ def integer(name: str, value: Any, minimum: int, maximum: int | None = None, cap
 
 
 def float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nesting
-        raise TypeError(f"{name} must be an array of real numbers: {exc}") from None
-    if raw.dtype.kind not in "iuf":
-        raise TypeError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
+    raw = real_array(name, value)
     if raw.size > MAX_OUTPUT_VALUES:  # its float64 copy alone would pass the cap
         raise ValueError(
             f"invalid `{name}` with {raw.size:.3g} entries: an array argument holds at most "

@@ -70,6 +70,18 @@ def non_negative(owner: str, name: str, value: Any) -> float:
     return x
 
 
+def real_array(label: str, value: Any) -> np.ndarray:
+    """``np.asarray(value)``, an array of real numbers (``TypeError`` naming ``label`` for ragged
+    nesting or another dtype)."""
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise TypeError(f"{label} must be an array of real numbers: {exc}") from None
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{label} must be an array of real numbers, got dtype {raw.dtype}")
+    return raw
+
+
 def float_array(owner: str, name: str, value: Any, ndim: int) -> FloatArray:
     """A read-only, contiguous float64 copy of ``value`` with ``ndim`` dimensions, all finite.
 
@@ -78,12 +90,7 @@ def float_array(owner: str, name: str, value: Any, ndim: int) -> FloatArray:
     """
     if isinstance(value, str | bytes):
         raise TypeError(f"{owner}.{name} must be an array of real numbers, got a string")
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nesting
-        raise TypeError(f"{owner}.{name} must be an array of real numbers: {exc}") from None
-    if raw.dtype.kind not in "iuf":
-        raise TypeError(f"{owner}.{name} must be an array of real numbers, got dtype {raw.dtype}")
+    raw = real_array(f"{owner}.{name}", value)
     if raw.ndim != ndim:
         raise ValueError(
             f"invalid `{owner}.{name}` with shape {raw.shape}: must be {ndim}-dimensional"

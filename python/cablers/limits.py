@@ -177,7 +177,9 @@ def check_threads(name: str, value: Any) -> int | None:
     return n
 
 
-def _as_real(name: str, value: Any) -> float:
+def as_real(name: str, value: Any) -> float:
+    """``float(value)`` of a real number argument ``name`` (``TypeError`` for another type,
+    ``ValueError`` for an int beyond the float range)."""
     if isinstance(value, bool | np.bool_) or not isinstance(
         value, int | float | np.integer | np.floating
     ):
@@ -191,7 +193,7 @@ def _as_real(name: str, value: Any) -> float:
 def check_rtol(name: str, value: Any) -> float:
     """The relative tolerance rule shared by the API, run files and study files: finite and in
     [:data:`MIN_RTOL`, 1)."""
-    r = _as_real(name, value)
+    r = as_real(name, value)
     if not (math.isfinite(r) and MIN_RTOL <= r < 1.0):
         raise ValueError(
             f"invalid `{name}` = {fmt(r)}: must be finite and in [{MIN_RTOL:.3g}, 1) "
@@ -203,7 +205,7 @@ def check_rtol(name: str, value: Any) -> float:
 def check_atol(name: str, value: Any) -> float:
     """The scalar absolute tolerance rule shared by the API, run files and study files: finite
     and ≥ 0."""
-    a = _as_real(name, value)
+    a = as_real(name, value)
     if not (math.isfinite(a) and a >= 0.0):
         raise ValueError(f"invalid `{name}` = {fmt(a)}: must be finite and ≥ 0")
     return a

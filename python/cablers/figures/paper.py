@@ -23,17 +23,6 @@ from cablers.results import (
     MonteCarloResult,
 )
 
-__all__ = [
-    "FIG3_START_S",
-    "fig2",
-    "fig3",
-    "fig4",
-    "mc_figure",
-    "modal_figure",
-    "percentage_difference",
-    "zeta_label",
-]
-
 #: Fig. 3 is drawn (and its maxima are taken) from this time on: in the first second the
 #: deterministic q is of order 1e-10 and the relative difference is a start-up artefact.
 FIG3_START_S: float = 1.0
