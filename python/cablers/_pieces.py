@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -227,6 +227,28 @@ class ReadOnlyState:
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
             object.__setattr__(self, key, value)
+
+
+class Samples:
+    """Mixin of the models given by samples (``Recorded``, ``Tabulated``; their dataclasses have
+    ``eq=False, repr=False``): equality and hash by the sample arrays named in ``SAMPLE_FIELDS`` (times
+    first), and a short repr."""
+
+    __slots__ = ()
+
+    SAMPLE_FIELDS: ClassVar[tuple[str, str]]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, type(self)):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, f), getattr(other, f)) for f in self.SAMPLE_FIELDS)
+
+    def __hash__(self) -> int:
+        return hash(tuple(getattr(self, f).tobytes() for f in self.SAMPLE_FIELDS))
+
+    def __repr__(self) -> str:
+        t = getattr(self, self.SAMPLE_FIELDS[0])
+        return f"{type(self).__name__}(<{t.size} samples on [{t[0]}, {t[-1]}] s>)"
 
 
 def model_dict(model: Any) -> dict[str, Any]:

@@ -18,6 +18,7 @@ from cablers._pieces import (
     FloatArray,
     PiecewiseCubic,
     ReadOnlyState,
+    Samples,
     angular_frequency,
     float_array,
     frozen,
@@ -219,8 +220,8 @@ class Harmonics(DeterministicSway):
         )
 
 
-@dataclass(frozen=True, eq=False)
-class Recorded(DeterministicSway):
+@dataclass(frozen=True, eq=False, repr=False)
+class Recorded(Samples, DeterministicSway):
     """A recorded sway: the C² not-a-knot cubic spline through samples (tᵢ, v₀ᵢ).
 
     v₀ passes through every sample with v̇₀ and v̈₀ continuous (v̈₀ is piecewise linear), the same
@@ -236,6 +237,7 @@ class Recorded(DeterministicSway):
     """
 
     kind: ClassVar[str] = "recorded"
+    SAMPLE_FIELDS: ClassVar[tuple[str, str]] = ("times_s", "sway_m")
 
     times_s: FloatArray
     sway_m: FloatArray
@@ -396,18 +398,3 @@ class Recorded(DeterministicSway):
         if len(times) < 2:
             raise ValueError(f"{name}: {len(times)} sample(s); a record needs at least 2")
         return cls(np.array(times), np.array(sway))
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, Recorded):
-            return NotImplemented
-        return bool(
-            np.array_equal(self.times_s, other.times_s)
-            and np.array_equal(self.sway_m, other.sway_m)
-        )
-
-    def __hash__(self) -> int:
-        return hash((self.times_s.tobytes(), self.sway_m.tobytes()))
-
-    def __repr__(self) -> str:
-        t = self.times_s
-        return f"Recorded(<{t.size} samples on [{t[0]}, {t[-1]}] s>)"

@@ -37,10 +37,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-import numpy as np
-
 from cablers._pieces import (
     FloatArray,
+    Samples,
     float_array,
     not_a_knot_spline,
     same_length,
@@ -63,8 +62,8 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True, eq=False)
-class Tabulated(TravelProfile):
+@dataclass(frozen=True, eq=False, repr=False)
+class Tabulated(Samples, TravelProfile):
     """L(t) through samples (tᵢ, Lᵢ): the C² not-a-knot cubic spline.
 
     The spline passes through every sample with V and a continuous (the third derivative is also
@@ -83,6 +82,7 @@ class Tabulated(TravelProfile):
     """
 
     kind: ClassVar[str] = "tabulated"
+    SAMPLE_FIELDS: ClassVar[tuple[str, str]] = ("times_s", "lengths_m")
 
     times_s: FloatArray
     lengths_m: FloatArray
@@ -103,21 +103,6 @@ class Tabulated(TravelProfile):
 
     def _acceleration_field(self, t_s: float) -> str:
         return "Tabulated.lengths_m"
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, Tabulated):
-            return NotImplemented
-        return bool(
-            np.array_equal(self.times_s, other.times_s)
-            and np.array_equal(self.lengths_m, other.lengths_m)
-        )
-
-    def __hash__(self) -> int:
-        return hash((self.times_s.tobytes(), self.lengths_m.tobytes()))
-
-    def __repr__(self) -> str:
-        t = self.times_s
-        return f"Tabulated(<{t.size} samples on [{t[0]}, {t[-1]}] s>)"
 
 
 _KINDS: dict[str, type[Any]] = {
