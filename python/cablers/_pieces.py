@@ -238,6 +238,19 @@ class Samples:
 
     SAMPLE_FIELDS: ClassVar[tuple[str, str]]
 
+    def _check_samples(self) -> tuple[FloatArray, FloatArray]:
+        """Check and freeze the sample arrays (1-D, finite, the same length, the times
+        strictly increasing); returns (times, values)."""
+        owner = type(self).__name__
+        times_name, values_name = self.SAMPLE_FIELDS
+        t = float_array(owner, times_name, getattr(self, times_name), 1)
+        v = float_array(owner, values_name, getattr(self, values_name), 1)
+        same_length(owner, self.SAMPLE_FIELDS, (t, v))
+        strictly_increasing(owner, times_name, t)
+        object.__setattr__(self, times_name, t)
+        object.__setattr__(self, values_name, v)
+        return t, v
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, type(self)):
             return NotImplemented

@@ -27,7 +27,6 @@ from cablers._pieces import (
     not_a_knot_spline,
     positive,
     same_length,
-    strictly_increasing,
     times_array,
 )
 
@@ -244,12 +243,7 @@ class Recorded(Samples, DeterministicSway):
     _curve: PiecewiseCubic = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        t = float_array("Recorded", "times_s", self.times_s, 1)
-        v = float_array("Recorded", "sway_m", self.sway_m, 1)
-        same_length("Recorded", ("times_s", "sway_m"), (t, v))
-        strictly_increasing("Recorded", "times_s", t)
-        object.__setattr__(self, "times_s", t)
-        object.__setattr__(self, "sway_m", v)
+        t, v = self._check_samples()
         curve = PiecewiseCubic(
             t.copy(),
             not_a_knot_spline(t, v),

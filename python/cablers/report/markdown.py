@@ -27,6 +27,13 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
     paper = s["kind"] == "paper"
     lines: list[str] = []
     add = lines.append
+
+    def image(name: str, title: str) -> None:
+        """The figure ``name`` (``name.png``), if the run drew it."""
+        if name in figs:
+            add(f"![{title}]({name}.png)")
+            add("")
+
     if paper:
         add("# cablers paper: Weber, Kaczmarczyk & Iwankiewicz (Meccanica 2020), reproduced")
         add("")
@@ -72,9 +79,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
         f"ω = Ω₀ at L = {_g(res_l['omega'], 6)} m (t = {_g(res_t['omega'])} s)."
     )
     add("")
-    if "modal" in figs:
-        add("![λ and ω̃ against L](modal.png)")
-        add("")
+    image("modal", "λ and ω̃ against L")
 
     # TMD
     tun = s["tmd_tuning"]
@@ -119,9 +124,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
         add("")
         add("Extremes on the output grid.")
         add("")
-        if "fig2" in figs:
-            add("![Fig. 2](fig2.png)")
-            add("")
+        image("fig2", "Fig. 2")
 
     if "fig3_max_percent" in s:
         f3 = s["fig3_max_percent"]
@@ -152,9 +155,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
                 + "."
             )
         add("")
-        if "fig3" in figs:
-            add("![Fig. 3](fig3.png)")
-            add("")
+        image("fig3", "Fig. 3")
 
     if "fig4_max" in s:
         add("## Variances (Fig. 4)")
@@ -180,9 +181,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
                 "as 0.005."
             )
         add("")
-        if "fig4" in figs:
-            add("![Fig. 4](fig4.png)")
-            add("")
+        image("fig4", "Fig. 4")
 
     if "monte_carlo" in s:
         m = s["monte_carlo"]
@@ -217,9 +216,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
             "to reach 3 or so by chance."
         )
         add("")
-        if "mc" in figs:
-            add("![EL against Monte Carlo](mc.png)")
-            add("")
+        image("mc", "EL against Monte Carlo")
 
     if "formulations" in s:
         fc = s["formulations"]

@@ -40,10 +40,7 @@ from typing import Any, ClassVar
 from cablers._pieces import (
     FloatArray,
     Samples,
-    float_array,
     not_a_knot_spline,
-    same_length,
-    strictly_increasing,
 )
 from cablers.travel.profile import TravelProfile
 from cablers.travel.simple import ConstantAcceleration, ConstantSpeed, Parked
@@ -88,12 +85,7 @@ class Tabulated(Samples, TravelProfile):
     lengths_m: FloatArray
 
     def _check_fields(self) -> None:
-        t = float_array("Tabulated", "times_s", self.times_s, 1)
-        length = float_array("Tabulated", "lengths_m", self.lengths_m, 1)
-        same_length("Tabulated", ("times_s", "lengths_m"), (t, length))
-        strictly_increasing("Tabulated", "times_s", t)
-        object.__setattr__(self, "times_s", t)
-        object.__setattr__(self, "lengths_m", length)
+        self._check_samples()
 
     def _note(self) -> str:
         return ", the interval of its samples (no extrapolation)"
