@@ -11,6 +11,7 @@ __all__ = [
     "DEFAULT_MOMENT_ATOL",
     "DEFAULT_MOMENT_RTOL",
     "MAX_MODES",
+    "MAX_OUTPUT_VALUES",
     "MC_CHUNK_PATHS",
     "MC_MAX_COEFFICIENT_BYTES",
     "MC_MAX_OUTPUTS",
@@ -54,6 +55,7 @@ PSD_TOLERANCE: float
 MC_CHUNK_PATHS: int
 MC_MAX_COEFFICIENT_BYTES: int
 MAX_MODES: int
+MAX_OUTPUT_VALUES: int
 MC_MAX_STEPS: int
 MC_MAX_OUTPUTS: int
 
@@ -88,7 +90,7 @@ def solve_moments(
     params_: Any,
     t_eval_s: _F | None,
     rtol: float,
-    atol: float | _F,
+    atol: float | _F | None,
     mean0: _F | None,
     cov0: _F | None,
     max_steps: int,
@@ -117,7 +119,7 @@ def solve_moments_batch(
     params_list: list[Any],
     t_eval_s: _F | None,
     rtol: float,
-    atol: float | _F,
+    atol: float | _F | None,
     max_steps: int,
     first_step: float | None,
     max_step: float,
