@@ -17,9 +17,10 @@ piece before t₀ and the last after t_K; the run [0, t_end] is checked to lie i
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -30,6 +31,15 @@ FloatArray = NDArray[np.float64]
 # ---------------------------------------------------------------------------------------------
 # Input checks
 # ---------------------------------------------------------------------------------------------
+
+
+#: 2π.
+TWO_PI: float = 2.0 * math.pi
+
+
+def angular_frequency(frequency_hz: float) -> float:
+    """Ω = 2π f [rad/s] of a frequency f [Hz], as the Rust core computes it."""
+    return 2.0 * math.pi * frequency_hz
 
 
 def real(owner: str, name: str, value: Any) -> float:
@@ -60,6 +70,18 @@ def non_negative(owner: str, name: str, value: Any) -> float:
     return x
 
 
+def real_array(label: str, value: Any) -> np.ndarray:
+    """``np.asarray(value)``, an array of real numbers (``TypeError`` naming ``label`` for ragged
+    nesting or another dtype)."""
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise TypeError(f"{label} must be an array of real numbers: {exc}") from None
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{label} must be an array of real numbers, got dtype {raw.dtype}")
+    return raw
+
+
 def float_array(owner: str, name: str, value: Any, ndim: int) -> FloatArray:
     """A read-only, contiguous float64 copy of ``value`` with ``ndim`` dimensions, all finite.
 
@@ -68,12 +90,7 @@ def float_array(owner: str, name: str, value: Any, ndim: int) -> FloatArray:
     """
     if isinstance(value, str | bytes):
         raise TypeError(f"{owner}.{name} must be an array of real numbers, got a string")
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nesting
-        raise TypeError(f"{owner}.{name} must be an array of real numbers: {exc}") from None
-    if raw.dtype.kind not in "iuf":
-        raise TypeError(f"{owner}.{name} must be an array of real numbers, got dtype {raw.dtype}")
+    raw = real_array(f"{owner}.{name}", value)
     if raw.ndim != ndim:
         raise ValueError(
             f"invalid `{owner}.{name}` with shape {raw.shape}: must be {ndim}-dimensional"
@@ -210,6 +227,52 @@ class ReadOnlyState:
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
             object.__setattr__(self, key, value)
+
+
+class Samples:
+    """Mixin of the models given by samples (``Recorded``, ``Tabulated``; their dataclasses have
+    ``eq=False, repr=False``): equality and hash by the sample arrays named in ``SAMPLE_FIELDS`` (times
+    first), and a short repr."""
+
+    __slots__ = ()
+
+    SAMPLE_FIELDS: ClassVar[tuple[str, str]]
+
+    def _check_samples(self) -> tuple[FloatArray, FloatArray]:
+        """Check and freeze the sample arrays (1-D, finite, the same length, the times
+        strictly increasing); returns (times, values)."""
+        owner = type(self).__name__
+        times_name, values_name = self.SAMPLE_FIELDS
+        t = float_array(owner, times_name, getattr(self, times_name), 1)
+        v = float_array(owner, values_name, getattr(self, values_name), 1)
+        same_length(owner, self.SAMPLE_FIELDS, (t, v))
+        strictly_increasing(owner, times_name, t)
+        object.__setattr__(self, times_name, t)
+        object.__setattr__(self, values_name, v)
+        return t, v
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, type(self)):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, f), getattr(other, f)) for f in self.SAMPLE_FIELDS)
+
+    def __hash__(self) -> int:
+        return hash(tuple(getattr(self, f).tobytes() for f in self.SAMPLE_FIELDS))
+
+    def __repr__(self) -> str:
+        t = getattr(self, self.SAMPLE_FIELDS[0])
+        return f"{type(self).__name__}(<{t.size} samples on [{t[0]}, {t[-1]}] s>)"
+
+
+def model_dict(model: Any) -> dict[str, Any]:
+    """A model (a dataclass with a ``kind``) as a plain dict of ``kind`` and its constructor
+    fields, arrays as lists (the form of a run file's model table)."""
+    out: dict[str, Any] = {"kind": model.kind}
+    for f in dataclasses.fields(model):
+        if f.init:
+            value = getattr(model, f.name)
+            out[f.name] = value.tolist() if isinstance(value, np.ndarray) else value
+    return out
 
 
 class PiecewiseCubic(ReadOnlyState):
