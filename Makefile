@@ -57,6 +57,12 @@ bench: install  ## Criterion benches of the Rust core, then the SciPy comparison
 	cargo bench --bench core
 	$(PY) benches/compare_scipy.py
 
+.PHONY: bench-peers
+bench-peers: install  ## Peer baselines (numba port, numbalsoda, JAX + diffrax, numba Monte Carlo) against cablers: benches/peers/RESULTS.md and docs/generated/peers_work_precision.png (numbalsoda needs gfortran)
+	$(PY) -c 'import tomllib; print("\n".join(tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["bench"]))' > $(VENV)/bench-requirements.txt
+	$(PIP) install -q -r $(VENV)/bench-requirements.txt
+	$(PY) benches/peers/run.py $(PEERS_ARGS)
+
 .PHONY: paper
 paper: install  ## Reproduce the paper's figures into ./cablers-paper
 	$(VENV)/bin/cablers paper
