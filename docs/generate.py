@@ -1,9 +1,10 @@
 """Generate the parts of the documentation that come from running cablers (not committed).
 
 Writes into ``docs/generated/`` (git-ignored): the ``--help`` text of every ``cablers``
-subcommand, the default run file (``cablers params``), and the gallery figures of
-``cablers paper`` and ``cablers convergence``. ``make docs`` runs it before ``mkdocs build``;
-it needs an importable ``cablers`` (``make build-dev`` or ``make install``).
+subcommand, the default run file (``cablers params``), the gallery figures of ``cablers paper``
+and ``cablers convergence``, and the peers' work–precision plot (from the committed
+``benches/peers/results.json``). ``make docs`` runs it before ``mkdocs build``; it needs an
+importable ``cablers`` (``make build-dev`` or ``make install``).
 
     python docs/generate.py [--out docs/generated]
 """
@@ -11,6 +12,7 @@ it needs an importable ``cablers`` (``make build-dev`` or ``make install``).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -69,8 +71,22 @@ def main() -> int:
         (out / "convergence.txt").write_text(table.split("\n", 2)[2])
         shutil.copyfile(conv_dir / "convergence.png", out / "convergence.png")
     _moving_cable_figure(out / "moving_cable.png")
+    _peers_figure(out / "peers_work_precision.png")
     print(f"docs/generate.py: wrote {out} in {time.perf_counter() - t0:.1f} s")
     return 0
+
+
+def _peers_figure(path: Path) -> None:
+    """The work–precision plot of the peer baselines (docs/benchmarks.md), redrawn from the
+    committed measurement benches/peers/results.json (written by benches/peers/run.py)."""
+    peers = Path(__file__).resolve().parent.parent / "benches" / "peers"
+    sys.path.insert(0, str(peers))
+    try:
+        import plot_wp
+
+        plot_wp.plot(json.loads((peers / "results.json").read_text()), path)
+    finally:
+        sys.path.remove(str(peers))
 
 
 def _moving_cable_figure(path: Path) -> None:

@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
-
 from dopri5 import solve
 from model import det_rhs, moment_rhs
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(parallel=True)
 def det_batch(pmat, y0, rtol, atol, t_eval):  # type: ignore[no-untyped-def]
     """Deterministic solves for the parameter vectors ``pmat`` (n, 20): states (n, len(t), 6)."""
     n = pmat.shape[0]
@@ -24,7 +23,7 @@ def det_batch(pmat, y0, rtol, atol, t_eval):  # type: ignore[no-untyped-def]
     return out
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(parallel=True)
 def mom_batch(pmat, y0, rtol, atol, t_eval):  # type: ignore[no-untyped-def]
     """Moment solves for the parameter vectors ``pmat`` (n, 20): states (n, len(t), 54)."""
     n = pmat.shape[0]

@@ -13,7 +13,6 @@ import math
 
 import numba as nb
 import numpy as np
-
 from model import N_COEF, N_STOCH
 
 A21 = 1.0 / 5.0
@@ -91,9 +90,7 @@ def _next_up(t: float) -> float:
 
 
 @nb.njit(cache=True)
-def solve(
-    rhs, p, y0, t0, t_end, rtol, atol, t_eval, max_steps=1_000_000
-):  # type: ignore[no-untyped-def]
+def solve(rhs, p, y0, t0, t_end, rtol, atol, t_eval, max_steps=1_000_000):  # type: ignore[no-untyped-def]
     """Integrate y' = rhs(t, y) from (t0, y0) to t_end; the states at the sorted ``t_eval``.
 
     Returns (ys (len(t_eval), n), stats [accepted, rejected, rhs evaluations, failed]).
@@ -153,7 +150,7 @@ def solve(
             break
         min_step = 10.0 * (_next_up(t) - t)
         h_abs = max(h_abs, min_step)
-        t_new = t_end if t + h_abs >= t_end else t + h_abs
+        t_new = min(t_end, t + h_abs)
         h = t_new - t
         for i in range(n):
             stage[i] = y[i] + h * A21 * k1[i]
@@ -178,9 +175,7 @@ def solve(
         stats[2] += 6
         s = 0.0
         for i in range(n):
-            e = (
-                E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]
-            ) * h
+            e = (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]) * h
             r = e / (atol + rtol * max(abs(y[i]), abs(ynew[i])))
             s += r * r
         err = math.sqrt(s / n)

@@ -19,11 +19,10 @@ import jax
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_platforms", "cpu")
 
-import diffrax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-
-from model import (  # noqa: E402
+import diffrax
+import jax.numpy as jnp
+import numpy as np
+from model import (
     P_A0,
     P_ACC,
     P_ALPHA,

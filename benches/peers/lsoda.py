@@ -12,7 +12,6 @@ from typing import Any
 
 import numba as nb
 import numpy as np
-
 from model import N_COEF, N_PARAMS, N_STOCH, det_rhs, moment_rhs
 
 _G0 = N_PARAMS
@@ -75,7 +74,12 @@ MOM_ADDRESS = _mom_cfunc.address
 
 
 def solve(
-    method: str, kind: str, pvec: np.ndarray, y0: np.ndarray, t_eval: np.ndarray, rtol: float,
+    method: str,
+    kind: str,
+    pvec: np.ndarray,
+    y0: np.ndarray,
+    t_eval: np.ndarray,
+    rtol: float,
     atol: float,
 ) -> np.ndarray:
     """States at ``t_eval`` (from y0 at t_eval[0]) by numbalsoda's ``method`` ("dop853"/"lsoda")."""

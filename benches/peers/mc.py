@@ -17,10 +17,10 @@ per-thread accumulators at each output time, merged at the end (Chan et al.).
 from __future__ import annotations
 
 import math
+
 import numba as nb
 import numpy as np
 import scipy.linalg
-
 from model import (
     C_C,
     C_CT,
@@ -91,8 +91,8 @@ def _splitmix(x: np.uint64) -> tuple[np.uint64, np.uint64]:
 @nb.njit(cache=True)
 def seed_stream(s: np.ndarray, lane: int, seed: np.uint64, stream: np.uint64) -> None:
     """xoshiro256++ state of ``stream`` for ``seed`` into s[lane] (SplitMix64)."""
-    a, za = _splitmix(seed)
-    b, zb = _splitmix(stream ^ np.uint64(0x5851F42D4C957F2D))
+    _a, za = _splitmix(seed)
+    _b, zb = _splitmix(stream ^ np.uint64(0x5851F42D4C957F2D))
     x = za ^ _rotl(zb, 17)
     for i in range(4):
         x, v = _splitmix(x)
@@ -351,7 +351,11 @@ _ZIG = ziggurat_tables()
 
 
 def monte_carlo(
-    pvec: np.ndarray, n_paths: int, seed: int, duration_s: float, step_s: float = 5e-3,
+    pvec: np.ndarray,
+    n_paths: int,
+    seed: int,
+    duration_s: float,
+    step_s: float = 5e-3,
     output_s: float = 0.1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, sample means (n_out, 9), sample covariances (n_out, 9, 9), ddof = 1)."""

@@ -219,11 +219,7 @@ def mechanical_tuple(
     fd = kd * (zd - UL * q) + cd * (zdd - UL * qd)
     force = c[C_E0] * v0 + c[C_E1] * v0d + c[C_E2] * v0dd
     qdd = (
-        -c[C_CT] * qd
-        - c[C_KT] * q
-        + UL * fd
-        + EA * eps * (c[C_C] * q - c[C_W] * UL * v0)
-        + force
+        -c[C_CT] * qd - c[C_KT] * q + UL * fd + EA * eps * (c[C_C] * q - c[C_W] * UL * v0) + force
     ) / c[C_MR]
     zddd = (-fd + kd * c[C_WL] * v0 + cd * c[C_WL] * v0d) / p[P_MD]
     udd = -EA * eps / (p[P_MCAR] + p[P_MD])
@@ -347,8 +343,12 @@ def moment_rhs(
     dy[5] = -EA / mt * ee
     a1 = EA / mr
     B[1, 4] += a1 * eg / L
-    B[1, 0] += a1 * (eg * deq + gq * (pqq * sqq + pqv * sqv) + gv * (pqv * sqq + pvv * sqv) + gq * ee)
-    B[1, 6] += a1 * (eg * dev + gq * (pqq * sqv + pqv * svv) + gv * (pqv * sqv + pvv * svv) + gv * ee)
+    B[1, 0] += a1 * (
+        eg * deq + gq * (pqq * sqq + pqv * sqv) + gv * (pqv * sqq + pvv * sqv) + gq * ee
+    )
+    B[1, 6] += a1 * (
+        eg * dev + gq * (pqq * sqv + pqv * svv) + gv * (pqv * sqv + pvv * svv) + gv * ee
+    )
     a5 = -EA / mt
     B[5, 4] += a5 / L
     B[5, 0] += a5 * deq

@@ -27,14 +27,17 @@ Usage::
 
     python benches/peers/run.py [--quick] [--repeats N] [--mc-paths N] [--out PATH] [--plot PATH]
 
-Writes the Markdown table to ``--out`` (default ``benches/peers/RESULTS.md``) and the
-work–precision plot to ``--plot`` (default ``docs/generated/peers_work_precision.png``).
+Writes the Markdown table to ``--out`` (default ``benches/peers/RESULTS.md``), the work–precision
+points to ``--json`` (default ``benches/peers/results.json``, from which ``docs/generate.py``
+redraws the plot) and the plot to ``--plot`` (default
+``docs/generated/peers_work_precision.png``).
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import math
 import os
 import platform
@@ -51,11 +54,13 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 sys.path.insert(0, str(HERE))
 
-import cablers  # noqa: E402
+import cablers
 
 DET_ATOL_PER_RTOL = 1e-2  # cablers' defaults: rtol 1e-8, atol 1e-10
 MOM_ATOL_PER_RTOL = 1e-5  # cablers' defaults: rtol 1e-8, atol 1e-13
 REF_RTOL = 1e-12
+#: The check: at rtol CHECK_RTOL every peer must agree with cablers to CHECK_LIMIT (scaled error).
+CHECK_RTOL, CHECK_LIMIT = 1e-10, 1e-4
 BATCH = 64
 MC_SEED, MC_STEP_S = 1, 5e-3
 
@@ -76,22 +81,21 @@ def available() -> tuple[dict[str, Any], list[str]]:
         import model
 
         mods.update(model=model, dopri5=dopri5, batch=batch, mc=mc)
-    except Exception as exc:  # numba missing or broken
+    except Exception as exc:  # noqa: BLE001 (numba missing or broken: skipped, not fatal)
         notes.append(f"numba peers skipped: {type(exc).__name__}: {exc}")
         return mods, notes
     try:
         import lsoda
-
         import numbalsoda  # noqa: F401
 
         mods["lsoda"] = lsoda
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 (a broken peer is skipped, not fatal)
         notes.append(f"numbalsoda peers skipped: {type(exc).__name__}: {exc}")
     try:
         import jax_peer
 
         mods["jax"] = jax_peer
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 (a broken peer is skipped, not fatal)
         notes.append(f"JAX + diffrax peers skipped: {type(exc).__name__}: {exc}")
     return mods, notes
 
@@ -171,7 +175,7 @@ def peer_solvers(
                     return jp.call(f, pvec, y0, grid, rtol, atol_for(kind, rtol))
 
                 solvers[f"diffrax {method}"] = jx
-            except Exception as exc:
+            except Exception as exc:  # noqa: BLE001 (a broken peer is skipped, not fatal)
                 print(f"  diffrax {method} {kind} skipped: {exc}", file=sys.stderr)
     return solvers, compile_s
 
@@ -210,7 +214,7 @@ def interleaved(
 def time_at_error(curve: list[tuple[float, float]], err: float) -> float:
     """A peer's time at ``err`` by log–log interpolation of its (error, time) points; nan
     outside their range."""
-    pts = sorted((e, t) for e, t in curve if e > 0 and math.isfinite(e))
+    pts = sorted((e, t) for e, t in curve if e > 0 and math.isfinite(e) and math.isfinite(t))
     if len(pts) < 2 or not (pts[0][0] <= err <= pts[-1][0]):
         return math.nan
     le = np.log([e for e, _ in pts])
@@ -220,7 +224,11 @@ def time_at_error(curve: list[tuple[float, float]], err: float) -> float:
 
 
 def work_precision(
-    mods: dict[str, Any], kind: str, params: Any, grid: np.ndarray, ladder: list[float],
+    mods: dict[str, Any],
+    kind: str,
+    params: Any,
+    grid: np.ndarray,
+    ladder: list[float],
     repeats: int,
 ) -> dict[str, Any]:
     print(f"[{kind}] reference: cablers at rtol {REF_RTOL:g}", flush=True)
@@ -228,23 +236,55 @@ def work_precision(
     ref = csolve(REF_RTOL)
     peers, compile_s = peer_solvers(mods, kind, params, grid)
     solvers = {"cablers": csolve, **peers}
-    # Check: every peer gives cablers' answer to the tolerance (rtol 1e-10).
+    # Check: every peer gives cablers' answer to the tolerance (rtol 1e-10): its difference from
+    # cablers at the same tolerance, and its error against the reference.
     check: dict[str, float] = {}
+    diff: dict[str, float] = {}
+    at_check = csolve(CHECK_RTOL)
     for name, fn in solvers.items():
-        check[name] = scaled_error(fn(1e-10), ref)
-    print(f"[{kind}] check at rtol 1e-10 (error vs reference): "
-          + ", ".join(f"{k} {v:.1e}" for k, v in check.items()), flush=True)
+        y = fn(CHECK_RTOL)
+        check[name] = scaled_error(y, ref)
+        diff[name] = scaled_error(y, at_check)
+        if not diff[name] <= CHECK_LIMIT:
+            raise RuntimeError(
+                f"{name} does not solve the same {kind} problem: differs from cablers by "
+                f"{diff[name]:.1e} at rtol {CHECK_RTOL:g} (limit {CHECK_LIMIT:g})"
+            )
+    print(
+        f"[{kind}] check at rtol {CHECK_RTOL:g} (difference from cablers / error vs reference): "
+        + ", ".join(f"{k} {diff[k]:.1e} / {check[k]:.1e}" for k in check),
+        flush=True,
+    )
     points: dict[str, list[tuple[float, float, float]]] = {name: [] for name in solvers}
+    failures: list[str] = []
     for rtol in ladder:
-        calls = {name: (lambda fn=fn, rtol=rtol: fn(rtol)) for name, fn in solvers.items()}
-        for fn in calls.values():
-            warm(fn)
+        calls = {}
+        for name, fn in solvers.items():
+            call = lambda fn=fn, rtol=rtol: fn(rtol)
+            try:
+                warm(call)
+            except Exception as exc:  # noqa: BLE001 (a solver that fails at a tolerance is noted)
+                failures.append(f"{name} at rtol {rtol:g}: {type(exc).__name__}: {exc}")
+                print(f"[{kind}] {failures[-1]}", file=sys.stderr)
+                continue
+            calls[name] = call
         best, last = interleaved(calls, repeats)
         for name in solvers:
-            points[name].append((rtol, scaled_error(last[name], ref), best[name]))
-        print(f"[{kind}] rtol {rtol:g}: "
-              + ", ".join(f"{n} {best[n] * 1e3:.2f} ms" for n in solvers), flush=True)
-    return {"points": points, "check": check, "compile_s": compile_s}
+            if name in calls:
+                points[name].append((rtol, scaled_error(last[name], ref), best[name]))
+            else:
+                points[name].append((rtol, math.nan, math.nan))
+        print(
+            f"[{kind}] rtol {rtol:g}: " + ", ".join(f"{n} {best[n] * 1e3:.2f} ms" for n in calls),
+            flush=True,
+        )
+    return {
+        "points": points,
+        "check": check,
+        "diff": diff,
+        "compile_s": compile_s,
+        "failures": failures,
+    }
 
 
 def ratios(wp: dict[str, Any]) -> dict[str, dict[str, Any]]:
@@ -257,11 +297,15 @@ def ratios(wp: dict[str, Any]) -> dict[str, dict[str, Any]]:
             continue
         peer_curve = [(e, t) for _, e, t in curve]
         same_err = []
-        for (_, e_c, t_c), _p in zip(pts["cablers"], curve, strict=True):
-            t_p = time_at_error(peer_curve, e_c)
+        for _, e_c, t_c in pts["cablers"]:
+            t_p = time_at_error(peer_curve, e_c) if math.isfinite(e_c) else math.nan
             if math.isfinite(t_p):
                 same_err.append(t_p / t_c)
-        same_tol = [t_p / t_c for (_, _, t_c), (_, _, t_p) in zip(pts["cablers"], curve, strict=True)]
+        same_tol = [
+            t_p / t_c
+            for (_, _, t_c), (_, _, t_p) in zip(pts["cablers"], curve, strict=True)
+            if math.isfinite(t_p / t_c)
+        ]
         out[name] = {"same_error": same_err, "same_tol": same_tol}
     return out
 
@@ -321,10 +365,21 @@ def batches(
             pmat = np.stack([model.param_vector(p) for p in items])
             if kind == "deterministic":
                 y0 = np.zeros(model.N_DET)
-                calls["numba prange"] = lambda: bt.det_batch(pmat, y0, rtol, atol, grid)
+                run_batch = bt.det_batch
             else:
                 y0 = model.moment_initial_state(items[0])
-                calls["numba prange"] = lambda: bt.mom_batch(pmat, y0, rtol, atol, grid)
+                run_batch = bt.mom_batch
+
+            def nb_batch(
+                run_batch: Any = run_batch,
+                pmat: np.ndarray = pmat,
+                y0: np.ndarray = y0,
+                rtol: float = rtol,
+                atol: float = atol,
+            ) -> Any:
+                return run_batch(pmat, y0, rtol, atol, grid)
+
+            calls["numba prange"] = nb_batch
             if "jax" in mods:
                 jp = mods["jax"]
                 try:
@@ -333,23 +388,31 @@ def batches(
                     jp.call(f, pmat, y0, grid, rtol, atol)
                     compile_s = time.perf_counter() - t0
 
-                    def jx(f: Any = f, y0: np.ndarray = y0, pmat: np.ndarray = pmat) -> Any:
+                    def jx(
+                        f: Any = f,
+                        y0: np.ndarray = y0,
+                        pmat: np.ndarray = pmat,
+                        jp: Any = jp,
+                        rtol: float = rtol,
+                        atol: float = atol,
+                    ) -> Any:
                         return jp.call(f, pmat, y0, grid, rtol, atol)
 
                     calls["diffrax Dopri5 vmap"] = jx
-                except Exception as exc:
+                except Exception as exc:  # noqa: BLE001 (a broken peer is skipped, not fatal)
                     print(f"  diffrax batch skipped: {exc}", file=sys.stderr)
         for fn in calls.values():
             warm(fn)
         best, last = interleaved(calls, repeats)
         if math.isfinite(compile_s):
             compile_s = max(0.0, compile_s - best["diffrax Dopri5 vmap"])
-        errs = {
-            n: max(scaled_error(last[n][i], ref[i]) for i in range(len(items))) for n in calls
-        }
+        errs = {n: max(scaled_error(last[n][i], ref[i]) for i in range(len(items))) for n in calls}
         rows.append({"kind": kind, "best": best, "errors": errs, "compile_s": compile_s})
-        print(f"[batch {kind}] " + ", ".join(f"{n} {best[n]:.3f} s (err {errs[n]:.1e})"
-                                            for n in calls), flush=True)
+        print(
+            f"[batch {kind}] "
+            + ", ".join(f"{n} {best[n]:.3f} s (err {errs[n]:.1e})" for n in calls),
+            flush=True,
+        )
     return rows
 
 
@@ -383,9 +446,15 @@ def monte_carlo(
         check["var_q_rel"] = float(np.mean(np.abs(var_n[half:] / var_c[half:] - 1.0)))
         se = np.sqrt((var_c + var_n) / n_paths)
         ok = se > 0
-        check["mean_q_max_z"] = float(np.max(np.abs(np.asarray(c.mean)[ok, 0] - mean_n[ok, 0]) / se[ok]))
-    print(f"[monte carlo {n_paths} paths × {duration_s:g} s] "
-          + ", ".join(f"{n} {best[n]:.3f} s" for n in calls) + f" check {check}", flush=True)
+        check["mean_q_max_z"] = float(
+            np.max(np.abs(np.asarray(c.mean)[ok, 0] - mean_n[ok, 0]) / se[ok])
+        )
+    print(
+        f"[monte carlo {n_paths} paths × {duration_s:g} s] "
+        + ", ".join(f"{n} {best[n]:.3f} s" for n in calls)
+        + f" check {check}",
+        flush=True,
+    )
     return {"best": best, "check": check, "n_paths": n_paths, "duration_s": duration_s}
 
 
@@ -430,13 +499,17 @@ def machine() -> str:
 
 
 def versions() -> str:
-    out = [f"Python {platform.python_version()}", f"cablers {cablers.__version__}",
-           f"numpy {np.__version__}"]
+    out = [
+        f"Python {platform.python_version()}",
+        f"cablers {cablers.__version__}",
+        f"numpy {np.__version__}",
+    ]
+    from importlib import metadata
+
     for name in ("numba", "numbalsoda", "jax", "diffrax"):
         try:
-            mod = __import__(name)
-            out.append(f"{name} {getattr(mod, '__version__', '?')}")
-        except Exception:
+            out.append(f"{name} {metadata.version(name)}")
+        except metadata.PackageNotFoundError:
             out.append(f"{name} not installed")
     return ", ".join(out)
 
@@ -451,11 +524,15 @@ def write_markdown(path: Path, argv: list[str], res: dict[str, Any], notes: list
         f"- Date: {datetime.datetime.now(datetime.UTC).strftime('%Y-%m-%d %H:%M UTC')}",
         f"- Machine: {machine()}",
         f"- Versions: {versions()}",
-        f"- Case: `cablers.Params.paper()` (N = 1, formulation \"paper\"), {res['duration_s']:g} s;"
-        f" best of {res['repeats']} interleaved repeats; times are wall-clock.",
-        "- Error: the largest error over the 1 s output grid of each component relative to its "
-        f"peak, against cablers at rtol {REF_RTOL:g}; atol = {DET_ATOL_PER_RTOL:g}·rtol "
-        f"(deterministic), {MOM_ATOL_PER_RTOL:g}·rtol (moments).",
+        (
+            f'- Case: `cablers.Params.paper()` (N = 1, formulation "paper"), {res["duration_s"]:g} s;'
+            f" best of {res['repeats']} interleaved repeats; times are wall-clock."
+        ),
+        (
+            "- Error: the largest error over the 1 s output grid of each component relative to its "
+            f"peak, against cablers at rtol {REF_RTOL:g}; atol = {DET_ATOL_PER_RTOL:g}·rtol "
+            f"(deterministic), {MOM_ATOL_PER_RTOL:g}·rtol (moments)."
+        ),
         "",
     ]
     for note in notes:
@@ -470,10 +547,18 @@ def write_markdown(path: Path, argv: list[str], res: dict[str, Any], notes: list
         lines.append("| rtol | " + " | ".join(names) + " |")
         lines.append("|---" * (len(names) + 1) + "|")
         for i, rtol in enumerate(res["ladder"]):
-            cells = [f"{pts[n][i][2] * 1e3:.2f} ms ({pts[n][i][1]:.1e})" for n in names]
+            cells = [
+                f"{pts[n][i][2] * 1e3:.2f} ms ({pts[n][i][1]:.1e})"
+                if math.isfinite(pts[n][i][2])
+                else "failed"
+                for n in names
+            ]
             lines.append(f"| {rtol:g} | " + " | ".join(cells) + " |")
         lines += ["", "Each cell: best time (error). Ratios peer time / cablers time:", ""]
-        lines.append("| peer | at the same error | at the same rtol | check error (rtol 1e-10) |")
+        lines.append(
+            "| peer | at the same error | at the same rtol "
+            f"| check at rtol {CHECK_RTOL:g}: difference from cablers / error |"
+        )
         lines.append("|---|---|---|---|")
         for name, r in ratios(wp).items():
             extra = ""
@@ -481,10 +566,14 @@ def write_markdown(path: Path, argv: list[str], res: dict[str, Any], notes: list
                 extra = f" (compile {wp['compile_s'][name]:.1f} s, excluded)"
             lines.append(
                 f"| {name}{extra} | {fmt_range(r['same_error'])} | {fmt_range(r['same_tol'])} "
-                f"| {wp['check'][name]:.1e} |"
+                f"| {wp['diff'][name]:.1e} / {wp['check'][name]:.1e} |"
             )
-        lines.append(f"| cablers | 1 | 1 | {wp['check']['cablers']:.1e} |")
+        lines.append(f"| cablers | 1 | 1 | 0 / {wp['check']['cablers']:.1e} |")
         lines.append("")
+        for failure in wp["failures"]:
+            lines.append(f"- Failed: {failure}")
+        if wp["failures"]:
+            lines.append("")
     if res.get("batches"):
         lines += [f"## Batches of {BATCH} configurations (rtol 1e-8, all threads)", ""]
         lines.append("| solve | solver | time | peer / cablers | largest error |")
@@ -503,8 +592,10 @@ def write_markdown(path: Path, argv: list[str], res: dict[str, Any], notes: list
     if res.get("mc"):
         mcr = res["mc"]
         lines += [
-            f"## Monte Carlo, {mcr['n_paths']} paths × {mcr['duration_s']:g} s "
-            f"(h = {MC_STEP_S:g} s, statistics every 0.1 s, all threads)",
+            (
+                f"## Monte Carlo, {mcr['n_paths']} paths × {mcr['duration_s']:g} s "
+                f"(h = {MC_STEP_S:g} s, statistics every 0.1 s, all threads)"
+            ),
             "",
             "| solver | time | peer / cablers |",
             "|---|---|---|",
@@ -515,9 +606,11 @@ def write_markdown(path: Path, argv: list[str], res: dict[str, Any], notes: list
         if mcr["check"]:
             lines += [
                 "",
-                f"Check: mean |Var_numba[q]/Var_cablers[q] − 1| over the second half "
-                f"{mcr['check']['var_q_rel']:.3f}; largest |Δ mean q| / standard error "
-                f"{mcr['check']['mean_q_max_z']:.2f} (independent random streams).",
+                (
+                    f"Check: mean |Var_numba[q]/Var_cablers[q] − 1| over the second half "
+                    f"{mcr['check']['var_q_rel']:.3f}; largest |Δ mean q| / standard error "
+                    f"{mcr['check']['mean_q_max_z']:.2f} (independent random streams)."
+                ),
             ]
         lines.append("")
     if res.get("modes"):
@@ -525,47 +618,30 @@ def write_markdown(path: Path, argv: list[str], res: dict[str, Any], notes: list
         lines += [
             "## cablers: moment solve with N = 4 modes against N = 1 (default tolerances)",
             "",
-            f"N = 1: {m['N = 1'] * 1e3:.2f} ms ({m['steps N = 1']:.0f} steps); N = 4: "
-            f"{m['N = 4'] * 1e3:.2f} ms ({m['steps N = 4']:.0f} steps); ratio "
-            f"{m['N = 4'] / m['N = 1']:.2f}×.",
+            (
+                f"N = 1: {m['N = 1'] * 1e3:.2f} ms ({m['steps N = 1']:.0f} steps); N = 4: "
+                f"{m['N = 4'] * 1e3:.2f} ms ({m['steps N = 4']:.0f} steps); ratio "
+                f"{m['N = 4'] / m['N = 1']:.2f}×."
+            ),
             "",
         ]
     path.write_text("\n".join(lines))
 
 
-def plot(path: Path, res: dict[str, Any]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for ax, kind in zip(axes, ("deterministic", "moments"), strict=True):
-        for name, pts in res["wp"][kind]["points"].items():
-            errs = [e for _, e, _ in pts]
-            times = [t * 1e3 for _, _, t in pts]
-            ax.loglog(errs, times, "o-" if name == "cablers" else ".--", label=name,
-                      lw=2.0 if name == "cablers" else 1.0)
-        ax.set_xlabel("error (largest, relative to peak)")
-        ax.set_ylabel("time [ms]")
-        ax.set_title(f"{kind} solve, paper case")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true",
-                        help="20 s instead of 80 s, a shorter ladder, 2000 Monte Carlo paths")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="20 s instead of 80 s, a shorter ladder, 2000 Monte Carlo paths",
+    )
     parser.add_argument("--repeats", type=int, default=5, help="interleaved repeats (best counts)")
     parser.add_argument("--mc-paths", type=int, default=None, help="Monte Carlo paths (20000)")
     parser.add_argument("--out", type=Path, default=HERE / "RESULTS.md")
-    parser.add_argument("--plot", type=Path,
-                        default=ROOT / "docs" / "generated" / "peers_work_precision.png")
+    parser.add_argument("--json", type=Path, default=HERE / "results.json")
+    parser.add_argument(
+        "--plot", type=Path, default=ROOT / "docs" / "generated" / "peers_work_precision.png"
+    )
     parser.add_argument("--skip", default="", help="comma list of: batches,mc,modes")
     args = parser.parse_args(argv)
     raw_argv = sys.argv[1:] if argv is None else argv
@@ -578,12 +654,16 @@ def main(argv: list[str] | None = None) -> int:
         print(note, file=sys.stderr)
     params = cablers.Params.paper(duration_s=duration)
     grid = np.linspace(0.0, duration, round(duration) + 1)
-    res: dict[str, Any] = {"duration_s": duration, "repeats": args.repeats, "ladder": ladder,
-                           "wp": {}}
+    res: dict[str, Any] = {
+        "duration_s": duration,
+        "repeats": args.repeats,
+        "ladder": ladder,
+        "wp": {},
+    }
     for kind in ("deterministic", "moments"):
         res["wp"][kind] = work_precision(mods, kind, params, grid, ladder, args.repeats)
     for name, fn in (
-        ("batches", lambda: batches(mods, duration, grid, args.repeats)),
+        ("batches", lambda: batches(mods, duration, grid, max(1, min(args.repeats, 3)))),
         ("mc", lambda: monte_carlo(mods, duration, mc_paths, max(1, min(args.repeats, 3)))),
         ("modes", lambda: modes_scaling(duration, args.repeats * 4)),
     ):
@@ -591,16 +671,26 @@ def main(argv: list[str] | None = None) -> int:
             continue
         try:
             res[name] = fn()
-        except Exception:
+        except Exception:  # noqa: BLE001 (reported, the rest goes on)
             traceback.print_exc()
             notes.append(f"{name} failed (see the log)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_markdown(args.out, raw_argv, res, notes)
     print(f"wrote {args.out}")
+    saved = {
+        "duration_s": duration,
+        "repeats": args.repeats,
+        "ladder": ladder,
+        "wp": {kind: {"points": res["wp"][kind]["points"]} for kind in res["wp"]},
+    }
+    args.json.write_text(json.dumps(saved, indent=1))
+    print(f"wrote {args.json}")
     try:
-        plot(args.plot, res)
+        import plot_wp
+
+        plot_wp.plot(saved, args.plot)
         print(f"wrote {args.plot}")
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 (a broken peer is skipped, not fatal)
         print(f"plot skipped: {exc}", file=sys.stderr)
     return 0
 
