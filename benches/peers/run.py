@@ -25,7 +25,10 @@ note.
 
 Usage::
 
-    python benches/peers/run.py [--quick] [--repeats N] [--mc-paths N] [--out PATH] [--plot PATH]
+    python benches/peers/run.py [--quick] [--repeats N] [--mc-paths N] [--skip batches,mc,modes]
+                                [--out PATH] [--json PATH] [--plot PATH]
+
+(``make bench-peers PEERS_ARGS=--quick`` passes the arguments through.)
 
 Writes the Markdown table to ``--out`` (default ``benches/peers/RESULTS.md``), the work–precision
 points to ``--json`` (default ``benches/peers/results.json``, from which ``docs/generate.py``
