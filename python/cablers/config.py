@@ -54,7 +54,6 @@ from cablers import _core
 from cablers.api import (
     DEFAULT_DETERMINISTIC_ATOL,
     DEFAULT_DETERMINISTIC_RTOL,
-    DEFAULT_MOMENT_ATOL,
     DEFAULT_MOMENT_RTOL,
     filter_alpha,
 )
@@ -114,7 +113,9 @@ class RunOptions:
     filter_damping_ratios : the ζ_f of the moment solutions; ``None``: ``params.filter_damping_ratio``.
     output_step_s : output time step [s] of the deterministic and moment solutions.
     rtol, atol : tolerances of the deterministic solve.
-    moment_rtol, moment_atol : tolerances of the moment solve.
+    moment_rtol, moment_atol : tolerances of the moment solve; ``moment_atol = None``: the
+        solver's default (:data:`~cablers.DEFAULT_MOMENT_ATOL`, scaled per mode for N > 1,
+        docs/model §9.9).
     mc_paths, mc_seed : Monte Carlo sample size and seed.
     mc_step_s : RK4 step of the Monte Carlo [s]; mc_output_step_s: its output step [s] (a multiple).
     mc_filter_damping_ratio : ζ_f of the Monte Carlo; ``None``: ``params.filter_damping_ratio``.
@@ -134,7 +135,7 @@ class RunOptions:
     rtol: float = DEFAULT_DETERMINISTIC_RTOL
     atol: float = DEFAULT_DETERMINISTIC_ATOL
     moment_rtol: float = DEFAULT_MOMENT_RTOL
-    moment_atol: float = DEFAULT_MOMENT_ATOL
+    moment_atol: float | None = None
     mc_paths: int = 2000
     mc_seed: int = 20200101
     mc_step_s: float = 5e-3

@@ -45,18 +45,25 @@ pub const DEFAULT_ATOL: f64 = 1e-13;
 /// The default absolute tolerance of a moment solve (docs/model §9.9): [`DEFAULT_ATOL`] for one
 /// mode; for N > 1 one value per unknown, `DEFAULT_ATOL·wᵢ` on the mean of state i and
 /// `DEFAULT_ATOL·wᵢwⱼ` on Σᵢⱼ, with w = (λ₁/λ_r)³ on q_r, (λ₁/λ_r)² on q̇_r (λ the roots at
-/// L(0)) and 1 elsewhere: a mode's response to the sway falls off like its static response, so
+/// L(0), modes `mode … mode + N − 1`) and 1 elsewhere: a mode's response to the sway falls off like its static response, so
 /// one absolute tolerance for all would leave the high modes' variances unresolved (below it).
 pub fn default_atol(p: &Params) -> Result<Atol> {
     let l = StochasticProblem::new(p)?.layout();
     if l.n_modes == 1 {
         return Ok(Atol::Scalar(DEFAULT_ATOL));
     }
-    let length = crate::problem::Problem::new(p)?.kinematics(0.0).length_m;
-    let first = crate::modes::eigenvalue(p, length, 1)?;
+    // The roots as the model has them at t = 0 (the same tension, so that equal problems
+    // written differently get equal tolerances).
+    let kin = crate::problem::Problem::new(p)?.kinematics(0.0);
+    let tension = crate::galerkin::root_tension(p, kin);
+    let root = |r: usize| {
+        crate::modes::root_near_with_tension(p, kin.length_m, p.mode + r, None, tension)
+            .map(|root| root.eigenvalue_per_m)
+    };
+    let first = root(0)?;
     let mut w = vec![1.0; l.dim()];
     for r in 0..l.n_modes {
-        let ratio = first / crate::modes::eigenvalue(p, length, r + 1)?;
+        let ratio = first / root(r)?;
         w[l.q(r)] = ratio.powi(3);
         w[l.q_dot(r)] = ratio.powi(2);
     }

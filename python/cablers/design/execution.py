@@ -22,7 +22,6 @@ from cablers._checks import times as checked_times
 from cablers.api import (
     DEFAULT_DETERMINISTIC_ATOL,
     DEFAULT_DETERMINISTIC_RTOL,
-    DEFAULT_MOMENT_ATOL,
     DEFAULT_MOMENT_RTOL,
     solve_deterministic_batch,
     solve_moments_batch,
@@ -186,7 +185,8 @@ def tolerances(
         rtol = DEFAULT_MOMENT_RTOL if model == "moments" else DEFAULT_DETERMINISTIC_RTOL
     a: float | FloatArray | None
     if atol is None:
-        a = DEFAULT_MOMENT_ATOL if model == "moments" else DEFAULT_DETERMINISTIC_ATOL
+        # moments: None, the solver's own default (scaled per mode, docs/model §9.9).
+        a = None if model == "moments" else DEFAULT_DETERMINISTIC_ATOL
     elif isinstance(atol, int | float | np.integer | np.floating):
         a = check_atol("atol", atol)
     else:

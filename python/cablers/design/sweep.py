@@ -69,7 +69,7 @@ class SweepOptions:
     t_eval_s : output times [s] on which the peaks are taken (must lie in every configuration's
         [0, duration_s]); default a uniform grid of step ``output_step_s`` over each run.
     rtol, atol : solver tolerances; default those of the model's solver
-        (:data:`~cablers.DEFAULT_MOMENT_RTOL`, :data:`~cablers.DEFAULT_MOMENT_ATOL`;
+        (:data:`~cablers.DEFAULT_MOMENT_RTOL` and the moment solve's own atol, docs/model §9.9;
         :data:`~cablers.DEFAULT_DETERMINISTIC_RTOL`, :data:`~cablers.DEFAULT_DETERMINISTIC_ATOL`).
     on_failure : ``"raise"`` an :class:`~cablers.IntegrationError` naming the grid point, or
         ``"nan"``: record NaN and carry on (``attrs["n_failed"]`` counts them).
