@@ -104,6 +104,7 @@ nav:
       - The command line: guide/cli.md
       - Run and study files: guide/run-files.md
       - Your own lift: guide/your-lift.md
+      - Will the ropes hit the shaft?: guide/exceedance.md
       - Results and errors: guide/results.md
   - Model:
       - model/index.md
@@ -119,7 +120,7 @@ nav:
       - §10 The moving cable (planned): model/10-moving-cable.md
       - §11 Travel profiles (planned): model/11-travel.md
       - §12 Excitation models (planned): model/12-excitation.md
-      - §13 Exceedance (planned): model/13-exceedance.md
+      - §13 Exceedance: model/13-exceedance.md
   - API reference:
       - api/index.md
       - Parameters: api/params.md
@@ -129,6 +130,7 @@ nav:
       - Model building blocks: api/building-blocks.md
       - Design studies: api/design.md
       - Results: api/results.md
+      - Exceedance: api/exceedance.md
       - Figures: api/plot.md
       - Run files: api/config.md
       - Errors: api/errors.md

@@ -102,6 +102,8 @@ def monte_carlo(
     t_eval_s: _F,
     step_s: float,
     threads: int | None,
+    crossings: list[tuple[_F, _F, bool]] | None = None,
+    store_paths: bool = False,
 ) -> dict[str, Any]: ...
 def solve_deterministic_batch(
     params_list: list[Any],

@@ -5,7 +5,8 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from types import MappingProxyType
 from typing import Any, Literal, ParamSpec, TypeVar
 
 import numpy as np
@@ -1024,6 +1025,8 @@ def monte_carlo(
     step_s: float = 5e-3,
     *,
     threads: int | None = None,
+    crossings: Mapping[str, Any] | None = None,
+    store_crossing_paths: bool = False,
 ) -> MonteCarloResult:
     """Monte Carlo simulation of the nonlinear SDE (docs/model §8; §9.6 for N > 1).
 
@@ -1048,13 +1051,27 @@ def monte_carlo(
         RK4 step h [s], in (0, ``duration_s``].
     threads : int, optional
         Number of worker threads, ≥ 1; ``None`` (default): all cores.
+    crossings : mapping, optional
+        Responses whose level crossings and first passages are counted on every step of every
+        path, in Rust (docs/model §13): ``{key: levels_m}`` with ``key`` one of
+        :func:`cablers.responses` and levels b ≥ 0 in its unit, or ``{key: {"levels_m": …,
+        "response": …, "depth_m": …, "two_sided": …}}`` (``response`` defaults to ``key``;
+        ``depth_m`` [m] is the depth for ``"rope"``, 0 < x ≤ L(t) over the run; ``two_sided``,
+        default ``True``, counts |y| > b as :func:`cablers.exceedance` does). E.g.
+        ``{"tmd_stroke": [0.3, 0.5], "rope_50": {"response": "rope", "depth_m": 50.0,
+        "levels_m": [0.1]}}``. Memory: the rows h(t_k) and, per path and level, a count and a
+        first-passage time.
+    store_crossing_paths : bool, default False
+        Also keep each counted response at the output times, per path
+        (``CrossingCounts.paths``, n_paths × n values each; for checks on small runs).
 
     Returns
     -------
     MonteCarloResult
         ``t_s`` (n,) [s], the sample ``mean`` (n, d), ``cov`` (n, d, d, divisor n_paths − 1),
         ``mean_stderr`` (n, d) and ``std`` (n, d) in the units of the state, ``n_paths`` and
-        ``labels``.
+        ``labels``; ``crossings`` maps each key of ``crossings`` to its
+        :class:`cablers.CrossingCounts`.
 
     Raises
     ------
@@ -1103,11 +1120,35 @@ def monte_carlo(
             f"most {_core.MC_MAX_OUTPUTS}"
         )
     _check_output(times, _moment_row(params))
-    raw = _core.monte_carlo(params, n, s, unique, h, _threads(threads))
+    requests: list[Any] = []
+    specs: list[tuple[FloatArray, FloatArray, bool]] = []
+    depths: list[float | None] = []
+    if not isinstance(store_crossing_paths, bool | np.bool_):
+        raise TypeError(
+            f"store_crossing_paths must be a bool, got {type(store_crossing_paths).__name__}"
+        )
+    if crossings is not None:
+        from cablers.exceedance import montecarlo as mc_counts
+
+        requests = mc_counts.crossing_requests(params, crossings)
+        n_steps_run = round(float(unique[-1]) / h)
+        for req in requests:
+            rows, depth = mc_counts.crossing_rows(params, req, n_steps_run, h)
+            specs.append((rows, req.levels_m, req.two_sided))
+            depths.append(depth)
+    raw = _core.monte_carlo(
+        params, n, s, unique, h, _threads(threads), specs, bool(store_crossing_paths)
+    )
     if unique.size != times.size and raw["n_paths"] > 0:
         raw = {**raw, **{key: raw[key][where] for key in ("t_s", "mean", "cov", "mean_stderr")}}
     result = None
     if raw["n_paths"] > 0:
+        counted: dict[str, Any] = {}
+        if requests:
+            from cablers.exceedance import montecarlo as mc_counts
+
+            for req, depth, tally in zip(requests, depths, raw["crossings"], strict=True):
+                counted[req.key] = mc_counts.crossing_counts(req, depth, tally, times, where)
         cov = raw["cov"]
         std = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
         result = MonteCarloResult(
@@ -1123,6 +1164,7 @@ def monte_carlo(
             speed_m_per_s=raw["speed_m_per_s"],
             acceleration_m_per_s2=raw["acceleration_m_per_s2"],
             params=params,
+            crossings=MappingProxyType(counted),
         )
     _raise_on_failure(raw, result)
     assert result is not None

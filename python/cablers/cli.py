@@ -183,6 +183,10 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("--quiet", action="store_true", help="no summary")
     _force(k)
 
+    from cablers import exceedance_run
+
+    exceedance_run.add_parser(sub, _force)
+
     for name, help_text, description in (
         (
             "sweep",
@@ -452,7 +456,9 @@ def _run(args: argparse.Namespace) -> int:
     target = Path(args.out) if args.out is not None else _default_out(args.config)
     with _out_dir(target, "run", args, args.config) as out:
         options = dataclasses.replace(cfg.run, svg=cfg.run.svg or args.svg)
-        summary = paper.run(cfg.params, options, out, quiet=args.quiet, source=cfg.path)
+        summary = paper.run(
+            cfg.params, options, out, quiet=args.quiet, source=cfg.path, exceedance=cfg.exceedance
+        )
     _print_summary(summary, target, args.quiet)
     return 0
 
@@ -467,6 +473,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _convergence(args)
     if args.command == "parking":
         return _parking(args)
+    if args.command == "exceedance":
+        from cablers import exceedance_run
+
+        return exceedance_run.command(args, _out_dir, _default_out, _print)
     return _run(args)
 
 

@@ -186,11 +186,15 @@ class RunConfig:
     params: Params
     run: RunOptions
     path: str = "<string>"
+    exceedance: Any = None  # the [exceedance] table (cablers.exceedance_run.ExceedanceOptions)
 
     def to_toml(self) -> str:
         """The run file's text (:func:`params_toml` of ``params`` and ``run``); :func:`loads`
         gives back the same parameters and options."""
-        return params_toml(self.params, self.run)
+        from cablers import exceedance_run
+
+        extra = "" if self.exceedance is None else exceedance_run.table_toml(self.exceedance)
+        return params_toml(self.params, self.run) + extra
 
 
 #: One comment line per field of :class:`cablers.Params`: symbol, unit and meaning.
@@ -707,7 +711,7 @@ def loads(text: str, path: str = "<string>") -> RunConfig:
     """
     data = parse_toml(text, path)
     ctx = _Ctx(text, path)
-    tables = ["params", *MODEL_FIELDS, "run"]
+    tables = ["params", *MODEL_FIELDS, "run", "exceedance"]
     for key, value in data.items():
         if key in tables:
             if not isinstance(value, dict):
@@ -724,7 +728,14 @@ def loads(text: str, path: str = "<string>") -> RunConfig:
             raise _unknown(ctx, "", key, tables)
     params = _load_params(ctx, data.get("params", {}), _load_models(ctx, data))
     run = _load_run(ctx, data.get("run", {}), params)
-    return RunConfig(params=params, run=run, path=path)
+    exceedance = None
+    if "exceedance" in data:
+        from cablers import exceedance_run
+
+        exceedance = exceedance_run.parse_table(
+            data["exceedance"], params, lambda key, msg: ctx.error("exceedance", key, msg)
+        )
+    return RunConfig(params=params, run=run, path=path, exceedance=exceedance)
 
 
 def read_text(path: str | Path, what: str = "run file") -> str:

@@ -58,7 +58,7 @@ __all__ = [
 MANIFEST_NAME = ".cablers-manifest.json"
 _MANIFEST_FORMAT = 1
 
-_RUN_STEMS = ("fig2", "fig3", "fig4", "modal", "mc")
+_RUN_STEMS = ("fig2", "fig3", "fig4", "modal", "mc", "exceed")
 
 #: The files each command may write. ``paper`` and ``run`` write the same kind of output; no
 #: other two commands share a name.
@@ -71,10 +71,14 @@ COMMAND_FILES: dict[str, frozenset[str]] = {
     "parking": frozenset({"parking.csv", "parking.png"}),
     "sweep": frozenset({"sweep.csv", "sweep.png", "sweep.json"}),
     "optimize": frozenset({"optimize.json", "optimize_history.csv", "optimize.png"}),
+    "exceedance": frozenset(
+        {"exceedance.csv", "exceedance.json", "exceedance.png", "exceedance.md"}
+    ),
 }
 _GROUP = {"paper": "run", "run": "run", "convergence": "convergence", "sweep": "sweep"}
 _GROUP["optimize"] = "optimize"
 _GROUP["parking"] = "parking"
+_GROUP["exceedance"] = "exceedance"
 
 
 class OutputError(ValueError):

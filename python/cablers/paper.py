@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from cablers import plot
+from cablers import exceedance_run, plot
 from cablers.api import (
     modal_properties,
     monte_carlo,
@@ -992,6 +992,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
         )
         add("")
 
+    lines += exceedance_run.report_section(s)  # the [exceedance] table, if any
     add("## Run times")
     add("")
     add("| stage | time [s] |")
@@ -1020,6 +1021,7 @@ def run(
     source: str | None = None,
     on_figures: Callable[[dict[str, Figure]], None] | None = None,
     force: bool = False,
+    exceedance: Any = None,
 ) -> dict[str, Any]:
     """Compute, plot and write one run; returns the summary (also ``summary.json``).
 
@@ -1047,6 +1049,10 @@ def run(
             summary = summarize(res)
             with _timed(res.timings_s, "files", progress):
                 write(res, out, figures, summary, svg=options.svg)
+            if exceedance is not None:  # the [exceedance] table (cablers.exceedance_run)
+                t_ex = time.perf_counter()
+                exceedance_run.add_to_run(params, exceedance, out, summary)
+                res.timings_s["exceedance"] = time.perf_counter() - t_ex
             res.timings_s["total"] = time.perf_counter() - t_start
             summary["timings_s"] = dict(res.timings_s)
             # rewrite the two files that carry the run times, now complete

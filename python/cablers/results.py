@@ -5,13 +5,18 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from cablers import _core
+
+if TYPE_CHECKING:
+    from cablers.exceedance import CrossingCounts
 
 FloatArray = NDArray[np.float64]
 
@@ -431,6 +436,11 @@ class MonteCarloResult(_Gaussian):
     speed_m_per_s: FloatArray = dataclasses.field(kw_only=True)
     acceleration_m_per_s2: FloatArray = dataclasses.field(kw_only=True)
     units: tuple[str, ...] = dataclasses.field(default=(), kw_only=True)
+    crossings: Mapping[str, CrossingCounts] = dataclasses.field(
+        default_factory=lambda: MappingProxyType({}), kw_only=True, compare=False
+    )
+    """The crossing counts of the responses in ``monte_carlo(..., crossings=...)``, by key
+    (:class:`cablers.CrossingCounts`, docs/model §13); empty if none were counted."""
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
         units = self._units()

@@ -21,6 +21,7 @@
 //! - [`parking`]: the lateral linear system of the car at rest, for the parking map (§11).
 
 pub mod deterministic;
+pub mod crossings;
 pub mod error;
 pub mod excitation;
 pub mod filter;

@@ -11,6 +11,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read like the statistics they compute
 
+use crate::crossings::{Counter, Crossing, Tally, MAX_ROW_BYTES};
 use crate::error::{CablersError, Result};
 use crate::layout::Layout;
 use crate::model::{mechanical_rhs_nonlinear, Packed};
@@ -61,6 +62,10 @@ pub struct Plan {
     n_paths: usize,
     seed: u64,
     isa: Isa,
+    /// The responses whose crossings are counted (docs/model §13).
+    counters: Vec<Counter>,
+    /// Keep each counted response at the output times, per path.
+    store_paths: bool,
 }
 
 /// Running statistics (count, mean, M2 = Σ (y − ȳ)(y − ȳ)ᵀ) at each output time; flat
@@ -73,6 +78,8 @@ pub struct Moments {
     pub mean: Vec<Vec<f64>>,
     /// M2 at each output time.
     pub m2: Vec<Vec<f64>>,
+    /// The crossing counts of each counted response (in the plan's order).
+    pub crossings: Vec<Tally>,
 }
 
 impl Moments {
@@ -81,6 +88,7 @@ impl Moments {
             count: 0,
             mean: vec![vec![0.0; d]; n_out],
             m2: vec![vec![0.0; d * d]; n_out],
+            crossings: Vec::new(),
         }
     }
 
@@ -162,6 +170,9 @@ impl Moments {
                 }
             }
         }
+        for (a, b) in self.crossings.iter_mut().zip(&other.crossings) {
+            a.merge(b);
+        }
         self.count += other.count;
     }
 }
@@ -180,6 +191,8 @@ pub struct McResult {
     pub mean_stderr: Vec<Vec<f64>>,
     /// Number of paths.
     pub n_paths: usize,
+    /// The crossing counts of each counted response (paths in order).
+    pub crossings: Vec<Tally>,
 }
 
 impl Plan {
@@ -302,7 +315,54 @@ impl Plan {
             n_paths,
             seed,
             isa: Isa::detect(),
+            counters: Vec::new(),
+            store_paths: false,
         })
+    }
+
+    /// Counts the crossings of `crossings` on every step of every path (docs/model §13); with
+    /// `store_paths` each response is also kept at the output times, per path (for checks on
+    /// small runs). Each response's rows are given at the steps 0..=[`Plan::n_steps`].
+    pub fn with_crossings(mut self, crossings: &[Crossing], store_paths: bool) -> Result<Self> {
+        let mech = self.layout.mechanical_dim();
+        let bytes: f64 = crossings.iter().map(|c| 8.0 * c.rows.len() as f64).sum();
+        if bytes > MAX_ROW_BYTES as f64 {
+            return Err(CablersError::invalid(
+                "crossings",
+                format!("{bytes:.3e} bytes of rows"),
+                format!("at most {MAX_ROW_BYTES:e} bytes are allowed (use a larger step_s)"),
+            ));
+        }
+        if store_paths {
+            let values = (self.n_paths * self.output_times.len() * crossings.len()) as f64;
+            if 8.0 * values > MAX_ROW_BYTES as f64 {
+                return Err(CablersError::invalid(
+                    "store_paths",
+                    format!("{values:.3e} values"),
+                    format!(
+                        "the stored paths may take at most {MAX_ROW_BYTES:e} bytes (fewer \
+                         paths or output times)"
+                    ),
+                ));
+            }
+        }
+        self.counters = crossings
+            .iter()
+            .enumerate()
+            .map(|(i, c)| Counter::new(c, i, self.n_steps, mech))
+            .collect::<Result<_>>()?;
+        self.store_paths = store_paths;
+        Ok(self)
+    }
+
+    /// Number of RK4 steps (up to the last output time).
+    pub fn n_steps(&self) -> usize {
+        self.n_steps
+    }
+
+    /// The step h [s].
+    pub fn step_s(&self) -> f64 {
+        self.step_s
     }
 
     /// The step index of each output time.
@@ -374,8 +434,39 @@ impl Plan {
         let d = mech + fdim;
         let mut rows = vec![0.0; LANES * d];
         let mut scratch = vec![0.0; d + d * d];
+        // The counted responses: y of every batch at the last step, (n_batches × responses).
+        let counters = &self.counters;
+        let n_resp = counters.len();
+        let store = self.store_paths;
+        for t in stats.crossings.iter_mut() {
+            t.reset(count, n_out, store);
+        }
+        let mut ys = vec![zero; n_batches * n_resp];
+        for b in 0..n_batches {
+            let v0 = filter.v0(&fs[b * fdim..(b + 1) * fdim]);
+            for (r, c) in counters.iter().enumerate() {
+                let y = c.value(0, &xs[b * mech..(b + 1) * mech], v0);
+                c.start(&mut stats.crossings[r], b * LANES, valid(b), y);
+                ys[b * n_resp + r] = y;
+            }
+        }
         let mut record =
-            |stats: &mut Moments, k: usize, xs: &[Lanes<LANES>], fs: &[Lanes<LANES>]| {
+            |stats: &mut Moments,
+             k: usize,
+             xs: &[Lanes<LANES>],
+             fs: &[Lanes<LANES>],
+             ys: &[Lanes<LANES>]| {
+                for (r, tally) in stats.crossings.iter_mut().enumerate() {
+                    if store {
+                        for b in 0..n_batches {
+                            for lane in 0..valid(b) {
+                                tally.paths[(b * LANES + lane) * n_out + k] =
+                                    ys[b * n_resp + r].0[lane];
+                            }
+                        }
+                    }
+                    tally.record_cumulative(k);
+                }
                 for b in 0..n_batches {
                     let x = &xs[b * mech..(b + 1) * mech];
                     let f = &fs[b * fdim..(b + 1) * fdim];
@@ -390,7 +481,7 @@ impl Plan {
             };
         let mut next_out = 0;
         while next_out < n_out && self.output_steps[next_out] == 0 {
-            record(stats, next_out, &xs, &fs);
+            record(stats, next_out, &xs, &fs, &ys);
             next_out += 1;
         }
         let (phi, lq) = (&self.transition, &self.noise_factor);
@@ -475,9 +566,19 @@ impl Plan {
                         });
                     }
                 }
+                // The crossings of the step, between t_k and t_{k+1} (docs/model §13).
+                if n_resp > 0 {
+                    let v0 = filter.v0(f);
+                    let (t0, t1) = (step as f64 * h, (step + 1) as f64 * h);
+                    for (r, c) in counters.iter().enumerate() {
+                        let y1 = c.value(step + 1, x, v0);
+                        let y0 = std::mem::replace(&mut ys[b * n_resp + r], y1);
+                        c.step(&mut stats.crossings[r], b * LANES, valid(b), y0, y1, t0, t1);
+                    }
+                }
             }
             while next_out < n_out && self.output_steps[next_out] == step + 1 {
-                record(stats, next_out, &xs, &fs);
+                record(stats, next_out, &xs, &fs, &ys);
                 next_out += 1;
             }
         }
@@ -602,7 +703,14 @@ impl Plan {
 
     /// Empty statistics for this plan's outputs.
     pub fn empty_moments(&self) -> Moments {
-        Moments::empty(self.output_times.len(), self.layout.dim())
+        let n_out = self.output_times.len();
+        let mut m = Moments::empty(n_out, self.layout.dim());
+        m.crossings = self
+            .counters
+            .iter()
+            .map(|c| Tally::empty(c.levels.len(), n_out))
+            .collect();
+        m
     }
 
     /// The result of merged statistics.
@@ -623,6 +731,7 @@ impl Plan {
             cov,
             mean_stderr,
             n_paths: m.count,
+            crossings: m.crossings,
         }
     }
 }
@@ -680,8 +789,21 @@ pub fn run(
     step_s: f64,
     threads: Option<usize>,
 ) -> Result<McResult> {
+    run_with_crossings(p, n_paths, seed, t_eval, step_s, threads, &[])
+}
+
+/// [`run`], counting the crossings of `crossings` (see [`Plan::with_crossings`]).
+pub fn run_with_crossings(
+    p: &Params,
+    n_paths: usize,
+    seed: u64,
+    t_eval: &[f64],
+    step_s: f64,
+    threads: Option<usize>,
+    crossings: &[Crossing],
+) -> Result<McResult> {
     let go = || {
-        let plan = Plan::new(p, n_paths, seed, t_eval, step_s)?;
+        let plan = Plan::new(p, n_paths, seed, t_eval, step_s)?.with_crossings(crossings, false)?;
         let mut total = plan.empty_moments();
         plan.run_chunks(0..plan.n_chunks(), &mut total, &Cancel::default())?;
         Ok(plan.finish(total))
@@ -737,6 +859,96 @@ mod tests {
                 assert!(mc.cov[k].iter().all(|c| c.abs() < 1e-20));
             }
         }
+    }
+
+    /// y = q₁ + v₀ (constant rows) at two levels, and the stroke-like z_d − q₁.
+    fn two_crossings(plan: &Plan) -> Vec<Crossing> {
+        let mech = plan.layout().mechanical_dim();
+        let l = plan.layout();
+        let mut a = vec![0.0; mech + 1];
+        a[l.q(0)] = 1.0;
+        a[mech] = 1.0;
+        let mut b = vec![0.0; mech + 1];
+        b[l.z_d()] = 1.0;
+        b[l.q(0)] = -1.0;
+        let rows = |r: &[f64]| r.repeat(plan.n_steps() + 1);
+        vec![
+            Crossing {
+                rows: rows(&a),
+                levels: vec![0.0, 0.05, 0.1],
+                two_sided: true,
+            },
+            Crossing {
+                rows: rows(&b),
+                levels: vec![0.02],
+                two_sided: false,
+            },
+        ]
+    }
+
+    #[test]
+    fn crossing_counts_do_not_depend_on_threads_or_instruction_set() {
+        for n in [1, 3] {
+            let p = Params {
+                duration_s: 4.0,
+                mode_count: n,
+                ..Params::paper()
+            };
+            let ts = [1.0, 2.0, 4.0];
+            let runs: Vec<Moments> = [(1, Isa::Baseline), (2, Isa::detect())]
+                .into_iter()
+                .map(|(threads, isa)| {
+                    let plan = Plan::new(&p, 150, 7, &ts, 5e-3).unwrap().with_isa(isa);
+                    let crossings = two_crossings(&plan);
+                    let plan = plan.with_crossings(&crossings, true).unwrap();
+                    let mut total = plan.empty_moments();
+                    rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .unwrap()
+                        .install(|| {
+                            plan.run_chunks(0..plan.n_chunks(), &mut total, &Cancel::default())
+                        })
+                        .unwrap();
+                    total
+                })
+                .collect();
+            assert_eq!(runs[0], runs[1]);
+            let t = &runs[0].crossings[0];
+            assert_eq!(t.counts.len(), 150 * 3);
+            assert_eq!(t.paths.len(), 150 * 3);
+            // Level 0 is crossed by every path; the cumulative sums end at the total count.
+            assert!(t.counts.chunks_exact(3).all(|c| c[0] > 0 && c[0] >= c[1]));
+            let total: u32 = t.counts.iter().step_by(3).sum();
+            assert_eq!(t.cumulative[2 * 3], f64::from(total));
+            // The stored paths are y at the output times: their mean is that of q₁ + v₀.
+            let l = Layout::stochastic(n, 3);
+            for k in 0..3 {
+                let mean: f64 = (0..150).map(|i| t.paths[i * 3 + k]).sum::<f64>() / 150.0;
+                let want = runs[0].mean[k][l.q(0)] + runs[0].mean[k][l.filter(0)];
+                assert!((mean - want).abs() < 1e-12 * (1.0 + want.abs()), "{mean} {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn counting_does_not_change_the_moments() {
+        let p = Params {
+            duration_s: 2.0,
+            ..Params::paper()
+        };
+        let plain = run(&p, 70, 3, &[1.0, 2.0], 5e-3, Some(1)).unwrap();
+        let plan = Plan::new(&p, 70, 3, &[1.0, 2.0], 5e-3).unwrap();
+        let crossings = two_crossings(&plan);
+        let counted = run_with_crossings(&p, 70, 3, &[1.0, 2.0], 5e-3, Some(1), &crossings).unwrap();
+        assert_eq!(plain.mean, counted.mean);
+        assert_eq!(plain.cov, counted.cov);
+        assert_eq!(counted.crossings.len(), 2);
+        let bad = Crossing {
+            rows: vec![1.0; 3],
+            ..crossings[0].clone()
+        };
+        assert!(plan.with_crossings(&[bad], false).is_err());
     }
 
     #[test]

@@ -777,9 +777,15 @@ fn solve_moments_batch<'py>(
         .collect()
 }
 
-/// Monte Carlo of the nonlinear SDE; a dict with t_s, mean, cov, mean_stderr, n_paths.
+/// One response to count: its rows (n_steps + 1, 2N + 5), levels, two-sided.
+type PyCrossing<'py> = (PyReadonlyArray2<'py, f64>, PyReadonlyArray1<'py, f64>, bool);
+
+/// Monte Carlo of the nonlinear SDE; a dict with t_s, mean, cov, mean_stderr, n_paths, and
+/// the crossing counts of each response in `crossings` (counts, first_passage_s with inf for
+/// none, cumulative, paths or None).
 #[pyfunction]
-#[pyo3(signature = (params_, n_paths, seed, t_eval_s, step_s, threads))]
+#[pyo3(signature = (params_, n_paths, seed, t_eval_s, step_s, threads, crossings=None, store_paths=false))]
+#[allow(clippy::too_many_arguments)]
 fn monte_carlo<'py>(
     py: Python<'py>,
     params_: PyParams<'_>,
@@ -788,12 +794,26 @@ fn monte_carlo<'py>(
     t_eval_s: PyReadonlyArray1<'py, f64>,
     step_s: f64,
     threads: Option<usize>,
+    crossings: Option<Vec<PyCrossing<'py>>>,
+    store_paths: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
     let t_eval = vec1(&t_eval_s);
+    let crossings: Vec<crate::crossings::Crossing> = crossings
+        .unwrap_or_default()
+        .iter()
+        .map(|(rows, levels, two_sided)| crate::crossings::Crossing {
+            rows: rows.as_array().iter().copied().collect(),
+            levels: vec1(levels),
+            two_sided: *two_sided,
+        })
+        .collect();
     let pool = pool(threads)?;
     let plan = run_interruptible(py, |cancel| {
-        pool.install(|| mc::Plan::new_cancellable(&p, n_paths, seed, &t_eval, step_s, cancel))
+        pool.install(|| {
+            mc::Plan::new_cancellable(&p, n_paths, seed, &t_eval, step_s, cancel)?
+                .with_crossings(&crossings, store_paths)
+        })
     })??;
     // The run goes on a helper thread; this one checks for Ctrl-C meanwhile and cancels it
     // (the plan's own token reaches inside the chunks).
@@ -835,6 +855,25 @@ fn monte_carlo<'py>(
     d.set_item("cov", cov.into_pyarray(py))?;
     d.set_item("mean_stderr", array2(py, flat(result.mean_stderr), dim)?)?;
     d.set_item("n_paths", result.n_paths)?;
+    let tallies = result
+        .crossings
+        .into_iter()
+        .map(|t| {
+            let e = PyDict::new(py);
+            let m = t.n_levels;
+            let counts = t.counts.iter().map(|&c| f64::from(c)).collect();
+            e.set_item("counts", array2(py, counts, m)?)?;
+            e.set_item("first_passage_s", array2(py, t.first_passage_s, m)?)?;
+            e.set_item("cumulative", array2(py, t.cumulative, m)?)?;
+            if store_paths {
+                e.set_item("paths", array2(py, t.paths, n)?)?;
+            } else {
+                e.set_item("paths", py_none(py))?;
+            }
+            Ok(e)
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    d.set_item("crossings", tallies)?;
     Ok(d)
 }
 
