@@ -37,6 +37,9 @@ pub(crate) struct Counter {
     /// The kept columns at every step, row-major ((n_steps + 1) × cols.len()).
     rows: Vec<f64>,
     pub(crate) levels: Vec<f64>,
+    /// The levels in ascending order, and the index in `levels` of each.
+    sorted: Vec<f64>,
+    order: Vec<usize>,
     two_sided: bool,
 }
 
@@ -84,10 +87,14 @@ impl Counter {
         for r in c.rows.chunks_exact(width) {
             rows.extend(cols.iter().map(|&i| r[i]));
         }
+        let mut order: Vec<usize> = (0..c.levels.len()).collect();
+        order.sort_by(|&i, &j| c.levels[i].total_cmp(&c.levels[j]));
         Ok(Counter {
             cols,
             rows,
             levels: c.levels.clone(),
+            sorted: order.iter().map(|&i| c.levels[i]).collect(),
+            order,
             two_sided: c.two_sided,
         })
     }
@@ -110,13 +117,20 @@ impl Counter {
         y
     }
 
-    /// Counts the step from `y0` (time `t0`) to `y1` (time `t1`) of `valid` lanes, whose paths
-    /// are `first_path..` of the tally (local indices).
+    /// Counts the step from `y0` (time `t0`) to `y1` (time `t1`) of one batch (batch index
+    /// `batch`, its first `valid` lanes are paths).
+    ///
+    /// With the levels sorted, the levels a step crosses are one range: up-crossings of b are
+    /// the b in [y_k, y_{k+1}), down-crossings of −b the b in [−y_k, −y_{k+1}); y is above b iff
+    /// b < e = y (max(y, −y) two-sided), so the levels passed for the first time in the step are
+    /// those in [E, e), E the largest e so far. Each is found by two binary searches, whatever
+    /// the number of levels.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn step<const L: usize>(
         &self,
-        tally: &mut Tally,
-        first_path: usize,
+        lanes: &mut LaneCounts<L>,
+        batch: usize,
         valid: usize,
         y0: Lanes<L>,
         y1: Lanes<L>,
@@ -124,28 +138,36 @@ impl Counter {
         t1: f64,
     ) {
         let m = self.levels.len();
+        let sorted = &self.sorted;
+        let below = |x: f64| sorted.partition_point(|&b| b < x);
+        let counts = &mut lanes.counts[batch * m..(batch + 1) * m];
+        let first = &mut lanes.first[batch * m..(batch + 1) * m];
+        let reach = &mut lanes.reach[batch];
         for lane in 0..valid {
             let (a, b) = (y0.0[lane], y1.0[lane]);
-            let base = (first_path + lane) * m;
-            let counts = &mut tally.counts[base..base + m];
-            let first = &mut tally.first_passage_s[base..base + m];
-            for (j, &level) in self.levels.iter().enumerate() {
-                let up = a <= level && b > level;
-                let down = self.two_sided && a >= -level && b < -level;
-                counts[j] += u32::from(up | down);
-                if first[j] == f64::INFINITY {
-                    let above = if self.two_sided {
-                        b.abs() > level
-                    } else {
-                        b > level
-                    };
-                    if above {
-                        let barrier = if b > level { level } else { -level };
-                        let span = if b != a { b - a } else { 1.0 };
-                        let frac = ((barrier - a) / span).clamp(0.0, 1.0);
-                        first[j] = t0 + frac * (t1 - t0);
-                    }
+            // Up-crossings a ≤ level < b, or (two-sided) down-crossings −a ≤ level < −b.
+            let (lo, hi) = if b > a {
+                (a, b)
+            } else if self.two_sided && b < a {
+                (-a, -b)
+            } else {
+                (0.0, 0.0)
+            };
+            if hi > 0.0 && hi > sorted[0] {
+                for s in below(lo)..below(hi) {
+                    counts[self.order[s]][lane] += 1;
                 }
+            }
+            let e = if self.two_sided { b.abs() } else { b };
+            if e > reach[lane] {
+                for s in below(reach[lane])..below(e) {
+                    let level = sorted[s];
+                    let barrier = if b > level { level } else { -level };
+                    let span = if b != a { b - a } else { 1.0 };
+                    let frac = ((barrier - a) / span).clamp(0.0, 1.0);
+                    first[self.order[s]][lane] = t0 + frac * (t1 - t0);
+                }
+                reach[lane] = e;
             }
         }
     }
@@ -154,24 +176,63 @@ impl Counter {
     #[inline(always)]
     pub(crate) fn start<const L: usize>(
         &self,
-        tally: &mut Tally,
-        first_path: usize,
+        lanes: &mut LaneCounts<L>,
+        batch: usize,
         valid: usize,
         y: Lanes<L>,
     ) {
         let m = self.levels.len();
+        let sorted = &self.sorted;
         for lane in 0..valid {
-            let v = y.0[lane];
-            let base = (first_path + lane) * m;
-            for (j, &level) in self.levels.iter().enumerate() {
-                let above = if self.two_sided {
-                    v.abs() > level
-                } else {
-                    v > level
-                };
-                if above {
-                    tally.first_passage_s[base + j] = 0.0;
-                }
+            let e = if self.two_sided {
+                y.0[lane].abs()
+            } else {
+                y.0[lane]
+            };
+            for s in 0..sorted.partition_point(|&b| b < e) {
+                lanes.first[batch * m + self.order[s]][lane] = 0.0;
+            }
+            lanes.reach[batch][lane] = e;
+        }
+    }
+}
+
+/// The counts of one response inside a chunk, lane-major for the SIMD loop: entry
+/// `batch × m + level` holds the lanes of a batch.
+#[derive(Debug, Clone)]
+pub(crate) struct LaneCounts<const L: usize> {
+    counts: Vec<[u32; L]>,
+    first: Vec<[f64; L]>,
+    /// The largest y (|y| two-sided) of each lane so far: the levels below it were passed.
+    reach: Vec<[f64; L]>,
+}
+
+impl<const L: usize> LaneCounts<L> {
+    pub(crate) fn new(n_batches: usize, n_levels: usize) -> Self {
+        LaneCounts {
+            counts: vec![[0; L]; n_batches * n_levels],
+            first: vec![[f64::INFINITY; L]; n_batches * n_levels],
+            reach: vec![[f64::NEG_INFINITY; L]; n_batches],
+        }
+    }
+
+    /// Σ over the `count` paths of the crossings so far, per level, added to `out`.
+    pub(crate) fn add_totals(&self, n_levels: usize, count: usize, out: &mut [f64]) {
+        for (i, c) in self.counts.iter().enumerate() {
+            let (b, j) = (i / n_levels, i % n_levels);
+            let valid = count.saturating_sub(b * L).min(L);
+            out[j] += c[..valid].iter().map(|&v| f64::from(v)).sum::<f64>();
+        }
+    }
+
+    /// Writes the `count` paths into `tally` (path-major).
+    pub(crate) fn finish(&self, n_levels: usize, count: usize, tally: &mut Tally) {
+        let m = n_levels;
+        for path in 0..count {
+            let (b, lane) = (path / L, path % L);
+            for j in 0..m {
+                tally.counts[path * m + j] = self.counts[b * m + j][lane];
+                tally.first_passage_s[path * m + j] = self.first[b * m + j][lane];
             }
         }
     }
@@ -216,17 +277,6 @@ impl Tally {
         };
     }
 
-    /// Adds the crossings counted so far to the cumulative sums at output `k`.
-    pub(crate) fn record_cumulative(&mut self, k: usize) {
-        let m = self.n_levels;
-        let out = &mut self.cumulative[k * m..(k + 1) * m];
-        for c in self.counts.chunks_exact(m) {
-            for (o, &v) in out.iter_mut().zip(c) {
-                *o += f64::from(v);
-            }
-        }
-    }
-
     /// Appends `other` (the paths after these).
     pub fn merge(&mut self, other: &Tally) {
         self.counts.extend_from_slice(&other.counts);
@@ -257,28 +307,96 @@ mod tests {
     fn a_step_counts_by_the_rule_of_from_paths() {
         let c = counter(&[0.5, 1.0], true);
         assert_eq!(c.cols, vec![0]);
+        let mut lanes = LaneCounts::<2>::new(1, 2);
         let mut t = Tally::empty(2, 1);
         t.reset(2, 1, false);
         // Path 0: 0 → 0.75 (up through 0.5 at 2/3 of the step); path 1: 0 → −1.5 (down
         // through −0.5 and −1.0).
         let y0 = Lanes([0.0, 0.0]);
         let y1 = Lanes([0.75, -1.5]);
-        c.start(&mut t, 0, 2, y0);
-        c.step(&mut t, 0, 2, y0, y1, 1.0, 2.0);
+        c.start(&mut lanes, 0, 2, y0);
+        c.step(&mut lanes, 0, 2, y0, y1, 1.0, 2.0);
+        lanes.finish(2, 2, &mut t);
         assert_eq!(t.counts, vec![1, 0, 1, 1]);
         assert!((t.first_passage_s[0] - (1.0 + 2.0 / 3.0)).abs() < 1e-15);
         assert_eq!(t.first_passage_s[1], f64::INFINITY);
         assert!((t.first_passage_s[2] - (1.0 + 1.0 / 3.0)).abs() < 1e-15);
         assert!((t.first_passage_s[3] - (1.0 + 2.0 / 3.0)).abs() < 1e-15);
-        // One-sided: the down-crossings are not counted; a level touched (y = b) is not passed.
+        let mut totals = [0.0; 2];
+        lanes.add_totals(2, 2, &mut totals);
+        assert_eq!(totals, [2.0, 1.0]);
+        // One-sided: the down-crossings are not counted; a level touched (y = b) is not passed;
+        // the second lane is not a path (valid = 1) and is not totalled.
         let c = counter(&[0.5], false);
+        let mut lanes = LaneCounts::<2>::new(1, 1);
+        c.step(
+            &mut lanes,
+            0,
+            1,
+            Lanes([0.5, 0.0]),
+            Lanes([0.5, 2.0]),
+            0.0,
+            1.0,
+        );
+        let mut totals = [0.0];
+        lanes.add_totals(1, 1, &mut totals);
+        assert_eq!(totals, [0.0]);
         let mut t = Tally::empty(1, 1);
-        t.reset(2, 1, false);
-        c.step(&mut t, 0, 2, Lanes([0.5, 0.0]), Lanes([0.5, -2.0]), 0.0, 1.0);
-        assert_eq!(t.counts, vec![0, 0]);
-        assert!(t.first_passage_s.iter().all(|v| *v == f64::INFINITY));
-        t.record_cumulative(0);
-        assert_eq!(t.cumulative, vec![0.0]);
+        t.reset(1, 1, false);
+        lanes.finish(1, 1, &mut t);
+        assert_eq!(t.counts, vec![0]);
+        assert_eq!(t.first_passage_s, vec![f64::INFINITY]);
+    }
+
+    #[test]
+    fn sorted_ranges_give_the_naive_counts() {
+        // Unsorted, repeated levels; a pseudo-random walk: each level counted by the plain rule.
+        let levels = [0.3, 0.0, 0.7, 0.3, 1.1, 0.05];
+        for two_sided in [true, false] {
+            let c = counter(&levels, two_sided);
+            let mut lanes = LaneCounts::<2>::new(1, levels.len());
+            let mut state = 12345_u64;
+            let mut next = || {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.8
+            };
+            let mut y = Lanes([0.2, -0.1]);
+            let mut naive = vec![[0u32; 2]; levels.len()];
+            let mut first = vec![[f64::INFINITY; 2]; levels.len()];
+            c.start(&mut lanes, 0, 2, y);
+            for (j, &b) in levels.iter().enumerate() {
+                for lane in 0..2 {
+                    let v = y.0[lane];
+                    if v > b || (two_sided && v < -b) {
+                        first[j][lane] = 0.0;
+                    }
+                }
+            }
+            for k in 0..400 {
+                let y1 = Lanes([y.0[0] + next(), y.0[1] + next()]);
+                let (t0, t1) = (k as f64, k as f64 + 1.0);
+                c.step(&mut lanes, 0, 2, y, y1, t0, t1);
+                for (j, &b) in levels.iter().enumerate() {
+                    for lane in 0..2 {
+                        let (a, v) = (y.0[lane], y1.0[lane]);
+                        let up = a <= b && v > b;
+                        let down = two_sided && a >= -b && v < -b;
+                        naive[j][lane] += u32::from(up || down);
+                        if first[j][lane] == f64::INFINITY && (v > b || (two_sided && v < -b)) {
+                            let barrier = if v > b { b } else { -b };
+                            let span = if v != a { v - a } else { 1.0 };
+                            first[j][lane] = t0 + ((barrier - a) / span).clamp(0.0, 1.0);
+                        }
+                    }
+                }
+                y = y1;
+            }
+            assert_eq!(lanes.counts, naive, "two_sided = {two_sided}");
+            assert_eq!(lanes.first, first, "two_sided = {two_sided}");
+            assert!(naive.iter().filter(|c| c[0] + c[1] > 0).count() >= 4);
+        }
     }
 
     #[test]

@@ -20,8 +20,8 @@
 //! - [`monte_carlo`]: Monte Carlo simulation of the nonlinear SDE (§8);
 //! - [`parking`]: the lateral linear system of the car at rest, for the parking map (§11).
 
-pub mod deterministic;
 pub mod crossings;
+pub mod deterministic;
 pub mod error;
 pub mod excitation;
 pub mod filter;

@@ -11,7 +11,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read like the statistics they compute
 
-use crate::crossings::{Counter, Crossing, Tally, MAX_ROW_BYTES};
+use crate::crossings::{Counter, Crossing, LaneCounts, Tally, MAX_ROW_BYTES};
 use crate::error::{CablersError, Result};
 use crate::layout::Layout;
 use crate::model::{mechanical_rhs_nonlinear, Packed};
@@ -442,46 +442,51 @@ impl Plan {
             t.reset(count, n_out, store);
         }
         let mut ys = vec![zero; n_batches * n_resp];
+        let mut lane_counts: Vec<LaneCounts<LANES>> = counters
+            .iter()
+            .map(|c| LaneCounts::new(n_batches, c.levels.len()))
+            .collect();
         for b in 0..n_batches {
             let v0 = filter.v0(&fs[b * fdim..(b + 1) * fdim]);
             for (r, c) in counters.iter().enumerate() {
                 let y = c.value(0, &xs[b * mech..(b + 1) * mech], v0);
-                c.start(&mut stats.crossings[r], b * LANES, valid(b), y);
+                c.start(&mut lane_counts[r], b, valid(b), y);
                 ys[b * n_resp + r] = y;
             }
         }
-        let mut record =
-            |stats: &mut Moments,
-             k: usize,
-             xs: &[Lanes<LANES>],
-             fs: &[Lanes<LANES>],
-             ys: &[Lanes<LANES>]| {
-                for (r, tally) in stats.crossings.iter_mut().enumerate() {
-                    if store {
-                        for b in 0..n_batches {
-                            for lane in 0..valid(b) {
-                                tally.paths[(b * LANES + lane) * n_out + k] =
-                                    ys[b * n_resp + r].0[lane];
-                            }
+        let mut record = |stats: &mut Moments,
+                          k: usize,
+                          xs: &[Lanes<LANES>],
+                          fs: &[Lanes<LANES>],
+                          ys: &[Lanes<LANES>],
+                          lane_counts: &[LaneCounts<LANES>]| {
+            for (r, tally) in stats.crossings.iter_mut().enumerate() {
+                if store {
+                    for b in 0..n_batches {
+                        for lane in 0..valid(b) {
+                            tally.paths[(b * LANES + lane) * n_out + k] =
+                                ys[b * n_resp + r].0[lane];
                         }
                     }
-                    tally.record_cumulative(k);
                 }
-                for b in 0..n_batches {
-                    let x = &xs[b * mech..(b + 1) * mech];
-                    let f = &fs[b * fdim..(b + 1) * fdim];
-                    for lane in 0..valid(b) {
-                        let row = &mut rows[lane * d..(lane + 1) * d];
-                        for (r, v) in row.iter_mut().zip(x.iter().chain(f)) {
-                            *r = v.0[lane];
-                        }
+                let m = tally.n_levels;
+                lane_counts[r].add_totals(m, count, &mut tally.cumulative[k * m..(k + 1) * m]);
+            }
+            for b in 0..n_batches {
+                let x = &xs[b * mech..(b + 1) * mech];
+                let f = &fs[b * fdim..(b + 1) * fdim];
+                for lane in 0..valid(b) {
+                    let row = &mut rows[lane * d..(lane + 1) * d];
+                    for (r, v) in row.iter_mut().zip(x.iter().chain(f)) {
+                        *r = v.0[lane];
                     }
-                    stats.add_batch(k, &rows, valid(b), b * LANES, &mut scratch);
                 }
-            };
+                stats.add_batch(k, &rows, valid(b), b * LANES, &mut scratch);
+            }
+        };
         let mut next_out = 0;
         while next_out < n_out && self.output_steps[next_out] == 0 {
-            record(stats, next_out, &xs, &fs, &ys);
+            record(stats, next_out, &xs, &fs, &ys, &lane_counts);
             next_out += 1;
         }
         let (phi, lq) = (&self.transition, &self.noise_factor);
@@ -573,14 +578,17 @@ impl Plan {
                     for (r, c) in counters.iter().enumerate() {
                         let y1 = c.value(step + 1, x, v0);
                         let y0 = std::mem::replace(&mut ys[b * n_resp + r], y1);
-                        c.step(&mut stats.crossings[r], b * LANES, valid(b), y0, y1, t0, t1);
+                        c.step(&mut lane_counts[r], b, valid(b), y0, y1, t0, t1);
                     }
                 }
             }
             while next_out < n_out && self.output_steps[next_out] == step + 1 {
-                record(stats, next_out, &xs, &fs, &ys);
+                record(stats, next_out, &xs, &fs, &ys, &lane_counts);
                 next_out += 1;
             }
+        }
+        for (r, tally) in stats.crossings.iter_mut().enumerate() {
+            lane_counts[r].finish(tally.n_levels, count, tally);
         }
         Ok(())
     }
@@ -926,7 +934,10 @@ mod tests {
             for k in 0..3 {
                 let mean: f64 = (0..150).map(|i| t.paths[i * 3 + k]).sum::<f64>() / 150.0;
                 let want = runs[0].mean[k][l.q(0)] + runs[0].mean[k][l.filter(0)];
-                assert!((mean - want).abs() < 1e-12 * (1.0 + want.abs()), "{mean} {want}");
+                assert!(
+                    (mean - want).abs() < 1e-12 * (1.0 + want.abs()),
+                    "{mean} {want}"
+                );
             }
         }
     }
@@ -940,7 +951,8 @@ mod tests {
         let plain = run(&p, 70, 3, &[1.0, 2.0], 5e-3, Some(1)).unwrap();
         let plan = Plan::new(&p, 70, 3, &[1.0, 2.0], 5e-3).unwrap();
         let crossings = two_crossings(&plan);
-        let counted = run_with_crossings(&p, 70, 3, &[1.0, 2.0], 5e-3, Some(1), &crossings).unwrap();
+        let counted =
+            run_with_crossings(&p, 70, 3, &[1.0, 2.0], 5e-3, Some(1), &crossings).unwrap();
         assert_eq!(plain.mean, counted.mean);
         assert_eq!(plain.cov, counted.cov);
         assert_eq!(counted.crossings.len(), 2);
