@@ -117,14 +117,30 @@ impl Counter {
         y
     }
 
+    /// The bracket (s_{k−1}, s_k] of the sorted levels that holds `y` (k = the number of
+    /// levels below y; ±∞ beyond the ends).
+    #[inline(always)]
+    fn bracket(&self, y: f64) -> (f64, f64) {
+        let k = self.sorted.partition_point(|&b| b < y);
+        let lo = if k > 0 {
+            self.sorted[k - 1]
+        } else {
+            f64::NEG_INFINITY
+        };
+        let hi = self.sorted.get(k).copied().unwrap_or(f64::INFINITY);
+        (lo, hi)
+    }
+
     /// Counts the step from `y0` (time `t0`) to `y1` (time `t1`) of one batch (batch index
     /// `batch`, its first `valid` lanes are paths).
     ///
     /// With the levels sorted, the levels a step crosses are one range: up-crossings of b are
     /// the b in [y_k, y_{k+1}), down-crossings of −b the b in [−y_k, −y_{k+1}); y is above b iff
-    /// b < e = y (max(y, −y) two-sided), so the levels passed for the first time in the step are
-    /// those in [E, e), E the largest e so far. Each is found by two binary searches, whatever
-    /// the number of levels.
+    /// b < e = y (|y| two-sided), so the levels passed for the first time in the step are those
+    /// in [E, e), E the largest e so far. Each lane keeps the bracket of levels around y (and
+    /// −y) and E: a step that leaves both brackets and E alone (most steps) crosses nothing,
+    /// which is checked branch-free over the lanes; the others find their range by binary
+    /// search, whatever the number of levels.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn step<const L: usize>(
@@ -137,42 +153,62 @@ impl Counter {
         t0: f64,
         t1: f64,
     ) {
+        let two = self.two_sided;
+        let br = &mut lanes.brackets[batch];
+        let mut quiet = [false; L];
+        let mut all_quiet = true;
+        for lane in 0..L {
+            let (b, nb) = (y1.0[lane], -y1.0[lane]);
+            let e = if two { b.abs() } else { b };
+            let up = (br.up_lo[lane] < b) & (b <= br.up_hi[lane]);
+            let down = !two | ((br.down_lo[lane] < nb) & (nb <= br.down_hi[lane]));
+            quiet[lane] = up & down & (e <= br.reach[lane]);
+            all_quiet &= quiet[lane];
+        }
+        if all_quiet {
+            return;
+        }
         let m = self.levels.len();
         let sorted = &self.sorted;
         let below = |x: f64| sorted.partition_point(|&b| b < x);
         let counts = &mut lanes.counts[batch * m..(batch + 1) * m];
         let first = &mut lanes.first[batch * m..(batch + 1) * m];
-        let reach = &mut lanes.reach[batch];
         for lane in 0..valid {
-            let (a, b) = (y0.0[lane], y1.0[lane]);
-            // Up-crossings a ≤ level < b, or (two-sided) down-crossings −a ≤ level < −b.
-            let (lo, hi) = if b > a {
-                (a, b)
-            } else if self.two_sided && b < a {
-                (-a, -b)
-            } else {
-                (0.0, 0.0)
-            };
-            if hi > 0.0 && hi > sorted[0] {
-                for s in below(lo)..below(hi) {
-                    counts[self.order[s]][lane] += 1;
-                }
+            if quiet[lane] {
+                continue;
             }
-            let e = if self.two_sided { b.abs() } else { b };
-            if e > reach[lane] {
-                for s in below(reach[lane])..below(e) {
+            let (a, b) = (y0.0[lane], y1.0[lane]);
+            if !((br.up_lo[lane] < b) & (b <= br.up_hi[lane])) {
+                if b > a {
+                    for s in below(a)..below(b) {
+                        counts[self.order[s]][lane] += 1;
+                    }
+                }
+                (br.up_lo[lane], br.up_hi[lane]) = self.bracket(b);
+            }
+            if two && !((br.down_lo[lane] < -b) & (-b <= br.down_hi[lane])) {
+                if b < a {
+                    for s in below(-a)..below(-b) {
+                        counts[self.order[s]][lane] += 1;
+                    }
+                }
+                (br.down_lo[lane], br.down_hi[lane]) = self.bracket(-b);
+            }
+            let e = if two { b.abs() } else { b };
+            if e > br.reach[lane] {
+                for s in below(br.reach[lane])..below(e) {
                     let level = sorted[s];
                     let barrier = if b > level { level } else { -level };
                     let span = if b != a { b - a } else { 1.0 };
                     let frac = ((barrier - a) / span).clamp(0.0, 1.0);
                     first[self.order[s]][lane] = t0 + frac * (t1 - t0);
                 }
-                reach[lane] = e;
+                br.reach[lane] = e;
             }
         }
     }
 
-    /// Marks the first passages already at t = 0 (y₀ above the level).
+    /// Marks the first passages already at t = 0 (y₀ above the level) and sets the brackets.
     #[inline(always)]
     pub(crate) fn start<const L: usize>(
         &self,
@@ -183,18 +219,29 @@ impl Counter {
     ) {
         let m = self.levels.len();
         let sorted = &self.sorted;
+        let br = &mut lanes.brackets[batch];
         for lane in 0..valid {
-            let e = if self.two_sided {
-                y.0[lane].abs()
-            } else {
-                y.0[lane]
-            };
+            let v = y.0[lane];
+            let e = if self.two_sided { v.abs() } else { v };
             for s in 0..sorted.partition_point(|&b| b < e) {
                 lanes.first[batch * m + self.order[s]][lane] = 0.0;
             }
-            lanes.reach[batch][lane] = e;
+            br.reach[lane] = e;
+            (br.up_lo[lane], br.up_hi[lane]) = self.bracket(v);
+            (br.down_lo[lane], br.down_hi[lane]) = self.bracket(-v);
         }
     }
+}
+
+/// Per lane of a batch: the brackets of levels around y and −y, and the largest e so far (the
+/// lanes that are not paths keep (−∞, ∞] and +∞: they never leave them).
+#[derive(Debug, Clone)]
+struct Brackets<const L: usize> {
+    up_lo: [f64; L],
+    up_hi: [f64; L],
+    down_lo: [f64; L],
+    down_hi: [f64; L],
+    reach: [f64; L],
 }
 
 /// The counts of one response inside a chunk, lane-major for the SIMD loop: entry
@@ -203,8 +250,8 @@ impl Counter {
 pub(crate) struct LaneCounts<const L: usize> {
     counts: Vec<[u32; L]>,
     first: Vec<[f64; L]>,
-    /// The largest y (|y| two-sided) of each lane so far: the levels below it were passed.
-    reach: Vec<[f64; L]>,
+    /// Per batch: the brackets and the largest y (|y| two-sided) so far of each lane.
+    brackets: Vec<Brackets<L>>,
 }
 
 impl<const L: usize> LaneCounts<L> {
@@ -212,7 +259,16 @@ impl<const L: usize> LaneCounts<L> {
         LaneCounts {
             counts: vec![[0; L]; n_batches * n_levels],
             first: vec![[f64::INFINITY; L]; n_batches * n_levels],
-            reach: vec![[f64::NEG_INFINITY; L]; n_batches],
+            brackets: vec![
+                Brackets {
+                    up_lo: [f64::NEG_INFINITY; L],
+                    up_hi: [f64::INFINITY; L],
+                    down_lo: [f64::NEG_INFINITY; L],
+                    down_hi: [f64::INFINITY; L],
+                    reach: [f64::INFINITY; L],
+                };
+                n_batches
+            ],
         }
     }
 
