@@ -11,6 +11,8 @@
 //! Memory is the row table and, per path and level, a count and a first-passage time
 //! ([`Tally`]); the response itself is kept only on request, at the output times.
 
+#![allow(clippy::needless_range_loop)] // lane loops index several arrays of the same lanes
+
 use crate::error::{CablersError, Result};
 use crate::real::Lanes;
 
