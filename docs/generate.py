@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-COMMANDS = ("paper", "run", "params", "convergence", "sweep", "optimize")
+COMMANDS = ("paper", "run", "params", "convergence", "sweep", "optimize", "exceedance")
 #: The figures of `cablers paper` that the gallery shows (fig2.png is committed in docs/).
 PAPER_FIGURES = ("fig2", "fig3", "fig4", "modal", "mc")
 

@@ -6,7 +6,6 @@ import functools
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
-from types import MappingProxyType
 from typing import Any, Literal, ParamSpec, TypeVar
 
 import numpy as np
@@ -35,6 +34,7 @@ from cablers.results import (
     ModalProperties,
     MomentSolution,
     MonteCarloResult,
+    ReadOnlyMapping,
     SolverStats,
     TmdTuning,
 )
@@ -1164,7 +1164,7 @@ def monte_carlo(
             speed_m_per_s=raw["speed_m_per_s"],
             acceleration_m_per_s2=raw["acceleration_m_per_s2"],
             params=params,
-            crossings=MappingProxyType(counted),
+            crossings=ReadOnlyMapping(counted),
         )
     _raise_on_failure(raw, result)
     assert result is not None

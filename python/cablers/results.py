@@ -5,9 +5,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -27,6 +26,27 @@ DETERMINISTIC_LABELS: tuple[str, ...] = STATE_LABELS[:6]
 
 #: Units of the state components, same order as :data:`STATE_LABELS`.
 STATE_UNITS: tuple[str, ...] = ("-", "1/s", "m", "m/s", "m", "m/s", "m", "m/s", "m/s^2")
+
+
+class ReadOnlyMapping(Mapping[str, Any]):
+    """A read-only mapping (unlike ``types.MappingProxyType`` it pickles and deep-copies)."""
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[str, Any]) -> None:
+        self._data = dict(data)
+
+    def __getitem__(self, key: str) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self._data!r})"
 
 
 def state_labels(mode_count: int = 1, stochastic: bool = True) -> tuple[str, ...]:
@@ -437,7 +457,7 @@ class MonteCarloResult(_Gaussian):
     acceleration_m_per_s2: FloatArray = dataclasses.field(kw_only=True)
     units: tuple[str, ...] = dataclasses.field(default=(), kw_only=True)
     crossings: Mapping[str, CrossingCounts] = dataclasses.field(
-        default_factory=lambda: MappingProxyType({}), kw_only=True, compare=False
+        default_factory=lambda: ReadOnlyMapping({}), kw_only=True, compare=False
     )
     """The crossing counts of the responses in ``monte_carlo(..., crossings=...)``, by key
     (:class:`cablers.CrossingCounts`, docs/model §13); empty if none were counted."""
