@@ -29,26 +29,6 @@ from cablers.results import FloatArray
 class ExceedanceResult:
     """Crossing rates and first-passage probabilities of one response (docs/model §13).
 
-    Attributes
-    ----------
-    response, depth_m, two_sided, clumping, unit : what was computed (levels and y in ``unit``).
-    t_s : (n,) times [s]; levels_m : (m,) levels b ≥ 0.
-    crossing_rate_per_s : (n, m) Rice's mean rate ν of crossings (up-crossings of b, plus the
-        down-crossings of −b if two-sided) [1/s].
-    expected_crossings : (n, m) E[N(t)] = ∫₀ᵗ ν dt (see *Quadrature* below).
-    exceedance_probability : (n, m) P(|y(t)| > b) (P(y(t) > b) if one-sided).
-    first_passage_lower_bound : (n, m) max_{s≤t} P(|y(s)| > b) over the output times, a
-        rigorous lower bound of P_f(t).
-    first_passage_bound : (n, m) the upper bound P₀ + E[N(t)], P₀ = P(|y(0)| > b), clipped to
-        ≤ 1, and raised to the lower bound where the quadrature would put it below (it never
-        does by more than round-off, see below).
-    first_passage_probability : (n, m) the estimate of P_f(t) chosen by ``clumping``, clipped
-        into [lower bound, bound] (both are rigorous for a Gaussian y, so an estimate outside
-        them is known to be wrong).
-    mean_y, std_y, mean_ydot, std_ydot, correlation : (n,) the moments of (y, ẏ).
-    bandwidth : (n,) Vanmarcke's δ(t) (``clumping="vanmarcke"``), else ``None``.
-    monte_carlo : optional :class:`CrossingCounts` of the same response and levels.
-
     The estimates (docs/model §13), with P₀ = P(|y(0)| > b) (0 when starting from rest below b):
 
     - ``"poisson"``: P_f(t) = 1 − (1 − P₀) exp(−E[N(t)]).
@@ -73,6 +53,26 @@ class ExceedanceResult:
     faster than σ_y per output step (a near-deterministic crossing) is still counted. Each
     interval's E[N] is floored at the rise of P(±y > b) over it, which E[N] must exceed
     (P(y(t₁) > b) ≤ P(y(t₀) > b) + E[N(t₀, t₁)]).
+
+    Attributes
+    ----------
+    response, depth_m, two_sided, clumping, unit : what was computed (levels and y in ``unit``).
+    t_s : (n,) times [s]; levels_m : (m,) levels b ≥ 0.
+    crossing_rate_per_s : (n, m) Rice's mean rate ν of crossings (up-crossings of b, plus the
+        down-crossings of −b if two-sided) [1/s].
+    expected_crossings : (n, m) E[N(t)] = ∫₀ᵗ ν dt (see *Quadrature* above).
+    exceedance_probability : (n, m) P(|y(t)| > b) (P(y(t) > b) if one-sided).
+    first_passage_lower_bound : (n, m) max_{s≤t} P(|y(s)| > b) over the output times, a
+        rigorous lower bound of P_f(t).
+    first_passage_bound : (n, m) the upper bound P₀ + E[N(t)], P₀ = P(|y(0)| > b), clipped to
+        ≤ 1, and raised to the lower bound where the quadrature would put it below (it never
+        does by more than round-off, see above).
+    first_passage_probability : (n, m) the estimate of P_f(t) chosen by ``clumping``, clipped
+        into [lower bound, bound] (both are rigorous for a Gaussian y, so an estimate outside
+        them is known to be wrong).
+    mean_y, std_y, mean_ydot, std_ydot, correlation : (n,) the moments of (y, ẏ).
+    bandwidth : (n,) Vanmarcke's δ(t) (``clumping="vanmarcke"``), else ``None``.
+    monte_carlo : optional :class:`CrossingCounts` of the same response and levels.
     """
 
     response: str
@@ -331,6 +331,10 @@ def exceedance(
 ) -> ExceedanceResult:
     """Crossing rates, expected crossings and first-passage probabilities (docs/model §13).
 
+    The rates are integrated between the solution's output times (see
+    :class:`ExceedanceResult`): pass a grid that resolves the response's oscillation and the
+    growth of its variance (e.g. ``t_eval_s`` every 0.05 s). Needs SciPy.
+
     Parameters
     ----------
     moment_solution : a :class:`cablers.MomentSolution` (or any Gaussian result with ``t_s``,
@@ -340,10 +344,6 @@ def exceedance(
     depth_m : depth x below the top [m] for ``"rope"``; 0 < x ≤ L(t) at every output time.
     two_sided : count |y| > b (up-crossings of b and down-crossings of −b); else y > b.
     clumping : ``"poisson"`` or ``"vanmarcke"`` (see :class:`ExceedanceResult`).
-
-    The rates are integrated between the solution's output times (see
-    :class:`ExceedanceResult`): pass a grid that resolves the response's oscillation and the
-    growth of its variance (e.g. ``t_eval_s`` every 0.05 s). Needs SciPy.
 
     Raises
     ------
