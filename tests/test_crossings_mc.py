@@ -17,6 +17,7 @@ import cablers
 from cablers import cli, exceedance_run
 from cablers.config import ConfigError, loads
 from cablers.excitation import KanaiTajimiBuilding
+from cablers.travel import Trip
 
 
 def short(**changes: object) -> cablers.Params:
@@ -33,6 +34,19 @@ def _levels(params: cablers.Params, name: str, t: np.ndarray, **kw: object) -> l
 CASES = [
     pytest.param(short(), id="paper-N1"),
     pytest.param(short(mode_count=2, formulation="consistent"), id="consistent-N2"),
+    pytest.param(
+        cablers.Params(
+            duration_s=6.0,
+            travel=Trip(
+                start_length_m=58.66,
+                end_length_m=90.0,
+                max_speed_m_per_s=6.0,
+                max_acceleration_m_per_s2=1.0,
+                max_jerk_m_per_s3=1.5,
+            ),
+        ),
+        id="trip-consistent-N2",
+    ),
 ]
 
 
