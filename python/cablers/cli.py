@@ -38,7 +38,7 @@ from typing import TextIO
 
 from cablers.errors import IntegrationError
 from cablers.limits import MAX_PATHS, fmt, short
-from cablers.report import commands
+from cablers.report import commands, exceedance
 from cablers.report.terminal import format_summary
 
 __all__ = ["format_summary", "main"]
@@ -179,6 +179,8 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("--quiet", action="store_true", help="no summary")
     _force(k)
 
+    exceedance.add_parser(sub, _force)
+
     for name, help_text, description in (
         (
             "sweep",
@@ -247,6 +249,10 @@ def _dispatch(args: argparse.Namespace) -> int:
             n=args.n,
             quiet=args.quiet,
             force=args.force,
+        )
+    if command == "exceedance":
+        return exceedance.command(
+            args.config, args.out, mc_paths=args.mc_paths, quiet=args.quiet, force=args.force
         )
     if command == "paper":
         return commands.run_paper_command(

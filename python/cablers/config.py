@@ -178,11 +178,15 @@ class RunConfig:
     params: Params
     run: RunOptions
     path: str = "<string>"
+    exceedance: Any = None  # the [exceedance] table (cablers.report.exceedance.ExceedanceOptions)
 
     def to_toml(self) -> str:
         """The run file's text (:func:`params_toml` of ``params`` and ``run``); :func:`loads`
         gives back the same parameters and options."""
-        return params_toml(self.params, self.run)
+        from cablers.report import exceedance
+
+        extra = "" if self.exceedance is None else exceedance.table_toml(self.exceedance)
+        return params_toml(self.params, self.run) + extra
 
 
 #: One comment line per field of :class:`cablers.Params`: symbol, unit and meaning.
@@ -452,7 +456,7 @@ def loads(text: str, path: str = "<string>") -> RunConfig:
     """
     data = parse_toml(text, path)
     ctx = TomlFile(text, path)
-    tables = ["params", *MODEL_FIELDS, "run"]
+    tables = ["params", *MODEL_FIELDS, "run", "exceedance"]
     for key, value in data.items():
         if key in tables:
             if not isinstance(value, dict):
@@ -469,7 +473,14 @@ def loads(text: str, path: str = "<string>") -> RunConfig:
             raise ctx.unknown("", key, tables)
     params = load_params(ctx, data.get("params", {}), load_models(ctx, data))
     run = _load_run(ctx, data.get("run", {}), params)
-    return RunConfig(params=params, run=run, path=path)
+    exceedance = None
+    if "exceedance" in data:
+        from cablers.report import exceedance as exceedance_table
+
+        exceedance = exceedance_table.parse_table(
+            data["exceedance"], params, lambda key, msg: ctx.error("exceedance", key, msg)
+        )
+    return RunConfig(params=params, run=run, path=path, exceedance=exceedance)
 
 
 def load(path: str | Path) -> RunConfig:

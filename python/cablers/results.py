@@ -5,13 +5,17 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from cablers import _core
+
+if TYPE_CHECKING:
+    from cablers.exceedance import CrossingCounts
 
 FloatArray = NDArray[np.float64]
 
@@ -22,6 +26,27 @@ DETERMINISTIC_LABELS: tuple[str, ...] = STATE_LABELS[:6]
 
 #: Units of the state components, same order as :data:`STATE_LABELS`.
 STATE_UNITS: tuple[str, ...] = ("-", "1/s", "m", "m/s", "m", "m/s", "m", "m/s", "m/s^2")
+
+
+class ReadOnlyMapping(Mapping[str, Any]):
+    """A read-only mapping (unlike ``types.MappingProxyType`` it pickles and deep-copies)."""
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[str, Any]) -> None:
+        self._data = dict(data)
+
+    def __getitem__(self, key: str) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self._data!r})"
 
 
 def state_labels(mode_count: int = 1, stochastic: bool = True) -> tuple[str, ...]:
@@ -431,6 +456,11 @@ class MonteCarloResult(_Gaussian):
     speed_m_per_s: FloatArray = dataclasses.field(kw_only=True)
     acceleration_m_per_s2: FloatArray = dataclasses.field(kw_only=True)
     units: tuple[str, ...] = dataclasses.field(default=(), kw_only=True)
+    crossings: Mapping[str, CrossingCounts] = dataclasses.field(
+        default_factory=lambda: ReadOnlyMapping({}), kw_only=True, compare=False
+    )
+    """The crossing counts of the responses in ``monte_carlo(..., crossings=...)``, by key
+    (:class:`cablers.CrossingCounts`, docs/model §13); empty if none were counted."""
 
     def _columns(self) -> dict[str, tuple[FloatArray, str]]:
         units = self._units()

@@ -20,6 +20,7 @@
 //! - [`monte_carlo`]: Monte Carlo simulation of the nonlinear SDE (§8);
 //! - [`parking`]: the lateral linear system of the car at rest, for the parking map (§11).
 
+pub mod crossings;
 pub mod deterministic;
 pub mod error;
 pub mod excitation;

@@ -79,7 +79,9 @@ def run_run(config: str, out_dir: str | None, *, svg: bool, quiet: bool, force: 
     target = Path(out_dir) if out_dir is not None else default_out(config)
     with prepare_output(target, "run", force=force, config=config) as out:
         options = dataclasses.replace(cfg.run, svg=cfg.run.svg or svg)
-        summary = paper.run(cfg.params, options, out, quiet=quiet, source=cfg.path)
+        summary = paper.run(
+            cfg.params, options, out, quiet=quiet, source=cfg.path, exceedance=cfg.exceedance
+        )
     if not quiet:
         echo(format_summary(summary, target))
     return 0

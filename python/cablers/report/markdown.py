@@ -7,6 +7,7 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from cablers.report.compute import MODAL_COLUMNS, REFERENCE_FIG3
+from cablers.report.exceedance import report_section as exceedance_section
 
 
 def _g(x: Any, digits: int = 4) -> str:
@@ -253,6 +254,7 @@ def report_markdown(s: dict[str, Any], figures: dict[str, Figure] | None = None)
         )
         add("")
 
+    lines += exceedance_section(s)  # the [exceedance] table, if any
     add("## Run times")
     add("")
     add("| stage | time [s] |")

@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from cablers.config import PAPER_RUN, RunOptions
 from cablers.output import OutputDir
 from cablers.params import Params
+from cablers.report import exceedance as exceedance_table
 from cablers.report.compute import (
     PRINTED_TMD,
     REFERENCE_FIG3,
@@ -73,6 +74,7 @@ def run(
     source: str | None = None,
     on_figures: Callable[[dict[str, Figure]], None] | None = None,
     force: bool = False,
+    exceedance: Any = None,
 ) -> dict[str, Any]:
     """Compute, plot and write one run; returns the summary (also ``summary.json``).
 
@@ -100,6 +102,10 @@ def run(
             summary = summarize(res)
             with timed(res.timings_s, "files", progress):
                 write(res, out, figures, summary, svg=options.svg)
+            if exceedance is not None:  # the [exceedance] table (cablers.report.exceedance)
+                t_ex = time.perf_counter()
+                exceedance_table.add_to_run(params, exceedance, out, summary)
+                res.timings_s["exceedance"] = time.perf_counter() - t_ex
             res.timings_s["total"] = time.perf_counter() - t_start
             summary["timings_s"] = dict(res.timings_s)
             # rewrite the two files that carry the run times, now complete
