@@ -12,13 +12,23 @@ $(PY):
 	python3 -m venv $(VENV)
 	$(PIP) install -q --upgrade pip
 
-.PHONY: install
-install: $(PY)  ## Build the release wheel and install it with the test tools into .venv
+# What the release wheel is built from: `make install` (and so `make test`) rebuilds it only
+# when one of these is newer than the stamp (a second `make test` skips the install).
+WHEEL_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
+	$(shell find rust/src python/cablers -type f -not -name '*.so' -not -name '*.pyc')
+INSTALL_STAMP := $(VENV)/.cablers-release-installed
+
+$(INSTALL_STAMP): $(WHEEL_SOURCES) | $(PY)
 	rm -f python/cablers/*.so
 	$(PIP) install -q '.[test,dev]'
+	touch $@
+
+.PHONY: install
+install: $(INSTALL_STAMP)  ## Build the release wheel and install it with the test tools into .venv (skipped when nothing it is built from changed; delete $(INSTALL_STAMP) to force it)
 
 .PHONY: build-dev
 build-dev: $(PY)  ## Debug build (maturin develop) installed in editable mode with the test and dev tools
+	rm -f $(INSTALL_STAMP)
 	$(PIP) install -q 'maturin>=1.9.4,<2'
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --profile dev --extras test,dev
 
@@ -43,13 +53,14 @@ wheel-test: $(PY)  ## Build the release abi3 wheel, install it in a fresh venv w
 	env -i HOME="$$HOME" PATH=/usr/bin:/bin $(abspath $(WHEEL_VENV))/bin/python -m pytest -q -m "not slow" -p no:cacheprovider
 
 .PHONY: lint
-lint: $(PY)  ## cargo fmt/clippy, ruff, mypy and stubtest
+lint: $(PY)  ## cargo fmt/clippy/doc, ruff, mypy (package and tests) and stubtest
 	cargo fmt --all -- --check
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --lib --features python -- -D warnings
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps
 	$(VENV)/bin/ruff check python tests benches examples
 	$(VENV)/bin/ruff format --check python tests benches examples
-	$(VENV)/bin/mypy python/cablers
+	$(VENV)/bin/mypy python/cablers tests
 	cd /tmp && $(CURDIR)/$(PY) -m mypy.stubtest cablers._core
 
 .PHONY: bench

@@ -104,6 +104,7 @@ nav:
       - The command line: guide/cli.md
       - Run and study files: guide/run-files.md
       - Your own lift: guide/your-lift.md
+      - Sway models and spectra: guide/sway-models.md
       - Results and errors: guide/results.md
   - Model:
       - model/index.md

@@ -1,8 +1,9 @@
 """Generate the parts of the documentation that come from running cablers (not committed).
 
 Writes into ``docs/generated/`` (git-ignored): the ``--help`` text of every ``cablers``
-subcommand, the default run file (``cablers params``), and the gallery figures of
-``cablers paper`` and ``cablers convergence``. ``make docs`` runs it before ``mkdocs build``;
+subcommand, the default run file (``cablers params``), the gallery figures of
+``cablers paper`` and ``cablers convergence``, and the spectra of the stochastic sway presets
+(``sway_spectra.png`` with its table ``sway_spectra.txt``). ``make docs`` runs it before ``mkdocs build``;
 it needs an importable ``cablers`` (``make build-dev`` or ``make install``).
 
     python docs/generate.py [--out docs/generated]
@@ -18,6 +19,10 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from cablers.excitation import StochasticSway
 
 COMMANDS = ("paper", "run", "params", "convergence", "sweep", "optimize")
 #: The figures of `cablers paper` that the gallery shows (fig2.png is committed in docs/).
@@ -69,6 +74,7 @@ def main() -> int:
         (out / "convergence.txt").write_text(table.split("\n", 2)[2])
         shutil.copyfile(conv_dir / "convergence.png", out / "convergence.png")
     _moving_cable_figure(out / "moving_cable.png")
+    _sway_spectra(out / "sway_spectra.png", out / "sway_spectra.txt")
     print(f"docs/generate.py: wrote {out} in {time.perf_counter() - t0:.1f} s")
     return 0
 
@@ -110,6 +116,79 @@ def _moving_cable_figure(path: Path) -> None:
     axes[0].legend(loc="upper left", fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _sway_presets() -> dict[str, StochasticSway]:
+    """docs/guide/sway-models.md: every stochastic sway preset, each scaled to the stationary
+    mean square A₀²/2 = 0.005 m² of the paper's harmonic (A₀ = 0.1 m), around the paper's
+    0.105 Hz."""
+    import cablers
+    from cablers.excitation import (
+        CloughPenzienBuilding,
+        KanaiTajimiBuilding,
+        PaperFilter,
+        WindBuilding,
+    )
+
+    target = 0.5 * 0.1**2
+    return {
+        "PaperFilter (ζ_f = 0.001, the default)": PaperFilter.from_params(cablers.Params()),
+        "KanaiTajimiBuilding (ω_g = 15.6 rad/s, ζ_g = 0.6; f_b = 0.105 Hz, ζ_b = 0.05)": (
+            KanaiTajimiBuilding(15.6, 0.6, 1e-3, 0.105, 0.05).scaled_to_mean_square(target)
+        ),
+        "CloughPenzienBuilding (as Kanai–Tajimi; ω_f = 1.56 rad/s, ζ_f = 0.6)": (
+            CloughPenzienBuilding(15.6, 0.6, 1e-3, 1.56, 0.6, 0.105, 0.05).scaled_to_mean_square(
+                target
+            )
+        ),
+        "WindBuilding (f_b = 0.105 Hz, ζ_b = 0.02; ω_w = 0.3 rad/s)": (
+            WindBuilding(0.105, 0.02, 0.3, 1e-3).scaled_to_mean_square(target)
+        ),
+    }
+
+
+def _spectrum_integral(model: StochasticSway) -> float:
+    """∫_{−∞}^{∞} S_v₀(ω) dω = 2 ∫_0^∞ S dω by the trapezoid rule on a log grid from 1e-6 to
+    1e4 rad/s, refined ±40 half-widths around each lightly damped pole (the tail below 1e-6
+    taken as S(1e-6) · 1e-6; above 1e4, S falls at least as ω⁻⁶). An independent check of the
+    Lyapunov variance, as in docs/model §12."""
+    import numpy as np
+
+    lf = model.to_linear_filter()
+    grids = [np.geomspace(1e-6, 1e4, 400_001)]
+    for pole in np.linalg.eigvals(lf.a):
+        if pole.imag > 0.0:
+            half = abs(pole.real)
+            grids.append(np.linspace(pole.imag - 40 * half, pole.imag + 40 * half, 40_001))
+    w = np.unique(np.concatenate(grids))
+    w = w[w > 0.0]
+    s = model.psd(w)
+    return float(2.0 * (np.trapezoid(s, w) + s[0] * w[0]))
+
+
+def _sway_spectra(figure: Path, table: Path) -> None:
+    """The two-sided spectra of the presets on one log–log plot, and a Markdown table of their
+    Lyapunov variances against the integrals of their spectra."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from cablers.excitation import psd_figure
+
+    models = _sway_presets()
+    fig = psd_figure(models)
+    fig.set_size_inches(9, 5)
+    fig.savefig(figure, dpi=110)
+    rows = [
+        "| preset | Var[v₀], Lyapunov [m²] | ∫S_v₀ dω, trapezoid [m²] | relative difference |",
+        "|---|---|---|---|",
+    ]
+    for name, model in models.items():
+        variance = model.stationary_variance_m2
+        integral = _spectrum_integral(model)
+        rows.append(
+            f"| {name} | {variance:.6g} | {integral:.6g} | {abs(integral / variance - 1):.1e} |"
+        )
+    table.write_text("\n".join(rows) + "\n")
 
 
 if __name__ == "__main__":

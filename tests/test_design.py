@@ -24,7 +24,7 @@ from cablers.cli import main
 from cablers.output import MANIFEST_NAME
 
 SHORT = cablers.Params.paper(initial_length_m=100.0, duration_s=30.0)
-GRID = {
+GRID: dict[str, Any] = {
     "tmd_stiffness_n_per_m": np.linspace(100.0, 200.0, 4),
     "tmd_damping_n_s_per_m": [30.0, 60.0, 90.0],
 }
@@ -224,7 +224,9 @@ def test_sweep_failures(monkeypatch: pytest.MonkeyPatch) -> None:
             raise cablers.IntegrationError("lost PSD", time_s=12.5)
         return real_single(p, *args, **kwargs)
 
-    real_batch, real_single = design.solve_moments_batch, design.solve_moments
+    # design calls the solvers it imported from cablers.api; they are patched there.
+    real_batch = design.solve_moments_batch  # type: ignore[attr-defined]
+    real_single = design.solve_moments  # type: ignore[attr-defined]
     monkeypatch.setattr(design, "solve_moments_batch", fake_batch)
     monkeypatch.setattr(design, "solve_moments", fake_single)
     grid = {K: [100.0, 150.0, 200.0], C: [60.0]}

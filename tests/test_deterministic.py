@@ -16,7 +16,7 @@ FORMULATIONS = ["paper", "frozen"]
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_rhs_matches_numpy_transcription(formulation: str) -> None:
     rng = np.random.default_rng(1)
-    p = cablers.Params.paper(formulation=formulation, sway_amplitude_m=0.3)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation, sway_amplitude_m=0.3)
     scale = np.array([0.06, 0.05, 0.2, 0.2, 4e-3, 0.05])
     for _ in range(50):
         t = rng.uniform(0.0, p.duration_s)
@@ -28,7 +28,7 @@ def test_rhs_matches_numpy_transcription(formulation: str) -> None:
 
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_trajectory_matches_dop853(formulation: str) -> None:
-    p = cablers.Params.paper(formulation=formulation)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation)
     t = np.linspace(0.0, p.duration_s, 801)
     ours = cablers.solve_deterministic(p, t_eval_s=t, rtol=1e-11, atol=1e-13)
     ref = reference.solve_deterministic_scipy(p, t, method="DOP853", rtol=1e-12, atol=1e-14)
@@ -81,7 +81,7 @@ def test_linear_limit_ea_zero_against_linear_ode() -> None:
         # v̈₀ = X − 2ζ_fΩ₀v̇₀ − Ω₀²v₀ equals −Ω₀²v₀.
         v, vd = amp * np.sin(w0 * time), amp * w0 * np.cos(w0 * time)
         x = np.array([*y, v, vd, 2.0 * zeta * w0 * vd])
-        return (reference.linear_system_matrix(p, p.length_m(time)) @ x)[:6]
+        return np.asarray(reference.linear_system_matrix(p, p.length_m(time)) @ x)[:6]
 
     ref = scipy.integrate.solve_ivp(
         rhs, (0, p.duration_s), np.zeros(6), t_eval=t, rtol=1e-11, atol=1e-13

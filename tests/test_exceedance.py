@@ -11,6 +11,7 @@ import sys
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Literal
 
 import numpy as np
 import pytest
@@ -61,7 +62,7 @@ def rice_by_quadrature(b: float, my: float, vy: float, mv: float, vv: float, c: 
     for lo, hi in itertools.pairwise(points):
         total += scipy.integrate.quad(integrand, lo, hi, epsabs=0, epsrel=1e-13, limit=200)[0]
     total += scipy.integrate.quad(integrand, points[-1], np.inf, epsabs=0, epsrel=1e-13)[0]
-    return total
+    return float(total)
 
 
 RICE_CASES = [
@@ -373,7 +374,9 @@ def moving() -> cablers.MomentSolution:
 
 @pytest.mark.parametrize("clumping", ["poisson", "vanmarcke"])
 @pytest.mark.parametrize("two_sided", [True, False])
-def test_result_is_consistent(moving, clumping: str, two_sided: bool) -> None:  # type: ignore[no-untyped-def]
+def test_result_is_consistent(
+    moving: cablers.MomentSolution, clumping: Literal["poisson", "vanmarcke"], two_sided: bool
+) -> None:
     levels = np.linspace(0.0, 0.4, 9)
     with strict():
         r = cablers.exceedance(moving, "tmd_stroke", levels, two_sided=two_sided, clumping=clumping)
@@ -639,7 +642,7 @@ def test_rice_expected_crossings_match_monte_carlo(formulation: str) -> None:
     peak mean + 0, 1, 2 σ of the peak; P_f(MC) never above the bound (beyond its interval)."""
     p = cablers.Params.paper(
         rope_axial_stiffness_n=0.0,
-        formulation=formulation,  # type: ignore[arg-type]
+        formulation=formulation,
         filter_damping_ratio=0.01,
     )
     t = np.linspace(0.0, 80.0, 1601)

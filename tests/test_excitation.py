@@ -68,7 +68,7 @@ def integrated_psd(model: StochasticSway) -> float:
         if b > a:
             total += integrate.quad(f, a, b, epsabs=0.0, epsrel=1e-11, limit=200)[0]
     total += integrate.quad(f, cuts[-1], np.inf, epsabs=0.0, epsrel=1e-11, limit=200)[0]
-    return 2.0 * total
+    return float(2.0 * total)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -532,7 +532,8 @@ def test_models_are_frozen_and_comparable() -> None:
     with pytest.raises(AttributeError):
         KT.ground_damping_ratio = 0.5  # type: ignore[misc]
     assert KT == KanaiTajimiBuilding(15.6, 0.6, 0.02, 0.105, 0.02, 1.3)
-    assert KT != CP and hash(KT) == hash(KanaiTajimiBuilding(15.6, 0.6, 0.02, 0.105, 0.02, 1.3))
+    assert KT != CP  # type: ignore[comparison-overlap]  # two presets are never equal
+    assert hash(KT) == hash(KanaiTajimiBuilding(15.6, 0.6, 0.02, 0.105, 0.02, 1.3))
     assert PaperFilter() == PAPER
 
 

@@ -548,13 +548,14 @@ def test_written_params_toml_is_valid_with_numpy_numbers(tmp_path: Path) -> None
 
     from cablers import config
 
+    # NumPy scalars on purpose: Params converts them to plain numbers.
     p = cablers.Params(
         car_mass_kg=np.float64(6768.0),
-        rope_count=np.int64(6),
-        tmd_mass_kg=np.float32(382.5),
+        rope_count=np.int64(6),  # type: ignore[arg-type]
+        tmd_mass_kg=np.float32(382.5),  # type: ignore[arg-type]
         duration_s=10.0,
     )
-    options = config.RunOptions(moments=False, output_step_s=np.float64(0.5))  # type: ignore[arg-type]
+    options = config.RunOptions(moments=False, output_step_s=np.float64(0.5))
     paper.run(p, options, tmp_path / "o", quiet=True)
     text = (tmp_path / "o" / "params.toml").read_text(encoding="utf-8")
     assert "np." not in text

@@ -98,14 +98,15 @@ def test_invalid_parameters_name_a_field() -> None:
 
 
 def test_messages_use_g_style_numbers() -> None:
-    for kwargs in (
+    cases: tuple[dict[str, Any], ...] = (
         {"initial_length_m": 1e300},
         {"car_mass_kg": 1e300},
         {"building_height_m": 1e-300},
         {"guide_stiffness_n_per_m": 1e300},
         {"speed_m_per_s": 3.1234567890123456789},
         {"initial_length_m": -1e-310},
-    ):
+    )
+    for kwargs in cases:
         with pytest.raises(ValueError) as info:
             cablers.Params(**kwargs)
         assert not LONG_NUMBER.search(str(info.value)), str(info.value)

@@ -54,7 +54,7 @@ def test_reference_values_model_md_section_3(defaults: cablers.Params) -> None:
 
 @pytest.mark.parametrize("formulation", ["paper", "frozen"])
 def test_closed_forms_against_quadrature(formulation: str) -> None:
-    p = cablers.Params.paper(formulation=formulation)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation)
     m = cablers.modal_properties(p, LENGTHS)
     names = {
         "S": "shape_integral_m",
@@ -75,7 +75,7 @@ def test_closed_forms_against_quadrature(formulation: str) -> None:
 
 def test_derived_quantities_against_numpy_closed_forms() -> None:
     for formulation in ("paper", "frozen"):
-        p = cablers.Params.paper(formulation=formulation)  # type: ignore[arg-type]
+        p = cablers.Params.paper(formulation=formulation)
         m = cablers.modal_properties(p, LENGTHS)
         for i, length in enumerate(LENGTHS):
             ref = reference.modal_closed(p, length)

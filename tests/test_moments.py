@@ -24,7 +24,7 @@ def random_gaussian(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_drift_matches_numpy_transcription(formulation: str) -> None:
     rng = np.random.default_rng(2)
-    p = cablers.Params.paper(formulation=formulation)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation)
     for _ in range(30):
         t = rng.uniform(0, 80)
         y, _ = random_gaussian(rng)
@@ -40,7 +40,7 @@ def test_drift_matches_numpy_transcription(formulation: str) -> None:
 def test_expectations_match_monomial_expansion(formulation: str) -> None:
     """E[c] and B against an independent monomial expansion with Isserlis' formulas."""
     rng = np.random.default_rng(3)
-    p = cablers.Params.paper(formulation=formulation, sway_amplitude_m=0.5)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation, sway_amplitude_m=0.5)
     for _ in range(20):
         t = rng.uniform(0, 80)
         mean, cov = random_gaussian(rng)
@@ -187,7 +187,7 @@ def test_noise_free_limit_reproduces_deterministic() -> None:
 
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_solution_matches_scipy_on_the_reference_rhs(formulation: str) -> None:
-    p = cablers.Params.paper(formulation=formulation, duration_s=20.0)  # type: ignore[arg-type]
+    p = cablers.Params.paper(formulation=formulation, duration_s=20.0)
     t = np.linspace(0, 20, 41)
     ours = cablers.solve_moments(p, t_eval_s=t, rtol=1e-10, atol=1e-15)
     _, mean, cov = reference.solve_moments_scipy(p, t, method="DOP853", rtol=1e-11, atol=1e-16)

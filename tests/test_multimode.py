@@ -175,7 +175,7 @@ def test_moment_rhs_against_numpy_n_mode_transcription(formulation: str, n_modes
     """E[c], B and Σ̇ of §9.6 against an independent NumPy transcription (reference_multimode)."""
     from reference import multimode as reference_multimode
 
-    p = cablers.Params.paper(mode_count=n_modes, sway_amplitude_m=0.5, formulation=formulation)  # type: ignore[arg-type]
+    p = cablers.Params.paper(mode_count=n_modes, sway_amplitude_m=0.5, formulation=formulation)
     rng = np.random.default_rng(n_modes)
     d = 2 * n_modes + 7
     for t in (5.0, 33.0, 70.0):

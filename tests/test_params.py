@@ -51,7 +51,7 @@ def test_frozen() -> None:
 )
 def test_invalid_values_name_field_value_and_rule(field: str, value: object, fragment: str) -> None:
     with pytest.raises(ValueError) as info:
-        cablers.Params.paper(**{field: value})  # type: ignore[arg-type]
+        cablers.Params.paper(**{field: value})
     msg = str(info.value)
     assert field in msg or fragment in msg
     assert fragment in msg
@@ -62,7 +62,7 @@ def test_invalid_values_name_field_value_and_rule(field: str, value: object, fra
 )
 def test_wrong_types_are_type_errors(field: str, value: object) -> None:
     with pytest.raises(TypeError, match=field):
-        cablers.Params.paper(**{field: value})  # type: ignore[arg-type]
+        cablers.Params.paper(**{field: value})
 
 
 def test_ints_for_floats_are_accepted() -> None:

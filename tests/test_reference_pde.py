@@ -71,7 +71,7 @@ def single_mode_galerkin_omega(length: float) -> float:
 def n_mode_galerkin_omegas(length: float, n_modes: int) -> np.ndarray:
     """Eigenfrequencies of the N-mode Galerkin model at rest (docs/model §9.4, V = a = 0)."""
     c = multimode.coefficients(reference.P(mode_count=n_modes, speed_m_per_s=0.0), length)
-    return np.sqrt(scipy.linalg.eigh(c["Ktot"], np.diag(c["mr"]), eigvals_only=True))
+    return np.asarray(np.sqrt(scipy.linalg.eigh(c["Ktot"], np.diag(c["mr"]), eigvals_only=True)))
 
 
 def n_mode_harmonic_response(length: float, n_modes: int) -> tuple[complex, complex]:
@@ -133,7 +133,7 @@ def test_element_integrals_against_quadrature() -> None:
 
         lo, hi = xi[max(min(i, j) - 1, 0)], xi[min(max(i, j) + 1, xi.size - 1)]
         pts = [x for x in xi if lo < x < hi]
-        return scipy.integrate.quad(f, lo, hi, points=pts, epsabs=1e-16, epsrel=1e-12)[0]
+        return float(scipy.integrate.quad(f, lo, hi, points=pts, epsabs=1e-16, epsrel=1e-12)[0])
 
     for kind in ("M0", "G1", "K0", "K1", "K2"):
         b = ints[kind]
@@ -346,11 +346,11 @@ def test_energy_identity_with_jerk() -> None:
             slope = np.diff(np.concatenate([[0.0], x[:n]])) / h  # φ_ξ; v_x = φ_ξ/L
             weight = p.car_mass_kg + p.tmd_mass_kg + p.mass_per_length * L * (1.0 - mid)
             extra.append(-0.5 * j * np.sum(h * weight * slope**2) / L)  # exact: linear weight
-        E = np.array(E)
+        energy = np.array(E)
         Q = scipy.integrate.cumulative_simpson(np.array(flux), x=t, initial=0.0)
         Qx = scipy.integrate.cumulative_simpson(np.array(extra), x=t, initial=0.0)
-        res.append(np.abs(E - E[0] - Q - Qx).max() / E[0])
-        res_without.append(np.abs(E - E[0] - Q).max() / E[0])
+        res.append(np.abs(energy - energy[0] - Q - Qx).max() / energy[0])
+        res_without.append(np.abs(energy - energy[0] - Q).max() / energy[0])
     assert min(res_without) > 0.015
     assert res[-1] < 3e-5
     assert 3.6 < res[0] / res[1] < 4.4
@@ -443,7 +443,7 @@ def test_initial_state_building_is_the_modal_models_start() -> None:
     assert abs(rate) < 1e-15
     assert not np.any(fe.initial_state("rest"))
     with pytest.raises(ValueError, match="initial state"):
-        fe.initial_state("moving")
+        fe.initial_state("moving")  # type: ignore[arg-type]  # a bad name on purpose
 
 
 # --------------------------------------------------------------------------------------------

@@ -23,6 +23,7 @@ import tempfile
 import textwrap
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -114,7 +115,7 @@ def _check_result_arrays(result: Any) -> None:
 def _call_everything(params: cablers.Params) -> None:
     """Every public solver on `params`; each either returns finite results or raises a
     documented exception."""
-    calls = [
+    calls: list[Callable[[], object]] = [
         lambda: cablers.modal_properties(params, [params.initial_length_m]),
         lambda: cablers.tune_tmd(params, params.initial_length_m),
         lambda: cablers.resonance_length(params),
@@ -634,9 +635,13 @@ def small_run_files(draw: st.DrawFn) -> str:
     )
 
 
+_PROFILE = settings.default  # the profile conftest.py loaded
+assert _PROFILE is not None
+
+
 @given(small_run_files(), st.sampled_from(["new", "ours", "foreign"]))
 @settings(
-    max_examples=max(5, settings.default.max_examples // 25),
+    max_examples=max(5, _PROFILE.max_examples // 25),
     suppress_health_check=[HealthCheck.too_slow],
 )
 def test_hostile_cli_runs(text: str, target: str) -> None:

@@ -42,7 +42,7 @@ def closed_form_trip_time(d: float, v: float, a: float, j: float) -> float:
         return d / v + 2.0 * math.sqrt(v / j)
     if d >= 2.0 * a**3 / j**2:
         return a / j + math.sqrt(a * a / (j * j) + 4.0 * d / a)
-    return 4.0 * (d / (2.0 * j)) ** (1.0 / 3.0)
+    return float(4.0 * (d / (2.0 * j)) ** (1.0 / 3.0))
 
 
 def piece_values(profile: TravelProfile) -> list[tuple[float, float, np.ndarray]]:
@@ -277,7 +277,7 @@ def test_journey_bad_legs() -> None:
     with pytest.raises(ValueError, match="at least one Trip"):
         Journey([Dwell(3.0)])
     with pytest.raises(TypeError, match=r"legs\[1\] must be a Trip or a Dwell"):
-        Journey([down, Parked(250.0)])  # type: ignore[list-item]
+        Journey([down, Parked(250.0)])
     with pytest.raises(TypeError, match="sequence"):
         Journey(down)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"Dwell.duration_s.*> 0"):
@@ -547,7 +547,7 @@ def test_bad_evaluation_times() -> None:
     with pytest.raises(ValueError, match="finite"):
         EXAMPLE.speed_m_per_s(np.array([0.0, math.inf]))
     with pytest.raises(TypeError, match="t_s"):
-        EXAMPLE.length_m("3")  # type: ignore[call-overload]
+        EXAMPLE.length_m("3")
     with pytest.raises(ValueError, match="t1_s"):
         EXAMPLE.extremes(3.0, 1.0)
     with pytest.raises(ValueError, match="derivative"):

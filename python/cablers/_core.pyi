@@ -1,6 +1,6 @@
 """Stubs of the private Rust extension (checked by ``python -m mypy.stubtest cablers._core``)."""
 
-from typing import Any, TypeAlias
+from typing import Any, NotRequired, TypeAlias, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +20,7 @@ __all__ = [
     "STATE_LABELS",
     "__version__",
     "coefficients",
+    "default_params",
     "deterministic_rhs",
     "diffusion",
     "drift",
@@ -45,6 +46,174 @@ __all__ = [
     "validate_params",
 ]
 
+# The raw results of the binding (private: the public API wraps them in the dataclasses of
+# ``cablers.results``). The keys and types are those the functions in
+# ``rust/src/python/functions.rs`` set.
+
+class _Stats(TypedDict):
+    n_rhs_evals: int
+    n_accepted: int
+    n_rejected: int
+    #: Set by the single solves (not by the batches).
+    core_time_s: NotRequired[float]
+
+class _ModalPropertiesRaw(TypedDict):
+    length_m: _F
+    eigenvalue_per_m: _F
+    modal_mass_kg: _F
+    omega_rad_per_s: _F
+    omega_tilde_rad_per_s: _F
+    modal_stiffness_n_per_m: _F
+    geometric_stiffness_n_per_m: _F
+    modal_damping_n_s_per_m: _F
+    kappa_per_m: _F
+    c_per_m: _F
+    shape_integral_m: _F
+    gamma_per_m: _F
+    w_integral: _F
+    h_integral: _F
+    i1_m: _F
+    i2_m2: _F
+    end_value: _F
+    end_slope_per_m: _F
+    bending_at_car: _F
+    w_per_m: _F
+    b0: _F
+    b1: _F
+    b2: _F
+    e0: _F
+    e1: _F
+    e2: _F
+    strain_qv: _F
+
+class _TmdTuningRaw(TypedDict):
+    length_m: float
+    mass_ratio: float
+    target_omega_rad_per_s: float
+    mass_kg: float
+    stiffness_n_per_m: float
+    damping_n_s_per_m: float
+    damping_ratio: float
+
+class _Failure(TypedDict):
+    #: The integration's failure message, or ``None``; the time it stopped [s].
+    failure: str | None
+    failure_time_s: float | None
+
+class _DeterministicRaw(_Failure):
+    labels: list[str]
+    units: list[str]
+    t_s: _F
+    state: _F
+    v0: _F
+    length_m: _F
+    speed_m_per_s: _F
+    acceleration_m_per_s2: _F
+    stats: _Stats
+
+class _MomentsRaw(_Failure):
+    labels: list[str]
+    units: list[str]
+    length_m: _F
+    speed_m_per_s: _F
+    acceleration_m_per_s2: _F
+    t_s: _F
+    mean: _F
+    cov: _F
+    std: _F
+    stats: _Stats
+
+class _MonteCarloRaw(_Failure):
+    #: 0 when fewer than two paths finished; the other keys are then absent.
+    n_paths: int
+    labels: NotRequired[list[str]]
+    units: NotRequired[list[str]]
+    length_m: NotRequired[_F]
+    speed_m_per_s: NotRequired[_F]
+    acceleration_m_per_s2: NotRequired[_F]
+    t_s: NotRequired[_F]
+    mean: NotRequired[_F]
+    cov: NotRequired[_F]
+    mean_stderr: NotRequired[_F]
+
+class _CoefficientsRaw(TypedDict):
+    modal_mass_kg: list[float]
+    damping_n_s_per_m: list[float]
+    stiffness_n_per_m: list[float]
+    strain_qv: list[float]
+    #: e⁰, e¹, e² (one list of N values each).
+    excitation: list[list[float]]
+
+class _ModalMatricesRaw(TypedDict):
+    modes: tuple[int, ...]
+    S: _F
+    kappa: _F
+    W: _F
+    X: _F
+    H: _F
+    Gamma: _F
+    J: _F
+    C: _F
+    K: _F
+    mass_matrix: _F
+    string_stiffness_matrix: _F
+    eigenvalue_per_m: _F
+    end_value: _F
+    end_slope_per_m: _F
+    i1_m: _F
+    i2_m2: _F
+    modal_mass_kg: _F
+    modal_stiffness_n_per_m: _F
+    omega_rad_per_s: _F
+    omega_tilde_rad_per_s: _F
+    modal_damping_n_s_per_m: _F
+    e0: _F
+    e1: _F
+    e2: _F
+    strain_qv: _F
+    bending_at_car: float
+    w_per_m: float
+
+class _RestSystemsRaw(TypedDict):
+    labels: list[str]
+    units: list[str]
+    drift: _F
+    diffusion: _F
+    v_bar_M: _F
+    tmd_stroke: _F
+    v0: _F
+    end_values: _F
+    bending_at_car: _F
+
+class _DefaultParamsRaw(TypedDict):
+    rope_count: int
+    rope_mass_per_length_kg_per_m: float
+    rope_axial_stiffness_n: float
+    car_mass_kg: float
+    speed_m_per_s: float
+    acceleration_m_per_s2: float
+    gravity_m_per_s2: float
+    building_height_m: float
+    initial_length_m: float
+    guide_stiffness_n_per_m: float
+    sway_frequency_hz: float
+    sway_amplitude_m: float
+    cable_damping_ratio: float
+    tmd_mass_kg: float
+    tmd_stiffness_n_per_m: float
+    tmd_damping_n_s_per_m: float
+    mode: int
+    mode_count: int
+    duration_s: float
+    filter_damping_ratio: float
+    noise_intensity_m2_per_s3: float
+    formulation: str
+    #: ``None``: the constant-acceleration travel, the harmonic sway and the paper's filter of
+    #: the scalar fields.
+    travel: None
+    sway: None
+    sway_filter: None
+
 __version__: str
 STATE_LABELS: list[str]
 PARAMS_FIELDS: list[str]
@@ -62,10 +231,8 @@ def state_layout(params_: Any, stochastic: bool) -> tuple[list[str], list[str]]:
 def state_labels(mode_count: int, stochastic: bool) -> list[str]: ...
 def eigenvalue(params_: Any, length_m: float, n: int) -> float: ...
 def frequency_function(params_: Any, length_m: float, lambda_per_m: float) -> float: ...
-def modal_properties(params_: Any, length_m: _F) -> dict[str, _F]: ...
-def tune_tmd(
-    params_: Any, length_m: float, mass_ratio: float, frequency: str
-) -> dict[str, float]: ...
+def modal_properties(params_: Any, length_m: _F) -> _ModalPropertiesRaw: ...
+def tune_tmd(params_: Any, length_m: float, mass_ratio: float, frequency: str) -> _TmdTuningRaw: ...
 def resonance_length(params_: Any, frequency: str) -> float: ...
 def deterministic_rhs(params_: Any, t_s: float, y: _F) -> _F: ...
 def solve_deterministic(
@@ -76,14 +243,14 @@ def solve_deterministic(
     max_steps: int,
     first_step: float | None,
     max_step: float,
-) -> dict[str, Any]: ...
+) -> _DeterministicRaw: ...
 def filter_alpha(params_: Any) -> float: ...
 def stationary_v0_variance(params_: Any, alpha: float) -> float: ...
 def drift(params_: Any, t_s: float, y: _F) -> _F: ...
 def diffusion(params_: Any) -> _F: ...
 def linearize(params_: Any, t_s: float, mean: _F, cov: _F) -> tuple[_F, _F]: ...
 def moment_rhs(params_: Any, t_s: float, mean: _F, cov: _F) -> tuple[_F, _F]: ...
-def coefficients(params_: Any, length_m: float) -> dict[str, Any]: ...
+def coefficients(params_: Any, length_m: float) -> _CoefficientsRaw: ...
 def solve_moments(
     params_: Any,
     t_eval_s: _F | None,
@@ -94,7 +261,7 @@ def solve_moments(
     max_steps: int,
     first_step: float | None,
     max_step: float,
-) -> dict[str, Any]: ...
+) -> _MomentsRaw: ...
 def monte_carlo(
     params_: Any,
     n_paths: int,
@@ -102,7 +269,7 @@ def monte_carlo(
     t_eval_s: _F,
     step_s: float,
     threads: int | None,
-) -> dict[str, Any]: ...
+) -> _MonteCarloRaw: ...
 def solve_deterministic_batch(
     params_list: list[Any],
     t_eval_s: _F | None,
@@ -112,7 +279,7 @@ def solve_deterministic_batch(
     first_step: float | None,
     max_step: float,
     threads: int | None,
-) -> list[dict[str, Any]]: ...
+) -> list[_DeterministicRaw]: ...
 def solve_moments_batch(
     params_list: list[Any],
     t_eval_s: _F | None,
@@ -122,7 +289,8 @@ def solve_moments_batch(
     first_step: float | None,
     max_step: float,
     threads: int | None,
-) -> list[dict[str, Any]]: ...
-def modal_matrices(params_: Any, length_m: float) -> dict[str, Any]: ...
+) -> list[_MomentsRaw]: ...
+def modal_matrices(params_: Any, length_m: float) -> _ModalMatricesRaw: ...
 def mode_end_values(params_: Any, t_s: _F) -> _F: ...
-def rest_systems(params_: Any, lengths_m: _F) -> dict[str, Any]: ...
+def rest_systems(params_: Any, lengths_m: _F) -> _RestSystemsRaw: ...
+def default_params(paper: bool = False) -> _DefaultParamsRaw: ...

@@ -6,7 +6,7 @@ import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
-from typing import Any, Literal, ParamSpec, TypeVar
+from typing import TYPE_CHECKING, Any, Literal, ParamSpec, TypeVar, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -37,6 +37,9 @@ from cablers.results import (
     SolverStats,
     TmdTuning,
 )
+
+if TYPE_CHECKING:
+    from cablers._core import _DeterministicRaw, _Failure, _MomentsRaw, _MonteCarloRaw, _Stats
 
 Frequency = Literal["omega", "omega_tilde"]
 
@@ -194,7 +197,7 @@ def _step_limits(max_steps: Any, first_step: Any, max_step: Any) -> tuple[int, f
     )
 
 
-def _stats(d: dict[str, Any]) -> SolverStats:
+def _stats(d: _Stats) -> SolverStats:
     return SolverStats(**d)
 
 
@@ -224,6 +227,25 @@ def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
         ``params`` is not a :class:`~cablers.Params`, or ``length_m`` is not real.
     ValueError
         A length is not finite or not in (0, ``building_height_m``).
+
+    Examples
+    --------
+    One mode at two lengths, against ω_r = λ_r √(T_Md/m) (docs/model §3) computed here; with
+    ``mode_count = 2`` each attribute gains a last axis over the modes:
+
+    >>> import numpy as np
+    >>> import cablers
+    >>> p = cablers.Params.paper()
+    >>> props = cablers.modal_properties(p, [100.0, 150.0])
+    >>> props.omega_rad_per_s.shape
+    (2,)
+    >>> m = p.rope_count * p.rope_mass_per_length_kg_per_m
+    >>> t_md = (p.car_mass_kg + p.tmd_mass_kg) * p.gravity_m_per_s2
+    >>> omega = props.eigenvalue_per_m * np.sqrt(t_md / m)
+    >>> bool(np.allclose(props.omega_rad_per_s, omega, rtol=1e-12, atol=0.0))
+    True
+    >>> cablers.modal_properties(p.replace(mode_count=2), [100.0, 150.0]).omega_rad_per_s.shape
+    (2, 2)
     """
     _check_params(params)
     try:
@@ -240,14 +262,15 @@ def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
     lengths = raw_lengths.astype(np.float64)
     flat = _float_array("length_m", lengths.reshape(-1), 1)
 
+    def columns(p: Params, lengths_m: FloatArray) -> dict[str, FloatArray]:
+        # The columns taken alike below (each a 1-D array over the lengths).
+        return cast("dict[str, FloatArray]", _core.modal_properties(p, lengths_m))
+
     def one_mode(p: Params) -> dict[str, Any]:
         # Chunks of lengths, so that Ctrl-C is seen between calls of the core.
         if flat.size <= _MODAL_CHUNK:
-            return _core.modal_properties(p, flat)
-        parts = [
-            _core.modal_properties(p, flat[k : k + _MODAL_CHUNK])
-            for k in range(0, flat.size, _MODAL_CHUNK)
-        ]
+            return columns(p, flat)
+        parts = [columns(p, flat[k : k + _MODAL_CHUNK]) for k in range(0, flat.size, _MODAL_CHUNK)]
         return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
 
     if n_modes == 1:
@@ -297,7 +320,6 @@ def modal_matrices(params: Params, length_m: float) -> ModalMatrices:
     """
     _check_params(params)
     raw = _core.modal_matrices(params, _real("length_m", length_m))
-    raw["modes"] = tuple(raw["modes"])
     return ModalMatrices(length_m=float(length_m), **raw)
 
 
@@ -328,6 +350,25 @@ def eigenvalue(params: Params, length_m: float, n: int = 1) -> float:
         not an int.
     ValueError
         ``n`` < 1, or ``length_m`` is not finite and positive.
+
+    Examples
+    --------
+    The root satisfies the frequency equation written out here (T_Md = (M + m_d)(g − a),
+    docs/model §2) and lies in (0, π/L):
+
+    >>> import math
+    >>> import cablers
+    >>> p = cablers.Params.paper()
+    >>> length = 100.0
+    >>> lam = cablers.eigenvalue(p, length)
+    >>> m = p.rope_count * p.rope_mass_per_length_kg_per_m  # cable mass per length [kg/m]
+    >>> t_md = (p.car_mass_kg + p.tmd_mass_kg) * (p.gravity_m_per_s2 - p.acceleration_m_per_s2)
+    >>> k, car = p.guide_stiffness_n_per_m, p.car_mass_kg
+    >>> f = (k - car / m * t_md * lam**2) * math.sin(lam * length) + t_md * lam * math.cos(
+    ...     lam * length
+    ... )
+    >>> abs(f) < 1e-9 * t_md * lam, 0.0 < lam < math.pi / length
+    (True, True)
     """
     _check_params(params)
     return float(_core.eigenvalue(params, _real("length_m", length_m), _int("n", n, 1)))
@@ -402,12 +443,27 @@ def resonance_length(params: Params, frequency: Frequency = "omega_tilde") -> fl
     ValueError
         No length in (0, ``building_height_m``) puts the mode in resonance, or ``frequency`` is
         not one of the two names.
+
+    Examples
+    --------
+    The paper's case passes through resonance at L = 166.87 m (docs/model §3), where ω̃₁ equals
+    Ω₀ = 2π · 0.105 Hz:
+
+    >>> import math
+    >>> import cablers
+    >>> p = cablers.Params.paper()
+    >>> length = cablers.resonance_length(p)
+    >>> round(length, 2)
+    166.87
+    >>> omega_tilde = cablers.modal_properties(p, length).omega_tilde_rad_per_s
+    >>> abs(omega_tilde - 2.0 * math.pi * 0.105) < 1e-9
+    True
     """
     _check_params(params)
     return float(_core.resonance_length(params, frequency))
 
 
-def _raise_on_failure(raw: dict[str, Any], partial: Any) -> None:
+def _raise_on_failure(raw: _Failure, partial: Any) -> None:
     if raw["failure"] is not None:
         raise IntegrationError(raw["failure"], partial=partial, time_s=raw["failure_time_s"])
 
@@ -485,7 +541,7 @@ def solve_deterministic(
     return sol
 
 
-def _deterministic(raw: dict[str, Any], params: Params) -> DeterministicSolution:
+def _deterministic(raw: _DeterministicRaw, params: Params) -> DeterministicSolution:
     return DeterministicSolution(
         t_s=raw["t_s"],
         state=raw["state"],
@@ -500,7 +556,7 @@ def _deterministic(raw: dict[str, Any], params: Params) -> DeterministicSolution
     )
 
 
-def _moments(raw: dict[str, Any], params: Params) -> MomentSolution:
+def _moments(raw: _MomentsRaw, params: Params) -> MomentSolution:
     return MomentSolution(
         t_s=raw["t_s"],
         mean=raw["mean"],
@@ -550,7 +606,7 @@ def _batch_times(items: list[Params], t_eval_s: ArrayLike | None, row: int) -> F
     return t_eval
 
 
-def _raise_on_batch_failure(raws: list[dict[str, Any]], results: list[Any]) -> None:
+def _raise_on_batch_failure(raws: Sequence[_Failure], results: list[Any]) -> None:
     for i, raw in enumerate(raws):
         if raw["failure"] is not None:
             raise IntegrationError(
@@ -1105,7 +1161,8 @@ def monte_carlo(
     _check_output(times, _moment_row(params))
     raw = _core.monte_carlo(params, n, s, unique, h, _threads(threads))
     if unique.size != times.size and raw["n_paths"] > 0:
-        raw = {**raw, **{key: raw[key][where] for key in ("t_s", "mean", "cov", "mean_stderr")}}
+        repeated = {key: raw[key][where] for key in ("t_s", "mean", "cov", "mean_stderr")}
+        raw = cast("_MonteCarloRaw", {**raw, **repeated})
     result = None
     if raw["n_paths"] > 0:
         cov = raw["cov"]

@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cablers import _core
+from cablers._html import HtmlRepr
 from cablers.api import _check_params, _float_array, _int, _real, modal_properties
 from cablers.params import Params
 from cablers.results import FloatArray, state_labels
@@ -90,6 +91,12 @@ def responses(params: Params) -> tuple[str, ...]:
     ``("q1", …, "qN", "v_bar_M", "car_lateral", "tmd_stroke", "u_M", "rope")``; ``"rope"``
     needs a ``depth_m``. ``"qi"`` is the i-th modal coordinate of the state (mode number
     ``params.mode + i − 1``). See the module docstring and docs/model §13 for their definitions.
+
+    Examples
+    --------
+    >>> import cablers
+    >>> cablers.responses(cablers.Params(mode_count=2))
+    ('q1', 'q2', 'v_bar_M', 'car_lateral', 'tmd_stroke', 'u_M', 'rope')
     """
     _check_params(params)
     return tuple(f"q{i}" for i in range(1, params.mode_count + 1)) + _FIXED_RESPONSES
@@ -573,7 +580,7 @@ def _clopper_pearson(k: FloatArray, n: int, confidence: float) -> FloatArray:
 
 
 @dataclass(frozen=True)
-class CrossingCounts:
+class CrossingCounts(HtmlRepr):
     """Crossing counts and first passages of one response over Monte Carlo paths.
 
     Counting rule (the same as :func:`exceedance`): a step (t_k, t_{k+1}] holds an up-crossing of
@@ -974,7 +981,7 @@ def _curves(
 
 
 @dataclass(frozen=True)
-class ExceedanceResult:
+class ExceedanceResult(HtmlRepr):
     """Crossing rates and first-passage probabilities of one response (docs/model §13).
 
     Attributes

@@ -12,6 +12,7 @@ from typing import Any, Literal
 import numpy as np
 
 from cablers import _core
+from cablers._html import HtmlRepr
 from cablers.excitation import (
     DeterministicSway,
     Harmonic,
@@ -43,7 +44,7 @@ _MODEL_TYPES: dict[str, tuple[type[Any], str]] = {
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class Params:
+class Params(HtmlRepr):
     """Parameters of the hoist cable, car, tuned mass damper, sway and run. SI units throughout.
 
     The cable, car, TMD, sway and run are those of the paper (Weber, Kaczmarczyk & Iwankiewicz,
@@ -188,7 +189,19 @@ class Params:
     def paper(cls, **changes: Any) -> Params:
         """The paper's case exactly: its values (docs/model §1), the printed equations
         (``formulation="paper"``) and one mode; ``changes`` override fields as in
-        :meth:`replace`."""
+        :meth:`replace`.
+
+        Examples
+        --------
+        >>> from cablers import Params
+        >>> p = Params.paper()
+        >>> p.mode_count, p.formulation, p.car_mass_kg, p.sway_frequency_hz
+        (1, 'paper', 6768.0, 0.105)
+        >>> round(p.sway_omega_rad_per_s, 6)  # Ω₀ = 2π · 0.105 Hz
+        0.659734
+        >>> Params.paper(duration_s=20.0).duration_s
+        20.0
+        """
         fields: dict[str, Any] = {"formulation": "paper", "mode_count": 1}
         fields.update(changes)
         return cls(**fields)
@@ -211,7 +224,25 @@ class Params:
     @property
     def travel_profile(self) -> TravelProfile:
         """The travel as a profile: ``travel``, or the
-        :class:`~cablers.travel.ConstantAcceleration` of the scalar fields."""
+        :class:`~cablers.travel.ConstantAcceleration` of the scalar fields.
+
+        Examples
+        --------
+        The default travel is L₀ + V t = 58.66 m + 2.5 m/s · t; a jerk-limited
+        :class:`~cablers.travel.Trip` of d = 200 m that reaches v_max = 5 m/s and
+        a_max = 1 m/s² (j_max = 1 m/s³) takes T = d/v + v/a + a/j = 46 s and cruises at v_max:
+
+        >>> from cablers import Params
+        >>> from cablers.travel import Trip
+        >>> profile = Params().travel_profile
+        >>> type(profile).__name__, profile.length_m(10.0)
+        ('ConstantAcceleration', 83.66)
+        >>> trip = Trip(50.0, 250.0, 5.0, 1.0, 1.0)
+        >>> round(trip.duration_s, 9), trip.length_m(0.0), round(trip.length_m(46.0), 9)
+        (46.0, 50.0, 250.0)
+        >>> round(Params(travel=trip, duration_s=46.0).travel_profile.speed_m_per_s(23.0), 9)
+        5.0
+        """
         from cablers.travel import ConstantAcceleration
 
         if self.travel is not None:

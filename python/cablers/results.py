@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cablers import _core
+from cablers._html import HtmlRepr
 
 FloatArray = NDArray[np.float64]
 
@@ -75,7 +76,7 @@ def _frozen(arr: Any) -> FloatArray:
     return out
 
 
-class ReadOnlyArrays:
+class ReadOnlyArrays(HtmlRepr):
     """Base of the result types: their arrays are read-only when built, and again after
     ``pickle`` and ``copy.deepcopy`` (which rebuild the arrays as writeable ones)."""
 
@@ -109,7 +110,7 @@ def component_index(labels: tuple[str, ...] | list[str], component: str) -> int 
 
 
 @dataclass(frozen=True, slots=True)
-class SolverStats:
+class SolverStats(HtmlRepr):
     """Counters of one integration, and the wall time the Rust core spent on it.
 
     ``core_time_s`` [s] is the integration alone (with the GIL released), without parameter
@@ -124,7 +125,7 @@ class SolverStats:
 
 
 @dataclass(frozen=True, slots=True)
-class TmdTuning:
+class TmdTuning(HtmlRepr):
     """A TMD designed by the classic recipe (docs/model §5.4)."""
 
     length_m: float

@@ -157,4 +157,34 @@ mod tests {
         .unwrap();
         assert_eq!(a.y, b.y);
     }
+
+    #[test]
+    fn pinned_step_counts_of_the_old_build() {
+        // The accepted/rejected steps at rtol 1e-8, atol 1e-10 over the default 80 s run, as
+        // recorded from the old build in tests/data/pins/deterministic.npz ("<case>.steps", made
+        // by tests/data/make_pins.py); the paper's N = 1 case is pinned above.
+        let opts = Options {
+            rtol: 1e-8,
+            atol: Atol::Scalar(1e-10),
+            ..Options::default()
+        };
+        for (n, formulation, pinned) in [
+            (1, crate::params::Formulation::Consistent, (1876, 33)),
+            (2, crate::params::Formulation::Paper, (2602, 64)),
+            (2, crate::params::Formulation::Consistent, (1820, 14)),
+        ] {
+            let p = Params {
+                mode_count: n,
+                formulation,
+                ..Params::paper()
+            };
+            let sol = solve(&p, Output::Steps, &opts, &Cancel::default()).unwrap();
+            assert!(sol.failure.is_none());
+            assert_eq!(
+                (sol.stats.n_accepted, sol.stats.n_rejected),
+                pinned,
+                "step counts, N = {n}, {formulation:?}"
+            );
+        }
+    }
 }

@@ -888,4 +888,38 @@ mod tests {
         cov[9] = cov[1];
         assert!(psd_check_slice(&cov, 9, 1e-15, PSD_TOLERANCE, &mut work).is_err());
     }
+
+    #[test]
+    fn paper_case_step_counts_are_pinned() {
+        // The accepted/rejected steps of the adaptive moment solve at the default tolerances
+        // (rtol 1e-8, atol 1e-13) over the default 80 s run, with filter_damping_ratio = 0.01:
+        // the counts of the old build recorded in tests/data/pins/moments.npz ("<case>.steps",
+        // made by tests/data/make_pins.py). Dense output: the counts do not depend on the
+        // output times.
+        let opts = Options {
+            rtol: DEFAULT_RTOL,
+            atol: Atol::Scalar(DEFAULT_ATOL),
+            ..Options::default()
+        };
+        for (n, formulation, pinned) in [
+            (1, Formulation::Paper, (3711, 67)),
+            (1, Formulation::Consistent, (3592, 39)),
+            (2, Formulation::Paper, (3580, 66)),
+            (2, Formulation::Consistent, (3611, 20)),
+        ] {
+            let p = Params {
+                mode_count: n,
+                formulation,
+                filter_damping_ratio: 0.01,
+                ..Params::paper()
+            };
+            let sol = solve(&p, None, None, Output::Steps, &opts, &Cancel::default()).unwrap();
+            assert!(sol.failure.is_none());
+            assert_eq!(
+                (sol.stats.n_accepted, sol.stats.n_rejected),
+                pinned,
+                "step counts, N = {n}, {formulation:?}"
+            );
+        }
+    }
 }

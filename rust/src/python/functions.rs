@@ -16,7 +16,7 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// A 1-D and a 2-D array.
@@ -577,7 +577,7 @@ fn modal_matrices<'py>(
     let d = PyDict::new(py);
     let mat = |m: &[f64]| array2(py, m.to_vec(), n);
     let vec = |v: &[f64]| array1(py, v.to_vec());
-    d.set_item("modes", ms.modes.clone())?;
+    d.set_item("modes", PyTuple::new(py, ms.modes.iter().copied())?)?;
     d.set_item("S", mat(&ms.s)?)?;
     d.set_item("kappa", mat(&ms.kappa)?)?;
     d.set_item("W", mat(&ms.w)?)?;
@@ -880,8 +880,62 @@ fn rest_systems<'py>(
     Ok(d)
 }
 
+/// The default field values of `Params` in the core (`Params::default()`, or `Params::paper()`
+/// with `paper`), as a dict keyed like `PARAMS_FIELDS`; the three models are `None` (the scalar
+/// fields' constant-acceleration travel, harmonic sway and paper filter). For the test that the
+/// Python dataclass's defaults agree with the core's.
+#[pyfunction]
+#[pyo3(signature = (paper = false))]
+fn default_params<'py>(py: Python<'py>, paper: bool) -> PyResult<Bound<'py, PyDict>> {
+    let p = if paper {
+        crate::Params::paper()
+    } else {
+        crate::Params::default()
+    };
+    let d = PyDict::new(py);
+    d.set_item("rope_count", p.rope_count)?;
+    d.set_item(
+        "rope_mass_per_length_kg_per_m",
+        p.rope_mass_per_length_kg_per_m,
+    )?;
+    d.set_item("rope_axial_stiffness_n", p.rope_axial_stiffness_n)?;
+    d.set_item("car_mass_kg", p.car_mass_kg)?;
+    d.set_item("speed_m_per_s", p.speed_m_per_s)?;
+    d.set_item("acceleration_m_per_s2", p.acceleration_m_per_s2)?;
+    d.set_item("gravity_m_per_s2", p.gravity_m_per_s2)?;
+    d.set_item("building_height_m", p.building_height_m)?;
+    d.set_item("initial_length_m", p.initial_length_m)?;
+    d.set_item("guide_stiffness_n_per_m", p.guide_stiffness_n_per_m)?;
+    d.set_item("sway_frequency_hz", p.sway_frequency_hz)?;
+    d.set_item("sway_amplitude_m", p.sway_amplitude_m)?;
+    d.set_item("cable_damping_ratio", p.cable_damping_ratio)?;
+    d.set_item("tmd_mass_kg", p.tmd_mass_kg)?;
+    d.set_item("tmd_stiffness_n_per_m", p.tmd_stiffness_n_per_m)?;
+    d.set_item("tmd_damping_n_s_per_m", p.tmd_damping_n_s_per_m)?;
+    d.set_item("mode", p.mode)?;
+    d.set_item("mode_count", p.mode_count)?;
+    d.set_item("duration_s", p.duration_s)?;
+    d.set_item("filter_damping_ratio", p.filter_damping_ratio)?;
+    d.set_item("noise_intensity_m2_per_s3", p.noise_intensity_m2_per_s3)?;
+    d.set_item("formulation", p.formulation.name())?;
+    let none = |model_is_set: bool| -> PyResult<Bound<'py, PyAny>> {
+        if model_is_set {
+            Err(PyRuntimeError::new_err(
+                "a default model is set in the core; default_params converts only None",
+            ))
+        } else {
+            Ok(py_none(py))
+        }
+    };
+    d.set_item("travel", none(p.travel.is_some())?)?;
+    d.set_item("sway", none(p.sway.is_some())?)?;
+    d.set_item("sway_filter", none(p.sway_filter.is_some())?)?;
+    Ok(d)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rest_systems, m)?)?;
+    m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;
     m.add_function(wrap_pyfunction!(state_layout, m)?)?;
     m.add_function(wrap_pyfunction!(state_labels, m)?)?;
