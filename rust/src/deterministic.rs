@@ -162,16 +162,17 @@ mod tests {
     fn pinned_step_counts_of_the_old_build() {
         // The accepted/rejected steps at rtol 1e-8, atol 1e-10 over the default 80 s run, as
         // recorded from the old build in tests/data/pins/deterministic.npz ("<case>.steps", made
-        // by tests/data/make_pins.py); the paper's N = 1 case is pinned above.
+        // by tests/data/make_pins.py; they were made when "consistent" meant today's "frozen"); the
+        // paper's N = 1 case is pinned above.
         let opts = Options {
             rtol: 1e-8,
             atol: Atol::Scalar(1e-10),
             ..Options::default()
         };
         for (n, formulation, pinned) in [
-            (1, crate::params::Formulation::Consistent, (1876, 33)),
+            (1, crate::params::Formulation::Frozen, (1876, 33)),
             (2, crate::params::Formulation::Paper, (2602, 64)),
-            (2, crate::params::Formulation::Consistent, (1820, 14)),
+            (2, crate::params::Formulation::Frozen, (1820, 14)),
         ] {
             let p = Params {
                 mode_count: n,

@@ -23,7 +23,7 @@ pub enum CablersError {
     RootNotBracketed {
         /// Mode number n ≥ 1.
         mode: usize,
-        /// Cable length [m].
+        /// Cable length \[m\].
         length_m: f64,
     },
     /// A Monte Carlo path became non-finite (the SDE integrator diverged).
@@ -31,7 +31,7 @@ pub enum CablersError {
     PathDiverged {
         /// Path index.
         path: usize,
-        /// Time [s].
+        /// Time \[s\].
         t_s: f64,
     },
     /// The run was cancelled (e.g. Ctrl-C) before it finished.

@@ -14,10 +14,10 @@ use crate::params::Params;
 use crate::real::Real;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
-/// The sway at the top: v₀ [m], v̇₀ [m/s], v̈₀ [m/s²].
+/// The sway at the top: v₀ \[m\], v̇₀ [m/s], v̈₀ [m/s²].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Sway<T = f64> {
-    /// v₀ [m].
+    /// v₀ \[m\].
     pub v0: T,
     /// v̇₀ [m/s].
     pub v0_dot: T,
@@ -30,17 +30,17 @@ pub struct Sway<T = f64> {
 pub enum DeterministicSway {
     /// v₀ = Σ A_k sin(Ω_k t + φ_k).
     Harmonics {
-        /// A_k [m].
+        /// A_k \[m\].
         amplitudes_m: Vec<f64>,
         /// Ω_k [rad/s].
         omegas_rad_per_s: Vec<f64>,
-        /// φ_k [rad].
+        /// φ_k \[rad\].
         phases_rad: Vec<f64>,
     },
     /// v₀(t) a piecewise cubic (a C² spline through a record): on [t_k, t_{k+1}),
     /// v₀ = c₀ + c₁τ + c₂τ² + c₃τ³ with τ = t − t_k. The run must lie inside [t₀, t_K].
     Spline {
-        /// t_0 < … < t_K [s] (K + 1 values for K pieces).
+        /// t_0 < … < t_K \[s\] (K + 1 values for K pieces).
         breaks: Vec<f64>,
         /// (c₀, c₁, c₂, c₃) of each piece.
         coefficients: Vec<[f64; 4]>,
@@ -171,7 +171,7 @@ impl DeterministicSway {
         }
     }
 
-    /// Times inside (t0, t1) where v̈₀'s slope changes (the spline's knots) [s].
+    /// Times inside (t0, t1) where v̈₀'s slope changes (the spline's knots) \[s\].
     pub fn breakpoints_in(&self, t0: f64, t1: f64) -> Vec<f64> {
         match self {
             DeterministicSway::Harmonics { .. } => vec![],
@@ -460,7 +460,7 @@ impl Filter {
         }
     }
 
-    /// The exact transition over τ [s]: x(t + τ) = Φ x(t) + L η with η ~ N(0, I), Φ = e^{Aτ} and
+    /// The exact transition over τ \[s\]: x(t + τ) = Φ x(t) + L η with η ~ N(0, I), Φ = e^{Aτ} and
     /// L Lᵀ = ∫₀^τ e^{As} b bᵀ e^{Aᵀs} ds (Van Loan), both row-major F × F (docs/model §8).
     pub fn exact_step(&self, tau_s: f64) -> (Vec<f64>, Vec<f64>) {
         let f = self.dim;

@@ -9,7 +9,7 @@ use crate::params::Params;
 use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3};
 use std::f64::consts::PI;
 
-/// α [1/s] of eq. 14, which makes the stationary Var[v₀] equal A₀²/2 (the harmonic sway's mean
+/// α [1/s] of eq. 14, which makes the stationary Var\[v₀\] equal A₀²/2 (the harmonic sway's mean
 /// square). Requires π S₀ > ζ_f Ω₀³ A₀² ([`Params::validate_stochastic`]).
 pub fn alpha(p: &Params) -> Result<f64> {
     p.validate_stochastic()?;
@@ -48,7 +48,7 @@ pub fn noise_amplitude(p: &Params, alpha: f64) -> f64 {
     alpha * (2.0 * PI * p.noise_intensity_m2_per_s3).sqrt()
 }
 
-/// Stationary Var[v₀] = πS₀α(α + 2ζ_fΩ₀) / (2ζ_fΩ₀³(Ω₀² + 2ζ_fΩ₀α + α²)) [m²] (§6).
+/// Stationary Var\[v₀\] = πS₀α(α + 2ζ_fΩ₀) / (2ζ_fΩ₀³(Ω₀² + 2ζ_fΩ₀α + α²)) \[m²\] (§6).
 pub fn stationary_v0_variance(p: &Params, alpha: f64) -> f64 {
     let omega = p.sway_omega_rad_per_s();
     let zeta = p.filter_damping_ratio;
@@ -89,14 +89,14 @@ pub struct ExactStep {
 }
 
 impl ExactStep {
-    /// The discretisation over τ [s].
+    /// The discretisation over τ \[s\].
     pub fn new(p: &Params, alpha: f64, tau_s: f64) -> Self {
         let f = drift_matrix(p, alpha);
         let g = Vector3::new(0.0, 0.0, noise_amplitude(p, alpha));
         Self::from_drift(f, g, tau_s)
     }
 
-    /// The exact step over τ [s] of ẋ = F x + g ξ (Van Loan).
+    /// The exact step over τ \[s\] of ẋ = F x + g ξ (Van Loan).
     pub fn from_drift(f: Matrix3<f64>, g: Vector3<f64>, tau_s: f64) -> Self {
         let mut van_loan = Matrix6::zeros();
         van_loan

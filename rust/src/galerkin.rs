@@ -32,17 +32,17 @@ pub struct ModeSet {
     pub end_values: Vec<f64>,
     /// U_n′(L) [1/m].
     pub end_slopes_per_m: Vec<f64>,
-    /// I₁ = ∫U_n dx [m].
+    /// I₁ = ∫U_n dx \[m\].
     pub i1_m: Vec<f64>,
-    /// I₂ = ∫x U_n dx [m²].
+    /// I₂ = ∫x U_n dx \[m²\].
     pub i2_m2: Vec<f64>,
-    /// S_rn = ∫U_r U_n [m].
+    /// S_rn = ∫U_r U_n \[m\].
     pub s: Vec<f64>,
     /// κ_rn = ∫U_r′ U_n′ [1/m].
     pub kappa: Vec<f64>,
     /// W_rn = ∫U_n′ U_r [–].
     pub w: Vec<f64>,
-    /// X_rn = ∫x U_r U_n [m²].
+    /// X_rn = ∫x U_r U_n \[m²\].
     pub x: Vec<f64>,
     /// H_rn = ∫x U_n″ U_r [–].
     pub h: Vec<f64>,
@@ -54,7 +54,7 @@ pub struct ModeSet {
     pub c: Vec<f64>,
     /// K_rn = m[g W_rn + (g − a)(H_rn − L Γ_rn)] [N/m].
     pub geometric_stiffness: Vec<f64>,
-    /// m_r = m S_rr + M U_r(L)² [kg].
+    /// m_r = m S_rr + M U_r(L)² \[kg\].
     pub modal_mass_kg: Vec<f64>,
     /// ω_r = λ_r √(T/m) [rad/s].
     pub omega_rad_per_s: Vec<f64>,
@@ -433,7 +433,7 @@ impl ModeSet {
         mv.ddw = (mv.dd_bending - 2.0 * mv.dw) / l;
     }
 
-    /// The Galerkin mass matrix m S + M U Uᵀ [kg], row-major (diagonal for exact roots, §9.2).
+    /// The Galerkin mass matrix m S + M U Uᵀ \[kg\], row-major (diagonal for exact roots, §9.2).
     pub fn mass_matrix(&self, p: &Params) -> Vec<f64> {
         let n = self.n;
         (0..n * n)

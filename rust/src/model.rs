@@ -3,7 +3,7 @@
 //! [`Coefficients`] holds everything that depends on the kinematics (L, V, a) at one instant;
 //! it is evaluated once per right-hand-side stage, in place. [`accelerations`] is the one place
 //! where the equations of motion are written; the deterministic model, the stochastic drift, its
-//! Gaussian expectation (in [`Dual`](crate::real::Dual) numbers, which give E[c] and B in one
+//! Gaussian expectation (in [`Dual`](crate::real::Dual) numbers, which give E\[c\] and B in one
 //! pass) and the Monte Carlo integrator (in [`Lanes`](crate::real::Lanes)) all call it, and
 //! differ only in how they supply the sway (v₀, v̇₀, v̈₀) and the stretching forces.
 //!
@@ -135,7 +135,7 @@ pub struct Coefficients {
     pub w_squared: f64,
     /// 1/L [1/m].
     pub inverse_length_per_m: f64,
-    /// EA [N].
+    /// EA \[N\].
     pub axial_stiffness_n: f64,
     /// k_d [N/m].
     pub tmd_stiffness_n_per_m: f64,
@@ -386,8 +386,8 @@ impl Packed<'_> {
 /// m_d z̈_d = −F_d + k_d W_L v₀ + c_d W_L v̇₀,      (M + m_d) ü_M = −EA e
 /// ```
 ///
-/// (G, K^mov, Q^mov in e⁰, e¹ and the V(…) term only for `"consistent"`). `modal(r)` [N] is the
-/// stretching force on mode r and `axial` [N] EA e (or their Gaussian expectations).
+/// (G, K^mov, Q^mov in e⁰, e¹ and the V(…) term only for `"consistent"`). `modal(r)` \[N\] is the
+/// stretching force on mode r and `axial` \[N\] EA e (or their Gaussian expectations).
 #[inline(always)]
 pub fn accelerations<T: Real, const N: usize>(
     c: Packed<'_>,

@@ -71,7 +71,7 @@ pub fn frequency_function(p: &Params, length_m: f64, lambda_per_m: f64) -> f64 {
         + t * lambda_per_m * z.cos()
 }
 
-/// λ_n [1/m], the n-th positive root (n ≥ 1) of the frequency equation at length L [m].
+/// λ_n [1/m], the n-th positive root (n ≥ 1) of the frequency equation at length L \[m\].
 ///
 /// The root is bracketed in ((n−1)π/L, nπ/L) and refined by Halley's method (Newton's as a
 /// fallback) safeguarded by bisection, to round-off. Errors if `n = 0`, `L ≤ 0` or the bracket has no sign change.
@@ -102,7 +102,7 @@ pub fn root_near(p: &Params, length_m: f64, n: usize, guess: Option<f64>) -> Res
     root_near_with_tension(p, length_m, n, guess, p.bottom_tension_n())
 }
 
-/// [`root_near`] for the tension T_Md [N] in eq. 9 (T_Md = (M + m_d)(g − a(t)) along a
+/// [`root_near`] for the tension T_Md \[N\] in eq. 9 (T_Md = (M + m_d)(g − a(t)) along a
 /// trip; (M + m_d)g for the modes of the car at rest, docs/model §10.4).
 pub fn root_near_with_tension(
     p: &Params,
@@ -196,13 +196,13 @@ pub fn root_near_with_tension(
 /// Everything the single-mode model needs about mode r at one length (docs/model §3, §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModalProperties {
-    /// Cable length L [m].
+    /// Cable length L \[m\].
     pub length_m: f64,
     /// Mode number r.
     pub mode: usize,
     /// λ_r [1/m].
     pub eigenvalue_per_m: f64,
-    /// S_rr = ∫U² dx [m].
+    /// S_rr = ∫U² dx \[m\].
     pub shape_integral_m: f64,
     /// κ_rr = ∫U′² dx [1/m].
     pub kappa_per_m: f64,
@@ -212,9 +212,9 @@ pub struct ModalProperties {
     pub w_integral: f64,
     /// H_rr = ∫x U″U dx [–].
     pub h_integral: f64,
-    /// I₁ = ∫U dx [m].
+    /// I₁ = ∫U dx \[m\].
     pub i1_m: f64,
-    /// I₂ = ∫x U dx [m²].
+    /// I₂ = ∫x U dx \[m²\].
     pub i2_m2: f64,
     /// U_r(L) = sin(λL) [–].
     pub end_value: f64,
@@ -222,7 +222,7 @@ pub struct ModalProperties {
     pub end_slope_per_m: f64,
     /// C_rr = Γ_rr − U′(L)U(L) [1/m] (= −κ_rr).
     pub c_per_m: f64,
-    /// Modal mass m_r = m S + M U(L)² [kg].
+    /// Modal mass m_r = m S + M U(L)² \[kg\].
     pub modal_mass_kg: f64,
     /// ω_r = λ √(T_Md/m) [rad/s].
     pub omega_rad_per_s: f64,
@@ -257,7 +257,7 @@ pub fn bending_at_car(p: &Params, length_m: f64) -> f64 {
     eta * eta * (3.0 - 2.0 * eta)
 }
 
-/// Modal properties of mode r at length L [m], from the closed forms of docs/model §3.
+/// Modal properties of mode r at length L \[m\], from the closed forms of docs/model §3.
 pub fn modal_properties(p: &Params, length_m: f64, r: usize) -> Result<ModalProperties> {
     let lam = eigenvalue(p, length_m, r)?;
     Ok(modal_properties_from_eigenvalue(p, length_m, r, lam))
@@ -300,7 +300,7 @@ pub fn modal_properties_from_root(
     )
 }
 
-/// The closed forms of docs/model §3 for mode r at length L [m] given its root, with the
+/// The closed forms of docs/model §3 for mode r at length L \[m\] given its root, with the
 /// speed V [m/s] and acceleration a [m/s²] at that instant (the tension is (M + m_d)(g − a)).
 pub fn modal_closed_forms(
     p: &Params,
@@ -422,13 +422,13 @@ impl TuningFrequency {
 /// A TMD designed by the classic recipe (docs/model §5.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TmdTuning {
-    /// Length at which the TMD is tuned [m].
+    /// Length at which the TMD is tuned \[m\].
     pub length_m: f64,
     /// Effective mass ratio μ = m_d U(L)²/m_r [–].
     pub mass_ratio: f64,
     /// Frequency the TMD is tuned to [rad/s].
     pub target_omega_rad_per_s: f64,
-    /// m_d = μ m_r / U(L)² [kg].
+    /// m_d = μ m_r / U(L)² \[kg\].
     pub mass_kg: f64,
     /// k_d = m_d (ω/(1 + μ))² [N/m].
     pub stiffness_n_per_m: f64,
@@ -438,7 +438,7 @@ pub struct TmdTuning {
     pub damping_ratio: f64,
 }
 
-/// Tunes a TMD to mode `p.mode` at length L [m] (docs/model §5.4). The modal properties are those
+/// Tunes a TMD to mode `p.mode` at length L \[m\] (docs/model §5.4). The modal properties are those
 /// of `p` as given (its T_Md includes its current `tmd_mass_kg`; the recipe is not iterated).
 pub fn tune_tmd(
     p: &Params,
@@ -487,7 +487,7 @@ pub fn check_length(p: &Params, length_m: f64) -> Result<()> {
 }
 
 /// The shortest length L in (0, Z₀) at which the chosen frequency of mode `p.mode` equals the sway
-/// frequency Ω₀ [m]: a scan of 400 points, then bisection to round-off.
+/// frequency Ω₀ \[m\]: a scan of 400 points, then bisection to round-off.
 pub fn resonance_length(p: &Params, frequency: TuningFrequency) -> Result<f64> {
     let omega0 = p.sway_omega_rad_per_s();
     let detuning =

@@ -8,7 +8,7 @@
 //! μ̇ = E[c(Y)],   Σ̇ = BΣ + ΣBᵀ + b bᵀ,   B = E[∂c/∂Y]   (eq. 30)
 //! ```
 //!
-//! The drift is a cubic polynomial, so E[c] and B are exact Gaussian moments (no sampling). The
+//! The drift is a cubic polynomial, so E\[c\] and B are exact Gaussian moments (no sampling). The
 //! only nonlinear terms are the stretching forces EA e (G z)_r and EA e (§9.5); everything else
 //! is the linear part of [`crate::model::accelerations`], evaluated at μ in dual numbers over the
 //! mechanical state and (v₀, v̇₀, v̈₀), which the filter's c₀, c₁, c₂ map onto its states.
@@ -147,7 +147,7 @@ impl Stochastic {
         Ok(out)
     }
 
-    /// E[c] and B = E[∂c/∂Y] (row-major d × d) for Y ~ N(μ, Σ) at time t (§7, §9.6).
+    /// E\[c\] and B = E[∂c/∂Y] (row-major d × d) for Y ~ N(μ, Σ) at time t (§7, §9.6).
     pub fn linearize(&self, t_s: f64, mean: &[f64], cov: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         let l = self.layout;
         let d = l.dim();
@@ -380,7 +380,7 @@ impl Stochastic {
         }
     }
 
-    /// The moment equations on the packed state: μ̇ = E[c], Σ̇ = Q + Qᵀ + bbᵀ with Q = BΣ, where
+    /// The moment equations on the packed state: μ̇ = E\[c\], Σ̇ = Q + Qᵀ + bbᵀ with Q = BΣ, where
     /// the kinematic rows of B pick rows of Σ, the acceleration rows are combined over their
     /// nonzero entries and the filter rows over A's (no dense d × d product).
     #[inline(always)]
@@ -894,8 +894,8 @@ mod tests {
         // The accepted/rejected steps of the adaptive moment solve at the default tolerances
         // (rtol 1e-8, atol 1e-13) over the default 80 s run, with filter_damping_ratio = 0.01:
         // the counts of the old build recorded in tests/data/pins/moments.npz ("<case>.steps",
-        // made by tests/data/make_pins.py). Dense output: the counts do not depend on the
-        // output times.
+        // made by tests/data/make_pins.py, when "consistent" meant today's "frozen"). Dense
+        // output: the counts do not depend on the output times.
         let opts = Options {
             rtol: DEFAULT_RTOL,
             atol: Atol::Scalar(DEFAULT_ATOL),
@@ -903,9 +903,9 @@ mod tests {
         };
         for (n, formulation, pinned) in [
             (1, Formulation::Paper, (3711, 67)),
-            (1, Formulation::Consistent, (3592, 39)),
+            (1, Formulation::Frozen, (3592, 39)),
             (2, Formulation::Paper, (3580, 66)),
-            (2, Formulation::Consistent, (3611, 20)),
+            (2, Formulation::Frozen, (3611, 20)),
         ] {
             let p = Params {
                 mode_count: n,

@@ -36,10 +36,10 @@ pub const LANES: usize = 8;
 const MAX_MECHANICAL: usize = 2 * Layout::MAX_MODES + 4;
 /// Consecutive half steps whose coefficients one thread computes with warm-started roots.
 const COEFFICIENT_BLOCK: usize = 512;
-/// Largest memory of the coefficient table (all half steps) [bytes].
+/// Largest memory of the coefficient table (all half steps) \[bytes\].
 pub const MAX_COEFFICIENT_BYTES: usize = 1 << 32;
 
-/// Memory of one half step's coefficients for N modes [bytes] (a [`Packed`] block).
+/// Memory of one half step's coefficients for N modes \[bytes\] (a [`Packed`] block).
 pub fn coefficient_bytes(n: usize) -> usize {
     8 * Packed::len(n)
 }
@@ -170,7 +170,7 @@ impl Moments {
 /// the standard error of the mean.
 #[derive(Debug, Clone, PartialEq)]
 pub struct McResult {
-    /// Output times [s].
+    /// Output times \[s\].
     pub t: Vec<f64>,
     /// Means.
     pub mean: Vec<Vec<f64>>,

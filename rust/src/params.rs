@@ -52,9 +52,9 @@ pub struct Params {
     pub rope_count: usize,
     /// Mass per unit length of one rope m₁ [kg/m].
     pub rope_mass_per_length_kg_per_m: f64,
-    /// Axial stiffness of one rope EA₁ [N]; 0 is the linear limit.
+    /// Axial stiffness of one rope EA₁ \[N\]; 0 is the linear limit.
     pub rope_axial_stiffness_n: f64,
-    /// Car (main) mass M at the lower end [kg].
+    /// Car (main) mass M at the lower end \[kg\].
     pub car_mass_kg: f64,
     /// Downward transport speed V [m/s]; negative is upward travel.
     pub speed_m_per_s: f64,
@@ -62,19 +62,19 @@ pub struct Params {
     pub acceleration_m_per_s2: f64,
     /// Gravitational acceleration g [m/s²].
     pub gravity_m_per_s2: f64,
-    /// Height of the host structure Z₀ [m].
+    /// Height of the host structure Z₀ \[m\].
     pub building_height_m: f64,
-    /// Cable length at t = 0, L₀ [m].
+    /// Cable length at t = 0, L₀ \[m\].
     pub initial_length_m: f64,
     /// Lateral guide spring at the car k [N/m].
     pub guide_stiffness_n_per_m: f64,
-    /// Sway frequency f₀ [Hz]; Ω₀ = 2π f₀.
+    /// Sway frequency f₀ \[Hz\]; Ω₀ = 2π f₀.
     pub sway_frequency_hz: f64,
-    /// Sway amplitude at the top A₀ [m].
+    /// Sway amplitude at the top A₀ \[m\].
     pub sway_amplitude_m: f64,
     /// Structural damping ratio ζ_r of the cable mode [–].
     pub cable_damping_ratio: f64,
-    /// TMD mass m_d [kg].
+    /// TMD mass m_d \[kg\].
     pub tmd_mass_kg: f64,
     /// TMD stiffness k_d [N/m].
     pub tmd_stiffness_n_per_m: f64,
@@ -84,7 +84,7 @@ pub struct Params {
     pub mode: usize,
     /// Number of modes kept N ≥ 1 (the solvers implement N = 1, the paper's model).
     pub mode_count: usize,
-    /// End of the run t_end [s].
+    /// End of the run t_end \[s\].
     pub duration_s: f64,
     /// Damping ratio ζ_f of the second-order sway filter [–] (eq. 13).
     pub filter_damping_ratio: f64,
@@ -151,7 +151,7 @@ impl Params {
     pub fn mass_per_length_kg_per_m(&self) -> f64 {
         self.rope_count as f64 * self.rope_mass_per_length_kg_per_m
     }
-    /// Axial stiffness of the cable EA = n_r EA₁ [N].
+    /// Axial stiffness of the cable EA = n_r EA₁ \[N\].
     pub fn axial_stiffness_n(&self) -> f64 {
         self.rope_count as f64 * self.rope_axial_stiffness_n
     }
@@ -159,11 +159,11 @@ impl Params {
     pub fn sway_omega_rad_per_s(&self) -> f64 {
         2.0 * PI * self.sway_frequency_hz
     }
-    /// Tension at the car T_Md = (M + m_d)(g − a) [N] (eq. 9).
+    /// Tension at the car T_Md = (M + m_d)(g − a) \[N\] (eq. 9).
     pub fn bottom_tension_n(&self) -> f64 {
         (self.car_mass_kg + self.tmd_mass_kg) * (self.gravity_m_per_s2 - self.acceleration_m_per_s2)
     }
-    /// Mass that moves with u_M, M + m_d [kg].
+    /// Mass that moves with u_M, M + m_d \[kg\].
     pub fn suspended_mass_kg(&self) -> f64 {
         self.car_mass_kg + self.tmd_mass_kg
     }
@@ -193,7 +193,7 @@ impl Params {
         }
     }
 
-    /// Cable length L(t) [m] (one-off evaluations; solvers hold the profile).
+    /// Cable length L(t) \[m\] (one-off evaluations; solvers hold the profile).
     pub fn length_m(&self, t_s: f64) -> f64 {
         self.travel_profile().length_m(t_s)
     }

@@ -24,7 +24,7 @@ use crate::travel::{Kinematics, Travel};
 /// The lateral linear system at rest at one length.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RestSystem {
-    /// Cable length L [m].
+    /// Cable length L \[m\].
     pub length_m: f64,
     /// Labels of the kept states (u_M, u̇_M removed).
     pub labels: Vec<String>,

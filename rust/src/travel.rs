@@ -13,10 +13,10 @@
 
 use crate::error::{CablersError, Result};
 
-/// L [m], V [m/s] and a [m/s²] at one time.
+/// L \[m\], V [m/s] and a [m/s²] at one time.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Kinematics {
-    /// Cable length L [m].
+    /// Cable length L \[m\].
     pub length_m: f64,
     /// V = dL/dt [m/s] (> 0: the car goes down, the cable lengthens).
     pub speed_m_per_s: f64,
@@ -115,7 +115,7 @@ impl Travel {
         Ok(travel)
     }
 
-    /// [t_start, t_end] on which the profile is defined [s].
+    /// [t_start, t_end] on which the profile is defined \[s\].
     pub fn domain_s(&self) -> (f64, f64) {
         self.domain
     }
@@ -161,7 +161,7 @@ impl Travel {
         self.breaks.partition_point(|&b| b <= t_s).saturating_sub(1)
     }
 
-    /// L(t) [m].
+    /// L(t) \[m\].
     #[inline]
     pub fn length_m(&self, t_s: f64) -> f64 {
         let k = self.piece(t_s);
@@ -185,7 +185,7 @@ impl Travel {
         }
     }
 
-    /// The breakpoints strictly inside (t0, t1) [s]: where the stepper must stop.
+    /// The breakpoints strictly inside (t0, t1) \[s\]: where the stepper must stop.
     pub fn breakpoints_in(&self, t0: f64, t1: f64) -> Vec<f64> {
         self.breaks
             .iter()
@@ -194,7 +194,7 @@ impl Travel {
             .collect()
     }
 
-    /// All breakpoints [s].
+    /// All breakpoints \[s\].
     pub fn breakpoints(&self) -> &[f64] {
         &self.breaks
     }

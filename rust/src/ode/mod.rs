@@ -253,7 +253,7 @@ pub enum FailureKind {
 pub struct Failure {
     /// The cause.
     pub kind: FailureKind,
-    /// Time reached [s].
+    /// Time reached \[s\].
     pub t: f64,
 }
 
