@@ -21,6 +21,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 if TYPE_CHECKING:
     from cablers.excitation import StochasticSway
 
@@ -118,10 +120,18 @@ def _moving_cable_figure(path: Path) -> None:
     plt.close(fig)
 
 
+#: The presets of docs/guide/sway-models.md: (name, parameters as text).
+SWAY_PRESETS = (
+    ("PaperFilter", "ζ_f = 0.001 (the default), matched to A₀ = 0.1 m at f₀ = 0.105 Hz"),
+    ("KanaiTajimiBuilding", "ω_g = 15.6 rad/s, ζ_g = 0.6; f_b = 0.105 Hz, ζ_b = 0.05"),
+    ("CloughPenzienBuilding", "as Kanai–Tajimi, with ω_f = 1.56 rad/s, ζ_f = 0.6"),
+    ("WindBuilding", "f_b = 0.105 Hz, ζ_b = 0.02; ω_w = 0.3 rad/s"),
+)
+
+
 def _sway_presets() -> dict[str, StochasticSway]:
-    """docs/guide/sway-models.md: every stochastic sway preset, each scaled to the stationary
-    mean square A₀²/2 = 0.005 m² of the paper's harmonic (A₀ = 0.1 m), around the paper's
-    0.105 Hz."""
+    """Every stochastic sway preset with the parameters of :data:`SWAY_PRESETS`, each scaled to
+    the stationary mean square A₀²/2 = 0.005 m² of the paper's harmonic (A₀ = 0.1 m)."""
     import cablers
     from cablers.excitation import (
         CloughPenzienBuilding,
@@ -131,44 +141,39 @@ def _sway_presets() -> dict[str, StochasticSway]:
     )
 
     target = 0.5 * 0.1**2
+    models: dict[str, StochasticSway] = {
+        "PaperFilter": PaperFilter.from_params(cablers.Params()),
+        "KanaiTajimiBuilding": KanaiTajimiBuilding(15.6, 0.6, 1e-3, 0.105, 0.05),
+        "CloughPenzienBuilding": CloughPenzienBuilding(15.6, 0.6, 1e-3, 1.56, 0.6, 0.105, 0.05),
+        "WindBuilding": WindBuilding(0.105, 0.02, 0.3, 1e-3),
+    }
+    assert list(models) == [name for name, _ in SWAY_PRESETS]
     return {
-        "PaperFilter (ζ_f = 0.001, the default)": PaperFilter.from_params(cablers.Params()),
-        "KanaiTajimiBuilding (ω_g = 15.6 rad/s, ζ_g = 0.6; f_b = 0.105 Hz, ζ_b = 0.05)": (
-            KanaiTajimiBuilding(15.6, 0.6, 1e-3, 0.105, 0.05).scaled_to_mean_square(target)
-        ),
-        "CloughPenzienBuilding (as Kanai–Tajimi; ω_f = 1.56 rad/s, ζ_f = 0.6)": (
-            CloughPenzienBuilding(15.6, 0.6, 1e-3, 1.56, 0.6, 0.105, 0.05).scaled_to_mean_square(
-                target
-            )
-        ),
-        "WindBuilding (f_b = 0.105 Hz, ζ_b = 0.02; ω_w = 0.3 rad/s)": (
-            WindBuilding(0.105, 0.02, 0.3, 1e-3).scaled_to_mean_square(target)
-        ),
+        name: m if name == "PaperFilter" else m.scaled_to_mean_square(target)
+        for name, m in models.items()
     }
 
 
-def _spectrum_integral(model: StochasticSway) -> float:
-    """∫_{−∞}^{∞} S_v₀(ω) dω = 2 ∫_0^∞ S dω by the trapezoid rule on a log grid from 1e-6 to
-    1e4 rad/s, refined ±40 half-widths around each lightly damped pole (the tail below 1e-6
-    taken as S(1e-6) · 1e-6; above 1e4, S falls at least as ω⁻⁶). An independent check of the
-    Lyapunov variance, as in docs/model §12."""
-    import numpy as np
-
+def _trapezoid_grid(model: StochasticSway) -> np.ndarray:
+    """ω [rad/s]: a log grid from 1e-7 to 1e4 rad/s, refined ±40 half-widths around each
+    lightly damped pole of the filter."""
     lf = model.to_linear_filter()
-    grids = [np.geomspace(1e-6, 1e4, 400_001)]
+    grids = [np.geomspace(1e-7, 1e4, 400_001)]
     for pole in np.linalg.eigvals(lf.a):
         if pole.imag > 0.0:
             half = abs(pole.real)
             grids.append(np.linspace(pole.imag - 40 * half, pole.imag + 40 * half, 40_001))
     w = np.unique(np.concatenate(grids))
-    w = w[w > 0.0]
-    s = model.psd(w)
-    return float(2.0 * (np.trapezoid(s, w) + s[0] * w[0]))
+    return np.asarray(w[w > 0.0])
 
 
 def _sway_spectra(figure: Path, table: Path) -> None:
     """The two-sided spectra of the presets on one log–log plot, and a Markdown table of their
-    Lyapunov variances against the integrals of their spectra."""
+    Lyapunov variances against the areas under their spectra: ∫_{−∞}^{∞} S dω = 2 ∫_0^∞ S dω by
+    the trapezoid rule on :func:`_trapezoid_grid` (the tail below 1e-7 rad/s taken as
+    S(1e-7) · 1e-7; above 1e4 rad/s S falls at least as ω⁻⁶), an independent check of the
+    Lyapunov variance (docs/model §12), and the shares of the variance below 0.1 rad/s and
+    within ±10 % of Ω₀ = 2π · 0.105 Hz."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -178,15 +183,28 @@ def _sway_spectra(figure: Path, table: Path) -> None:
     fig = psd_figure(models)
     fig.set_size_inches(9, 5)
     fig.savefig(figure, dpi=110)
-    rows = [
-        "| preset | Var[v₀], Lyapunov [m²] | ∫S_v₀ dω, trapezoid [m²] | relative difference |",
-        "|---|---|---|---|",
-    ]
-    for name, model in models.items():
+    omega0 = 2.0 * np.pi * 0.105
+    header = (
+        "| preset | parameters | Var[v₀], Lyapunov [m²] | ∫S_v₀ dω, trapezoid [m²] | relative "
+        "difference | share below 0.1 rad/s | share within ±10 % of Ω₀ |"
+    )
+    rows = [header, "|---|---|---|---|---|---|---|"]
+    for name, text in SWAY_PRESETS:
+        model = models[name]
         variance = model.stationary_variance_m2
-        integral = _spectrum_integral(model)
+        w = _trapezoid_grid(model)
+        s = model.psd(w)
+        area = float(2.0 * (np.trapezoid(s, w) + s[0] * w[0]))
+
+        def share(
+            lo: float, hi: float, w: np.ndarray = w, s: np.ndarray = s, total: float = variance
+        ) -> float:
+            k = (w >= lo) & (w <= hi)
+            return float(2.0 * np.trapezoid(s[k], w[k]) / total)
+
         rows.append(
-            f"| {name} | {variance:.6g} | {integral:.6g} | {abs(integral / variance - 1):.1e} |"
+            f"| `{name}` | {text} | {variance:.6g} | {area:.6g} | {abs(area / variance - 1):.1e} "
+            f"| {share(0.0, 0.1):.0%} | {share(0.9 * omega0, 1.1 * omega0):.0%} |"
         )
     table.write_text("\n".join(rows) + "\n")
 
