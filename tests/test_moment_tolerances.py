@@ -11,7 +11,7 @@ import cablers
 def _variance_error(sol: cablers.MomentSolution, ref: cablers.MomentSolution) -> np.ndarray:
     v = np.diagonal(sol.cov, axis1=1, axis2=2)
     r = np.diagonal(ref.cov, axis1=1, axis2=2)
-    return np.abs(v - r).max(axis=0) / np.abs(r).max(axis=0)
+    return np.asarray(np.abs(v - r).max(axis=0) / np.abs(r).max(axis=0))
 
 
 def test_one_mode_default_atol_is_the_scalar() -> None:
