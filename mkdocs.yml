@@ -105,6 +105,7 @@ nav:
       - Run and study files: guide/run-files.md
       - Your own lift: guide/your-lift.md
       - Will the ropes hit the shaft?: guide/exceedance.md
+      - Sway models and spectra: guide/sway-models.md
       - Results and errors: guide/results.md
   - Model:
       - model/index.md

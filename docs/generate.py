@@ -2,9 +2,10 @@
 
 Writes into ``docs/generated/`` (git-ignored): the ``--help`` text of every ``cablers``
 subcommand, the default run file (``cablers params``), the gallery figures of ``cablers paper``
-and ``cablers convergence``, and the peers' work–precision plot (from the committed
-``benches/peers/results.json``). ``make docs`` runs it before ``mkdocs build``; it needs an
-importable ``cablers`` (``make build-dev`` or ``make install``).
+and ``cablers convergence``, the peers' work–precision plot (from the committed
+``benches/peers/results.json``) and the spectra of the stochastic sway presets
+(``sway_spectra.png`` with its table ``sway_spectra.txt``). ``make docs`` runs it before
+``mkdocs build``; it needs an importable ``cablers`` (``make build-dev`` or ``make install``).
 
     python docs/generate.py [--out docs/generated]
 """
@@ -20,6 +21,12 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from cablers.excitation import StochasticSway
 
 COMMANDS = ("paper", "run", "params", "convergence", "sweep", "optimize", "exceedance")
 #: The figures of `cablers paper` that the gallery shows (fig2.png is committed in docs/).
@@ -72,6 +79,7 @@ def main() -> int:
         shutil.copyfile(conv_dir / "convergence.png", out / "convergence.png")
     _moving_cable_figure(out / "moving_cable.png")
     _peers_figure(out / "peers_work_precision.png")
+    _sway_spectra(out / "sway_spectra.png", out / "sway_spectra.txt")
     print(f"docs/generate.py: wrote {out} in {time.perf_counter() - t0:.1f} s")
     return 0
 
@@ -126,6 +134,95 @@ def _moving_cable_figure(path: Path) -> None:
     axes[0].legend(loc="upper left", fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+#: The presets of docs/guide/sway-models.md: (name, parameters as text).
+SWAY_PRESETS = (
+    ("PaperFilter", "ζ_f = 0.001 (the default), matched to A₀ = 0.1 m at f₀ = 0.105 Hz"),
+    ("KanaiTajimiBuilding", "ω_g = 15.6 rad/s, ζ_g = 0.6; f_b = 0.105 Hz, ζ_b = 0.05"),
+    ("CloughPenzienBuilding", "as Kanai–Tajimi, with ω_f = 1.56 rad/s, ζ_f = 0.6"),
+    ("WindBuilding", "f_b = 0.105 Hz, ζ_b = 0.02; ω_w = 0.3 rad/s"),
+)
+
+
+def _sway_presets() -> dict[str, StochasticSway]:
+    """Every stochastic sway preset with the parameters of :data:`SWAY_PRESETS`, each scaled to
+    the stationary mean square A₀²/2 = 0.005 m² of the paper's harmonic (A₀ = 0.1 m)."""
+    import cablers
+    from cablers.excitation import (
+        CloughPenzienBuilding,
+        KanaiTajimiBuilding,
+        PaperFilter,
+        WindBuilding,
+    )
+
+    target = 0.5 * 0.1**2
+    models: dict[str, StochasticSway] = {
+        "PaperFilter": PaperFilter.from_params(cablers.Params()),
+        "KanaiTajimiBuilding": KanaiTajimiBuilding(15.6, 0.6, 1e-3, 0.105, 0.05),
+        "CloughPenzienBuilding": CloughPenzienBuilding(15.6, 0.6, 1e-3, 1.56, 0.6, 0.105, 0.05),
+        "WindBuilding": WindBuilding(0.105, 0.02, 0.3, 1e-3),
+    }
+    assert list(models) == [name for name, _ in SWAY_PRESETS]
+    return {
+        name: m if name == "PaperFilter" else m.scaled_to_mean_square(target)
+        for name, m in models.items()
+    }
+
+
+def _trapezoid_grid(model: StochasticSway) -> np.ndarray:
+    """ω [rad/s]: a log grid from 1e-7 to 1e4 rad/s, refined ±40 half-widths around each
+    lightly damped pole of the filter."""
+    lf = model.to_linear_filter()
+    grids = [np.geomspace(1e-7, 1e4, 400_001)]
+    for pole in np.linalg.eigvals(lf.a):
+        if pole.imag > 0.0:
+            half = abs(pole.real)
+            grids.append(np.linspace(pole.imag - 40 * half, pole.imag + 40 * half, 40_001))
+    w = np.unique(np.concatenate(grids))
+    return np.asarray(w[w > 0.0])
+
+
+def _sway_spectra(figure: Path, table: Path) -> None:
+    """The two-sided spectra of the presets on one log–log plot, and a Markdown table of their
+    Lyapunov variances against the areas under their spectra: ∫_{−∞}^{∞} S dω = 2 ∫_0^∞ S dω by
+    the trapezoid rule on :func:`_trapezoid_grid` (the tail below 1e-7 rad/s taken as
+    S(1e-7) · 1e-7; above 1e4 rad/s S falls at least as ω⁻⁶), an independent check of the
+    Lyapunov variance (docs/model §12), and the shares of the variance below 0.1 rad/s and
+    within ±10 % of Ω₀ = 2π · 0.105 Hz."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from cablers.excitation import psd_figure
+
+    models = _sway_presets()
+    fig = psd_figure(models)
+    fig.set_size_inches(9, 5)
+    fig.savefig(figure, dpi=110)
+    omega0 = 2.0 * np.pi * 0.105
+    header = (
+        "| preset | parameters | Var[v₀], Lyapunov [m²] | ∫S_v₀ dω, trapezoid [m²] | relative "
+        "difference | share below 0.1 rad/s | share within ±10 % of Ω₀ |"
+    )
+    rows = [header, "|---|---|---|---|---|---|---|"]
+    for name, text in SWAY_PRESETS:
+        model = models[name]
+        variance = model.stationary_variance_m2
+        w = _trapezoid_grid(model)
+        s = model.psd(w)
+        area = float(2.0 * (np.trapezoid(s, w) + s[0] * w[0]))
+
+        def share(
+            lo: float, hi: float, w: np.ndarray = w, s: np.ndarray = s, total: float = variance
+        ) -> float:
+            k = (w >= lo) & (w <= hi)
+            return float(2.0 * np.trapezoid(s[k], w[k]) / total)
+
+        rows.append(
+            f"| `{name}` | {text} | {variance:.6g} | {area:.6g} | {abs(area / variance - 1):.1e} "
+            f"| {share(0.0, 0.1):.0%} | {share(0.9 * omega0, 1.1 * omega0):.0%} |"
+        )
+    table.write_text("\n".join(rows) + "\n")
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ from cablers.design import execution
 from cablers.output import MANIFEST_NAME
 
 SHORT = cablers.Params.paper(initial_length_m=100.0, duration_s=30.0)
-GRID = {
+GRID: dict[str, Any] = {
     "tmd_stiffness_n_per_m": np.linspace(100.0, 200.0, 4),
     "tmd_damping_n_s_per_m": [30.0, 60.0, 90.0],
 }

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cablers import _core
+from cablers._html import HtmlRepr
 
 if TYPE_CHECKING:
     from cablers.exceedance import CrossingCounts
@@ -100,7 +101,7 @@ def _frozen(arr: Any) -> FloatArray:
     return out
 
 
-class ReadOnlyArrays:
+class ReadOnlyArrays(HtmlRepr):
     """Base of the result types: their arrays are read-only when built, and again after
     ``pickle`` and ``copy.deepcopy`` (which rebuild the arrays as writeable ones)."""
 
@@ -134,7 +135,7 @@ def component_index(labels: tuple[str, ...] | list[str], component: str) -> int 
 
 
 @dataclass(frozen=True, slots=True)
-class SolverStats:
+class SolverStats(HtmlRepr):
     """Counters of one integration, and the wall time the Rust core spent on it.
 
     ``core_time_s`` [s] is the integration alone (with the GIL released), without parameter
@@ -149,7 +150,7 @@ class SolverStats:
 
 
 @dataclass(frozen=True, slots=True)
-class TmdTuning:
+class TmdTuning(HtmlRepr):
     """A TMD designed by the classic recipe (docs/model §5.4)."""
 
     length_m: float

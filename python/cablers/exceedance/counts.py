@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from cablers._html import HtmlRepr
 from cablers.api import _float_array
 from cablers.exceedance._common import (
     _check_levels,
@@ -26,7 +27,7 @@ def _clopper_pearson(k: FloatArray, n: int, confidence: float) -> FloatArray:
 
 
 @dataclass(frozen=True)
-class CrossingCounts:
+class CrossingCounts(HtmlRepr):
     """Crossing counts and first passages of one response over Monte Carlo paths.
 
     Counting rule (the same as :func:`exceedance`): a step (t_k, t_{k+1}] holds an up-crossing of

@@ -26,6 +26,12 @@ def responses(params: Params) -> tuple[str, ...]:
     ``("q1", …, "qN", "v_bar_M", "car_lateral", "tmd_stroke", "u_M", "rope")``; ``"rope"``
     needs a ``depth_m``. ``"qi"`` is the i-th modal coordinate of the state (mode number
     ``params.mode + i − 1``). See the module docstring and docs/model §13 for their definitions.
+
+    Examples
+    --------
+    >>> import cablers
+    >>> cablers.responses(cablers.Params(mode_count=2))
+    ('q1', 'q2', 'v_bar_M', 'car_lateral', 'tmd_stroke', 'u_M', 'rope')
     """
     _check_params(params)
     return tuple(f"q{i}" for i in range(1, params.mode_count + 1)) + _FIXED_RESPONSES

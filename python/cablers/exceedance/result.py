@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from cablers._html import HtmlRepr
 from cablers.api import _check_params, _real
 from cablers.exceedance._common import (
     MIN_DESIGN_PROBABILITY,
@@ -26,7 +27,7 @@ from cablers.results import FloatArray
 
 
 @dataclass(frozen=True)
-class ExceedanceResult:
+class ExceedanceResult(HtmlRepr):
     """Crossing rates and first-passage probabilities of one response (docs/model §13).
 
     The estimates (docs/model §13), with P₀ = P(|y(0)| > b) (0 when starting from rest below b):
