@@ -22,7 +22,7 @@ from cablers.travel import Trip
 
 
 def short(**changes: object) -> cablers.Params:
-    return cablers.Params.paper(duration_s=6.0, **changes)  # type: ignore[arg-type]
+    return cablers.Params.paper(duration_s=6.0, **changes)
 
 
 def _levels(params: cablers.Params, name: str, t: np.ndarray, **kw: object) -> list[float]:
@@ -143,7 +143,7 @@ def _rice_against_mc(formulation: str, n_paths: int) -> None:
     interval. 4000 paths resolve E[N] = 0.006 to about 20 %."""
     p = cablers.Params.paper(
         rope_axial_stiffness_n=0.0,
-        formulation=formulation,  # type: ignore[arg-type]
+        formulation=formulation,
         filter_damping_ratio=0.01,
     )
     t = np.arange(0, 1601) * 0.05

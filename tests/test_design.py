@@ -34,7 +34,8 @@ K, C = "tmd_stiffness_n_per_m", "tmd_damping_n_s_per_m"
 
 @pytest.fixture(scope="module")
 def local() -> design.SweepResult:
-    return cablers.sweep(SHORT, GRID, as_xarray=False)
+    result: design.SweepResult = cablers.sweep(SHORT, GRID, as_xarray=False)
+    return result
 
 
 def _times(p: cablers.Params) -> np.ndarray:
@@ -231,7 +232,7 @@ def test_sweep_failures(monkeypatch: pytest.MonkeyPatch) -> None:
             )
         return sols
 
-    real_batch = execution.solve_moments_batch
+    real_batch = execution.solve_moments_batch  # type: ignore[attr-defined]
     monkeypatch.setattr(execution, "solve_moments_batch", fake_batch)
     grid = {K: [100.0, 150.0, 200.0], C: [60.0]}
     res = cablers.sweep(SHORT, grid, on_failure="nan", chunk_size=2, as_xarray=False)

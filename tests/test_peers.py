@@ -18,8 +18,8 @@ import reference
 pytest.importorskip("numba")
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benches" / "peers"))
 
-import dopri5
-import model
+import dopri5  # type: ignore[import-not-found]
+import model  # type: ignore[import-not-found]
 
 pytestmark = pytest.mark.slow
 

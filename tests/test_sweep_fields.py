@@ -142,7 +142,7 @@ def test_batch_failures_name_exactly_the_failed_configuration() -> None:
         cablers.solve_deterministic(items[1], t, max_steps=budget)
     assert failures[0][1] == str(single.value)
     assert failures[0][2] == single.value.time_s == info.value.time_s
-    assert 0.0 < failures[0][2] < SHORT.duration_s
+    assert failures[0][2] is not None and 0.0 < failures[0][2] < SHORT.duration_s
     # the others are complete in .partial
     ok = info.value.partial[0]
     np.testing.assert_array_equal(ok.q, cablers.solve_deterministic(items[0], t).q)
@@ -153,7 +153,7 @@ def test_sweep_reports_a_failed_configuration_without_solving_again(
 ) -> None:
     budget = _budget()
     calls: list[int] = []
-    real = execution.solve_deterministic_batch
+    real = execution.solve_deterministic_batch  # type: ignore[attr-defined]
 
     def limited(items: list[cablers.Params], *args: Any, **kwargs: Any) -> Any:
         calls.append(len(items))

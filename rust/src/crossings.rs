@@ -16,7 +16,7 @@
 use crate::error::{CablersError, Result};
 use crate::real::Lanes;
 
-/// Largest memory of the coefficient rows of all responses [bytes].
+/// Largest memory of the coefficient rows of all responses \[bytes\].
 pub const MAX_ROW_BYTES: usize = 1 << 31;
 
 /// One response to count, as given: its rows over `[mechanical states…, v₀]` at every step
@@ -303,7 +303,7 @@ pub struct Tally {
     pub n_levels: usize,
     /// Crossings of each path and level over the run (path-major, n_paths × m).
     pub counts: Vec<u32>,
-    /// First-passage time of each path and level [s]; `f64::INFINITY` if none.
+    /// First-passage time of each path and level \[s\]; `f64::INFINITY` if none.
     pub first_passage_s: Vec<f64>,
     /// Σ over the paths of the crossings up to each output time (n_out × m).
     pub cumulative: Vec<f64>,

@@ -360,7 +360,7 @@ impl Plan {
         self.n_steps
     }
 
-    /// The step h [s].
+    /// The step h \[s\].
     pub fn step_s(&self) -> f64 {
         self.step_s
     }
