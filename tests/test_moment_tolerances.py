@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import csv
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import cablers
+from cablers import cli
 
 
 def _variance_error(sol: cablers.MomentSolution, ref: cablers.MomentSolution) -> np.ndarray:
@@ -45,3 +49,17 @@ def test_sixteen_modes_at_the_default_tolerances_resolve_every_variance() -> Non
     assert err.max() < 1e-3, sol.labels[int(np.argmax(err))]
     with pytest.raises(cablers.IntegrationError, match="positive semi-definite"):
         cablers.solve_moments(p, t_eval_s=t, atol=1e-13)
+
+
+@pytest.mark.slow
+def test_convergence_to_sixteen_modes_writes_its_table(tmp_path: Path) -> None:
+    """`cablers convergence --max-modes 16` wrote nothing while the 16-mode moment solve failed
+    its PSD check; now every row is there and the peak variances settle."""
+    out = tmp_path / "conv"
+    assert cli.main(["convergence", "--max-modes", "16", "--out", str(out), "--quiet"]) == 0
+    with (out / "convergence.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["mode_count"]) for r in rows] == list(range(1, 17))
+    peak = np.array([float(r["peak_var_q1_-^2"]) for r in rows])
+    assert np.all(np.isfinite(peak)) and np.all(peak > 0)
+    assert abs(peak[-1] - peak[-2]) < 1e-4 * peak[-1]
