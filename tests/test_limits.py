@@ -248,6 +248,10 @@ def _results() -> dict[str, Any]:
         ),
         "convergence": cablers.convergence(cablers.Params(duration_s=2.0), max_modes=2),
         "batch": cablers.solve_moments_batch([p])[0],
+        "exceedance": cablers.exceedance(mom, "v_bar_M", [0.01, 0.02]),
+        "crossing_counts": cablers.monte_carlo(
+            p, 8, 1, crossings={"tmd_stroke": [0.01, 0.1]}
+        ).crossings["tmd_stroke"],
     }
 
 

@@ -8,13 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cablers._html import HtmlRepr
 from cablers.api import _float_array
 from cablers.exceedance._common import (
     _check_levels,
-    _freeze,
 )
-from cablers.results import FloatArray
+from cablers.results import FloatArray, ReadOnlyArrays
 
 
 def _clopper_pearson(k: FloatArray, n: int, confidence: float) -> FloatArray:
@@ -27,7 +25,7 @@ def _clopper_pearson(k: FloatArray, n: int, confidence: float) -> FloatArray:
 
 
 @dataclass(frozen=True)
-class CrossingCounts(HtmlRepr):
+class CrossingCounts(ReadOnlyArrays):
     """Crossing counts and first passages of one response over Monte Carlo paths.
 
     Counting rule (the same as :func:`exceedance`): a step (t_k, t_{k+1}] holds an up-crossing of
@@ -69,9 +67,6 @@ class CrossingCounts(HtmlRepr):
     t_s: FloatArray | None = None
     mean_cumulative_count: FloatArray | None = None
     paths: FloatArray | None = None
-
-    def __post_init__(self) -> None:
-        _freeze(self)
 
     @classmethod
     def from_paths(

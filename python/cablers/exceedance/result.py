@@ -10,24 +10,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cablers._html import HtmlRepr
 from cablers.api import _check_params, _real
 from cablers.exceedance._common import (
     MIN_DESIGN_PROBABILITY,
     Clumping,
     Estimate,
     _check_levels,
-    _freeze,
 )
 from cablers.exceedance.bandwidth import _bandwidth
 from cablers.exceedance.counts import CrossingCounts
 from cablers.exceedance.responses import _check_response, linear_response
 from cablers.exceedance.rice import _Curves, _curves, _Moments
-from cablers.results import FloatArray
+from cablers.results import FloatArray, ReadOnlyArrays
 
 
 @dataclass(frozen=True)
-class ExceedanceResult(HtmlRepr):
+class ExceedanceResult(ReadOnlyArrays):
     """Crossing rates and first-passage probabilities of one response (docs/model §13).
 
     The estimates (docs/model §13), with P₀ = P(|y(0)| > b) (0 when starting from rest below b):
@@ -97,9 +95,6 @@ class ExceedanceResult(HtmlRepr):
     bandwidth: FloatArray | None = None
     monte_carlo: CrossingCounts | None = None
     _moments: _Moments | None = field(default=None, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        _freeze(self)
 
     def _curves(self, levels: FloatArray) -> _Curves:
         assert self._moments is not None
