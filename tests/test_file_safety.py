@@ -331,7 +331,12 @@ def test_ctrl_c_during_the_moves_is_held_until_they_are_done(
         real(src, dst)
 
     monkeypatch.setattr(output, "_move", move)
-    assert run("run", str(quick), "--out", str(out)) == 130  # delivered after the moves
+    # A process started in the background may inherit SIGINT as ignored: use Python's handler.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert run("run", str(quick), "--out", str(out)) == 130  # delivered after the moves
+    finally:
+        signal.signal(signal.SIGINT, previous)
     manifest = json.loads((out / MANIFEST_NAME).read_text(encoding="utf-8"))
     assert set(manifest["files"]) == QUICK_FILES  # complete: new files, stale svg removed
     assert {p.name for p in out.iterdir()} == QUICK_FILES | {MANIFEST_NAME}
