@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -67,6 +68,19 @@ class CrossingCounts(ReadOnlyArrays):
     t_s: FloatArray | None = None
     mean_cumulative_count: FloatArray | None = None
     paths: FloatArray | None = None
+
+    def errorbar(self, ax: Any) -> None:
+        """Draw the first-passage fractions with their interval at the levels on the matplotlib
+        axes ``ax`` (the Monte Carlo points of the P_f panels)."""
+        p, ci = self.first_passage_probability, self.first_passage_ci
+        ax.errorbar(
+            self.levels_m,
+            p,
+            yerr=[p - ci[:, 0], ci[:, 1] - p],
+            fmt="o",
+            color="#d62728",
+            label=f"Monte Carlo ({self.n_paths} paths)",
+        )
 
     @classmethod
     def from_paths(

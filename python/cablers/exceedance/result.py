@@ -268,16 +268,7 @@ class ExceedanceResult(ReadOnlyArrays):
             label="upper bound",
         )
         if counts is not None:
-            p = counts.first_passage_probability
-            ci = counts.first_passage_ci
-            ax_b.errorbar(
-                counts.levels_m,
-                p,
-                yerr=[p - ci[:, 0], ci[:, 1] - p],
-                fmt="o",
-                color="#d62728",
-                label=f"Monte Carlo ({counts.n_paths} paths)",
-            )
+            counts.errorbar(ax_b)
         ax_b.set_xlabel(f"level $b$ [{self.unit}]")
         ax_b.set_ylabel("P_f over the run")
         ax_b.set_ylim(1e-6, 1.5)

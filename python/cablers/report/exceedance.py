@@ -484,15 +484,7 @@ def figure(run: ExceedanceRun) -> Any:
         )
         c = run.counts.get(key)
         if c is not None:
-            p, ci = c.first_passage_probability, c.first_passage_ci
-            ax_b.errorbar(
-                c.levels_m,
-                p,
-                yerr=[p - ci[:, 0], ci[:, 1] - p],
-                fmt="o",
-                color="#d62728",
-                label=f"Monte Carlo ({c.n_paths} paths)",
-            )
+            c.errorbar(ax_b)
         ax_b.set_xlabel(f"level $b$ [{first.unit}]")
         ax_b.set_ylabel("P_f over the run")
         ax_b.set_ylim(1e-6, 1.5)

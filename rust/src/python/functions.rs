@@ -135,9 +135,9 @@ fn batch_share(mut opts: Options, n: usize) -> Options {
 }
 
 /// The moment solve's absolute tolerance: the caller's, or the core's default for `p`.
-fn moment_atol(p: &crate::params::Params, atol: Option<PyAtol<'_>>) -> PyResult<Atol> {
+fn moment_atol(p: &crate::params::Params, atol: Option<&Atol>) -> PyResult<Atol> {
     Ok(match atol {
-        Some(a) => a.into_atol(),
+        Some(a) => a.clone(),
         None => moments::default_atol(p)?,
     })
 }
@@ -550,7 +550,7 @@ fn solve_moments<'py>(
     let p = params(params_)?;
     let opts = options(
         rtol,
-        moment_atol(&p, atol)?,
+        moment_atol(&p, atol.map(PyAtol::into_atol).as_ref())?,
         max_steps,
         first_step,
         max_step,
@@ -794,12 +794,14 @@ fn solve_moments_batch<'py>(
     let opts = ps
         .iter()
         .map(|p| {
-            let atol = match &atol {
-                Some(a) => a.clone(),
-                None => moments::default_atol(p)?,
-            };
             Ok(batch_share(
-                options(rtol, atol, max_steps, first_step, max_step),
+                options(
+                    rtol,
+                    moment_atol(p, atol.as_ref())?,
+                    max_steps,
+                    first_step,
+                    max_step,
+                ),
                 ps.len(),
             ))
         })
