@@ -12,15 +12,26 @@ $(PY):
 	python3 -m venv $(VENV)
 	$(PIP) install -q --upgrade pip
 
-# What the release wheel is built from: `make install` (and so `make test`) rebuilds it only
-# when one of these is newer than the stamp (a second `make test` skips the install).
+# What the release wheel is built from: `make install` (and so `make test`) builds the abi3
+# wheel into dist/ once and installs that file into .venv; `make wheel-test` installs the same
+# file into a fresh venv. Both are redone only when one of these is newer than their stamps
+# (a second `make test` skips the build and the install).
 WHEEL_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
 	$(shell find rust/src python/cablers -type f -not -name '*.so' -not -name '*.pyc')
+WHEEL_STAMP := dist/.cablers-wheel-built
 INSTALL_STAMP := $(VENV)/.cablers-release-installed
+# Test processes: one per core (pytest-xdist); PYTEST_WORKERS=0 runs the suite in one process.
+PYTEST_WORKERS ?= auto
 
-$(INSTALL_STAMP): $(WHEEL_SOURCES) | $(PY)
-	rm -f python/cablers/*.so
-	$(PIP) install -q '.[test,dev]'
+$(WHEEL_STAMP): $(WHEEL_SOURCES) | $(PY)
+	rm -rf dist python/cablers/*.so
+	$(PIP) install -q 'maturin>=1.9.4,<2'
+	$(VENV)/bin/maturin build --release -o dist
+	touch $@
+
+$(INSTALL_STAMP): $(WHEEL_STAMP)
+	$(PIP) install -q "$$(ls dist/cablers-*.whl)[test,dev]"
+	$(PIP) install -q --force-reinstall --no-deps "$$(ls dist/cablers-*.whl)"
 	touch $@
 
 .PHONY: install
@@ -34,23 +45,21 @@ build-dev: $(PY)  ## Debug build (maturin develop) installed in editable mode wi
 
 .PHONY: test-fast
 test-fast: $(PY)  ## pytest without the tests marked slow, on what is installed in .venv (after build-dev)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow" -n $(PYTEST_WORKERS)
 
 .PHONY: test
 test: install  ## The whole test suite: Rust core tests, then pytest on the installed package
 	cargo test --release
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS)
 
 .PHONY: wheel-test
-wheel-test: $(PY)  ## Build the release abi3 wheel, install it in a fresh venv with no Rust on PATH, run `cablers paper` and the fast suite against it
-	rm -rf dist $(WHEEL_VENV)
-	$(PIP) install -q 'maturin>=1.9.4,<2'
-	$(VENV)/bin/maturin build --release -o dist
+wheel-test: $(WHEEL_STAMP)  ## Install the release abi3 wheel (built once, as for `make install`) in a fresh venv with no Rust on PATH, run `cablers paper` and the fast suite against it
+	rm -rf $(WHEEL_VENV)
 	python3 -m venv $(WHEEL_VENV)
 	$(WHEEL_VENV)/bin/pip install -q --upgrade pip
 	$(WHEEL_VENV)/bin/pip install -q "$$(ls dist/cablers-*.whl)[test,dataframe,design,xarray]"
 	out=$$(mktemp -d) && cd "$$out" && env -i HOME="$$HOME" PATH=/usr/bin:/bin $(abspath $(WHEEL_VENV))/bin/cablers paper --out "$$out/paper" --quiet && ls "$$out/paper" >/dev/null && rm -rf "$$out"
-	env -i HOME="$$HOME" PATH=/usr/bin:/bin $(abspath $(WHEEL_VENV))/bin/python -m pytest -q -m "not slow" -p no:cacheprovider
+	env -i HOME="$$HOME" PATH=/usr/bin:/bin $(abspath $(WHEEL_VENV))/bin/python -m pytest -q -m "not slow" -p no:cacheprovider -n $(PYTEST_WORKERS)
 
 .PHONY: lint
 lint: $(PY)  ## cargo fmt/clippy/doc, ruff, mypy (package and tests) and stubtest

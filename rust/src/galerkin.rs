@@ -813,7 +813,7 @@ mod tests {
                 acceleration_m_per_s2: 0.0,
             };
             let c = crate::model::Coefficients::at(&p, k).unwrap();
-            let g = &c.damping;
+            let g = c.packed().damping();
             let scale = g.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
             for r in 0..4 {
                 let (dm, _) = derivatives(

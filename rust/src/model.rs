@@ -41,11 +41,40 @@ pub fn mode_count<const N: usize>(c: &Coefficients) -> usize {
 /// [stiffness N², damping N², κ/L N², C N², U(L) N, s N, 1/m_r N, e⁰ N, e¹ N, e² N,
 ///  c_d V a′ N, then the scalars of `Scalar`]
 /// ```
+///
+/// It is the only copy of these numbers: [`Coefficients::update`] writes them here directly.
 #[derive(Debug, Clone, Copy)]
 pub struct Packed<'a> {
     n: usize,
     v: &'a [f64],
 }
+
+/// The N × N matrices at the start of a [`Packed`] block, in order.
+#[derive(Debug, Clone, Copy)]
+#[repr(usize)]
+enum Matrix {
+    Stiffness,
+    Damping,
+    KappaOverL,
+    C,
+}
+
+const N_MATRICES: usize = 4;
+
+/// The length-N vectors after the matrices of a [`Packed`] block, in order.
+#[derive(Debug, Clone, Copy)]
+#[repr(usize)]
+enum Vector {
+    EndValues,
+    StrainQv,
+    InvModalMass,
+    E0,
+    E1,
+    E2,
+    TmdMovingQ,
+}
+
+const N_VECTORS: usize = 7;
 
 /// The scalars at the end of a [`Packed`] block.
 #[derive(Debug, Clone, Copy)]
@@ -70,7 +99,7 @@ impl<'a> Packed<'a> {
     /// The block length for N modes.
     #[inline(always)]
     pub fn len(n: usize) -> usize {
-        4 * n * n + 7 * n + N_SCALARS
+        N_MATRICES * n * n + N_VECTORS * n + N_SCALARS
     }
 
     /// A view of a block (as written by [`Coefficients::update`]).
@@ -83,17 +112,39 @@ impl<'a> Packed<'a> {
     }
 
     #[inline(always)]
-    fn matrix(&self, k: usize, n: usize) -> &'a [f64] {
+    fn matrix(&self, k: Matrix, n: usize) -> &'a [f64] {
+        let k = k as usize;
         &self.v[k * n * n..(k + 1) * n * n]
     }
     #[inline(always)]
-    fn vector(&self, k: usize, n: usize) -> &'a [f64] {
-        let o = 4 * n * n + k * n;
+    fn vector(&self, k: Vector, n: usize) -> &'a [f64] {
+        let o = N_MATRICES * n * n + k as usize * n;
         &self.v[o..o + n]
     }
     #[inline(always)]
     fn scalar(&self, s: Scalar, n: usize) -> f64 {
-        self.v[4 * n * n + 7 * n + s as usize]
+        self.v[N_MATRICES * n * n + N_VECTORS * n + s as usize]
+    }
+
+    /// k_r δ_rn + K_rn (+ K^mov_rn and (1 − s) k a_r a_n of `"consistent"`), row-major [N/m].
+    pub fn stiffness(&self) -> &'a [f64] {
+        self.matrix(Matrix::Stiffness, self.n)
+    }
+    /// c̃_r δ_rn (+ the gyroscopic G_rn of `"consistent"`), row-major [N s/m].
+    pub fn damping(&self) -> &'a [f64] {
+        self.matrix(Matrix::Damping, self.n)
+    }
+    /// κ_rn / L, row-major [1/m²].
+    pub fn kappa_over_l(&self) -> &'a [f64] {
+        self.matrix(Matrix::KappaOverL, self.n)
+    }
+    /// w² [1/m²].
+    pub fn w_squared(&self) -> f64 {
+        self.scalar(Scalar::WSquared, self.n)
+    }
+    /// EA \[N\].
+    pub fn axial_stiffness_n(&self) -> f64 {
+        self.scalar(Scalar::Axial, self.n)
     }
 }
 
@@ -107,45 +158,47 @@ fn packed_modes<const N: usize>(c: &Packed<'_>) -> usize {
     }
 }
 
-/// The coefficients of the N-mode equations at one instant (docs/model §9.4–§9.5).
+/// A [`Packed`] block split into its parts, to be written.
+struct PackedMut<'a> {
+    matrices: [&'a mut [f64]; N_MATRICES],
+    vectors: [&'a mut [f64]; N_VECTORS],
+    scalars: &'a mut [f64],
+}
+
+impl<'a> PackedMut<'a> {
+    fn split(n: usize, v: &'a mut [f64]) -> Self {
+        let (mut matrix_part, scalars) = v.split_at_mut(N_MATRICES * n * n + N_VECTORS * n);
+        let matrices = std::array::from_fn(|_| {
+            let (m, rest) = std::mem::take(&mut matrix_part).split_at_mut(n * n);
+            matrix_part = rest;
+            m
+        });
+        let vectors = std::array::from_fn(|_| {
+            let (x, rest) = std::mem::take(&mut matrix_part).split_at_mut(n);
+            matrix_part = rest;
+            x
+        });
+        PackedMut {
+            matrices,
+            vectors,
+            scalars,
+        }
+    }
+}
+
+/// The coefficients of the N-mode equations at one instant (docs/model §9.4–§9.5): the modes
+/// with their integrals, and what the equations of motion read, stored once as a [`Packed`]
+/// block.
 #[derive(Debug, Clone, Default)]
 pub struct Coefficients {
     /// Number of modes N.
     pub n: usize,
     /// The modes and their integrals.
     pub modes: ModeSet,
-    /// k_r δ_rn + K_rn (+ the moving stiffness K^mov_rn and the string coupling
-    /// (1 − s) k a_r a_n of `"consistent"`), row-major [N/m].
-    pub stiffness: Vec<f64>,
-    /// c̃_r δ_rn (+ the gyroscopic G_rn of `"consistent"`), row-major [N s/m].
-    pub damping: Vec<f64>,
-    /// (e⁰, e¹, e²) of v₀, v̇₀, v̈₀ (`"consistent"`: less the moving excitation Q^mov).
-    pub excitation: [Vec<f64>; 3],
-    /// Whether the TMD force has the moving part c_d V (Σ a_n′ q_n + W_L′ v₀) (`"consistent"`).
+    /// Whether the moving-cable terms are in (`"consistent"`), among them the TMD force's part
+    /// c_d V (Σ a_n′ q_n + W_L′ v₀).
     pub moving: bool,
-    /// c_d V a_n′ [N s/m · 1/s … N/m]: the TMD force's part in q_n (`"consistent"`).
-    pub tmd_moving_q: Vec<f64>,
-    /// c_d V W_L′ [N/m]: the TMD force's part in v₀ (`"consistent"`).
-    pub tmd_moving_v0: f64,
-    /// κ_rn / L, row-major [1/m²].
-    pub kappa_over_l: Vec<f64>,
-    /// 1/m_r [1/kg].
-    pub inv_modal_mass: Vec<f64>,
-    /// w² [1/m²].
-    pub w_squared: f64,
-    /// 1/L [1/m].
-    pub inverse_length_per_m: f64,
-    /// EA \[N\].
-    pub axial_stiffness_n: f64,
-    /// k_d [N/m].
-    pub tmd_stiffness_n_per_m: f64,
-    /// c_d [N s/m].
-    pub tmd_damping_n_s_per_m: f64,
-    /// 1/m_d [1/kg].
-    pub inv_tmd_mass: f64,
-    /// 1/(M + m_d) [1/kg].
-    pub inv_suspended_mass: f64,
-    /// The same numbers as the equations of motion read them ([`Packed`]).
+    /// The numbers the equations of motion read ([`Packed`]).
     packed: Vec<f64>,
 }
 
@@ -166,85 +219,65 @@ impl Coefficients {
     ) -> Result<()> {
         self.modes.update(p, kin, guess)?;
         let n = self.modes.n;
-        if self.n != n {
+        if self.n != n || self.packed.len() != Packed::len(n) {
             self.n = n;
-            self.stiffness = vec![0.0; n * n];
-            self.damping = vec![0.0; n * n];
-            self.kappa_over_l = vec![0.0; n * n];
-            self.inv_modal_mass = vec![0.0; n];
-            self.excitation = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-            self.tmd_moving_q = vec![0.0; n];
-        }
-        let ms = &self.modes;
-        let l = kin.length_m;
-        for k in 0..n * n {
-            self.stiffness[k] = ms.geometric_stiffness[k];
-            self.kappa_over_l[k] = ms.kappa[k] / l;
-            self.damping[k] = 0.0;
-        }
-        for r in 0..n {
-            // k_r + K_rr, as in the single-mode model.
-            self.stiffness[r * n + r] =
-                ms.modal_stiffness_n_per_m[r] + ms.geometric_stiffness[r * n + r];
-            self.damping[r * n + r] = ms.modal_damping_n_s_per_m[r];
-            self.inv_modal_mass[r] = 1.0 / ms.modal_mass_kg[r];
-        }
-        for k in 0..3 {
-            self.excitation[k].copy_from_slice(&ms.excitation[k]);
+            self.packed = vec![0.0; Packed::len(n)];
         }
         self.moving = p.formulation == Formulation::Consistent;
-        self.tmd_moving_q.fill(0.0);
-        self.tmd_moving_v0 = 0.0;
+        let ms = &self.modes;
+        let l = kin.length_m;
+        let PackedMut {
+            matrices: [stiffness, damping, kappa_over_l, c_matrix],
+            vectors: [end_values, strain_qv, inv_modal_mass, e0, e1, e2, tmd_moving_q],
+            scalars,
+        } = PackedMut::split(n, &mut self.packed);
+        for k in 0..n * n {
+            stiffness[k] = ms.geometric_stiffness[k];
+            kappa_over_l[k] = ms.kappa[k] / l;
+            damping[k] = 0.0;
+        }
+        c_matrix.copy_from_slice(&ms.c[..n * n]);
+        for r in 0..n {
+            // k_r + K_rr, as in the single-mode model.
+            stiffness[r * n + r] =
+                ms.modal_stiffness_n_per_m[r] + ms.geometric_stiffness[r * n + r];
+            damping[r * n + r] = ms.modal_damping_n_s_per_m[r];
+            inv_modal_mass[r] = 1.0 / ms.modal_mass_kg[r];
+        }
+        end_values.copy_from_slice(&ms.end_values[..n]);
+        strain_qv.copy_from_slice(&ms.strain_qv[..n]);
+        e0.copy_from_slice(&ms.excitation[0][..n]);
+        e1.copy_from_slice(&ms.excitation[1][..n]);
+        e2.copy_from_slice(&ms.excitation[2][..n]);
+        tmd_moving_q.fill(0.0);
+        let mut tmd_moving_v0 = 0.0;
         if self.moving {
-            self.add_moving_terms(p, kin);
+            tmd_moving_v0 = add_moving_terms(
+                p,
+                kin,
+                ms,
+                MovingTargets {
+                    stiffness,
+                    damping,
+                    e0,
+                    e1,
+                    tmd_moving_q,
+                },
+            );
         }
-        let ms = &self.modes;
-        self.w_squared = ms.w_per_m * ms.w_per_m;
-        self.inverse_length_per_m = 1.0 / l;
-        self.axial_stiffness_n = p.axial_stiffness_n();
-        self.tmd_stiffness_n_per_m = p.tmd_stiffness_n_per_m;
-        self.tmd_damping_n_s_per_m = p.tmd_damping_n_s_per_m;
-        self.inv_tmd_mass = 1.0 / p.tmd_mass_kg;
-        self.inv_suspended_mass = 1.0 / p.suspended_mass_kg();
-        self.pack();
+        let mut set = |s: Scalar, value: f64| scalars[s as usize] = value;
+        set(Scalar::WSquared, ms.w_per_m * ms.w_per_m);
+        set(Scalar::InverseLength, 1.0 / l);
+        set(Scalar::Axial, p.axial_stiffness_n());
+        set(Scalar::TmdStiffness, p.tmd_stiffness_n_per_m);
+        set(Scalar::TmdDamping, p.tmd_damping_n_s_per_m);
+        set(Scalar::InvTmdMass, 1.0 / p.tmd_mass_kg);
+        set(Scalar::InvSuspendedMass, 1.0 / p.suspended_mass_kg());
+        set(Scalar::W, ms.w_per_m);
+        set(Scalar::BendingAtCar, ms.bending_at_car);
+        set(Scalar::TmdMovingV0, tmd_moving_v0);
+        set(Scalar::Moving, if self.moving { 1.0 } else { 0.0 });
         Ok(())
-    }
-
-    /// Writes the [`Packed`] block.
-    fn pack(&mut self) {
-        let n = self.n;
-        let ms = &self.modes;
-        let mut v = std::mem::take(&mut self.packed);
-        v.clear();
-        for m in [&self.stiffness, &self.damping, &self.kappa_over_l, &ms.c] {
-            v.extend_from_slice(&m[..n * n]);
-        }
-        for x in [
-            &ms.end_values,
-            &ms.strain_qv,
-            &self.inv_modal_mass,
-            &self.excitation[0],
-            &self.excitation[1],
-            &self.excitation[2],
-            &self.tmd_moving_q,
-        ] {
-            v.extend_from_slice(&x[..n]);
-        }
-        v.extend_from_slice(&[
-            self.w_squared,
-            self.inverse_length_per_m,
-            self.axial_stiffness_n,
-            self.tmd_stiffness_n_per_m,
-            self.tmd_damping_n_s_per_m,
-            self.inv_tmd_mass,
-            self.inv_suspended_mass,
-            ms.w_per_m,
-            ms.bending_at_car,
-            self.tmd_moving_v0,
-            if self.moving { 1.0 } else { 0.0 },
-        ]);
-        debug_assert_eq!(v.len(), Packed::len(n));
-        self.packed = v;
     }
 
     /// The numbers the equations of motion read, as one block.
@@ -258,87 +291,62 @@ impl Coefficients {
         &self.packed
     }
 
-    /// The terms of the moving cable (docs/model §10.2, §10.4), for the modes of the car at rest:
-    ///
-    /// ```text
-    /// G_rn = 2mV(W_rn + A_rn) + 2MV a_r a_n′,
-    /// K^mov_rn = mV²(Γ_rn + 2D_rn + B_rn) + m a A_rn + M a_r (V² a_n″ + a a_n′),
-    /// Q^mov_r = m I₂_r[2V w′ v̇₀ + (V²w″ + a w′)v₀] + 2mV² w′ I₁_r v₀
-    ///           + M a_r[2V W_L′ v̇₀ + (V²W_L″ + a W_L′)v₀],
-    /// ```
-    ///
-    /// the string stiffness s k_r⁰ δ_rn + (1 − s) k a_r a_n with s = (g − a)/g (the modal
-    /// stiffness k_r of the closed forms is already s k_r⁰), and the V(Σ a_n′ q_n + W_L′ v₀) part
-    /// of the car's velocity in the TMD force.
-    fn add_moving_terms(&mut self, p: &Params, kin: Kinematics) {
-        let n = self.n;
-        let ms = &self.modes;
-        let mv = &ms.moving;
-        let m = p.mass_per_length_kg_per_m();
-        let car = p.car_mass_kg;
-        let (v, a) = (kin.speed_m_per_s, kin.acceleration_m_per_s2);
-        let coupling = a / p.gravity_m_per_s2 * p.guide_stiffness_n_per_m; // (1 − s) k
-        for r in 0..n {
-            let ar = ms.end_values[r];
-            for c in 0..n {
-                let k = r * n + c;
-                self.damping[k] +=
-                    2.0 * m * v * (ms.w[k] + mv.a[k]) + 2.0 * car * v * ar * mv.d_end_values[c];
-                self.stiffness[k] += m * v * v * (ms.gamma[k] + 2.0 * mv.d[k] + mv.b[k])
-                    + m * a * mv.a[k]
-                    + car * ar * (v * v * mv.dd_end_values[c] + a * mv.d_end_values[c])
-                    + coupling * ar * ms.end_values[c];
-            }
-            let q_v0 = m * ms.i2_m2[r] * (v * v * mv.ddw + a * mv.dw)
-                + 2.0 * m * v * v * mv.dw * ms.i1_m[r]
-                + car * ar * (v * v * mv.dd_bending + a * mv.d_bending);
-            let q_v0_dot = 2.0 * m * v * mv.dw * ms.i2_m2[r] + 2.0 * car * v * ar * mv.d_bending;
-            self.excitation[0][r] -= q_v0;
-            self.excitation[1][r] -= q_v0_dot;
-            self.tmd_moving_q[r] = p.tmd_damping_n_s_per_m * v * mv.d_end_values[r];
-        }
-        self.tmd_moving_v0 = p.tmd_damping_n_s_per_m * v * mv.d_bending;
-    }
-
     /// The kinematics these coefficients are for.
     #[inline(always)]
     pub fn kinematics(&self) -> Kinematics {
         self.modes.kinematics
     }
+}
 
-    /// The axial strain e = u_M/L + ½[qᵀ(κ/L)q + 2 v₀ sᵀq + w² v₀²] (docs/model §9.5) [–].
-    #[inline(always)]
-    pub fn strain<T: Real, const N: usize>(&self, q: &[T], u_m: T, v0: T) -> T {
-        let n = mode_count::<N>(self);
-        let (q, kl, s) = (
-            &q[..n],
-            &self.kappa_over_l[..n * n],
-            &self.modes.strain_qv[..n],
-        );
-        let mut quad = T::splat(0.0);
-        for i in 0..n {
-            for j in 0..n {
-                quad += q[i] * q[j] * kl[i * n + j];
-            }
-        }
-        let mut cross = T::splat(0.0);
-        for i in 0..n {
-            cross += q[i] * v0 * (2.0 * s[i]);
-        }
-        u_m * self.inverse_length_per_m + (quad + cross + v0 * v0 * self.w_squared) * 0.5
-    }
+/// The parts of a [`Packed`] block the moving-cable terms add to.
+struct MovingTargets<'a> {
+    stiffness: &'a mut [f64],
+    damping: &'a mut [f64],
+    e0: &'a mut [f64],
+    e1: &'a mut [f64],
+    tmd_moving_q: &'a mut [f64],
+}
 
-    /// (G z)_r = Σ_n C_rn q_n − w U_r(L) v₀, what EA e multiplies in mode r's equation.
-    #[inline(always)]
-    pub fn strain_projection<T: Real, const N: usize>(&self, q: &[T], v0: T, r: usize) -> T {
-        let n = mode_count::<N>(self);
-        let (q, row) = (&q[..n], &self.modes.c[r * n..(r + 1) * n]);
-        let mut acc = q[0] * row[0];
-        for j in 1..n {
-            acc += q[j] * row[j];
+/// Adds the terms of the moving cable (docs/model §10.2, §10.4), for the modes of the car at
+/// rest, and returns the TMD force's part c_d V W_L′ in v₀ [N/m]:
+///
+/// ```text
+/// G_rn = 2mV(W_rn + A_rn) + 2MV a_r a_n′,
+/// K^mov_rn = mV²(Γ_rn + 2D_rn + B_rn) + m a A_rn + M a_r (V² a_n″ + a a_n′),
+/// Q^mov_r = m I₂_r[2V w′ v̇₀ + (V²w″ + a w′)v₀] + 2mV² w′ I₁_r v₀
+///           + M a_r[2V W_L′ v̇₀ + (V²W_L″ + a W_L′)v₀],
+/// ```
+///
+/// the string stiffness s k_r⁰ δ_rn + (1 − s) k a_r a_n with s = (g − a)/g (the modal
+/// stiffness k_r of the closed forms is already s k_r⁰), and the V(Σ a_n′ q_n + W_L′ v₀) part
+/// of the car's velocity in the TMD force.
+fn add_moving_terms(p: &Params, kin: Kinematics, ms: &ModeSet, t: MovingTargets<'_>) -> f64 {
+    let n = ms.n;
+    let mv = &ms.moving;
+    let m = p.mass_per_length_kg_per_m();
+    let car = p.car_mass_kg;
+    let (v, a) = (kin.speed_m_per_s, kin.acceleration_m_per_s2);
+    let coupling = a / p.gravity_m_per_s2 * p.guide_stiffness_n_per_m; // (1 − s) k
+    for r in 0..n {
+        let ar = ms.end_values[r];
+        for c in 0..n {
+            let k = r * n + c;
+            t.damping[k] +=
+                2.0 * m * v * (ms.w[k] + mv.a[k]) + 2.0 * car * v * ar * mv.d_end_values[c];
+            t.stiffness[k] += m * v * v * (ms.gamma[k] + 2.0 * mv.d[k] + mv.b[k])
+                + m * a * mv.a[k]
+                + car * ar * (v * v * mv.dd_end_values[c] + a * mv.d_end_values[c])
+                + coupling * ar * ms.end_values[c];
         }
-        acc - v0 * (self.modes.w_per_m * self.modes.end_values[r])
+        let q_v0 = m * ms.i2_m2[r] * (v * v * mv.ddw + a * mv.dw)
+            + 2.0 * m * v * v * mv.dw * ms.i1_m[r]
+            + car * ar * (v * v * mv.dd_bending + a * mv.d_bending);
+        let q_v0_dot = 2.0 * m * v * mv.dw * ms.i2_m2[r] + 2.0 * car * v * ar * mv.d_bending;
+        t.e0[r] -= q_v0;
+        t.e1[r] -= q_v0_dot;
+        t.tmd_moving_q[r] = p.tmd_damping_n_s_per_m * v * mv.d_end_values[r];
     }
+    p.tmd_damping_n_s_per_m * v * mv.d_bending
 }
 
 impl Packed<'_> {
@@ -346,7 +354,11 @@ impl Packed<'_> {
     #[inline(always)]
     pub fn strain<T: Real, const N: usize>(&self, q: &[T], u_m: T, v0: T) -> T {
         let n = packed_modes::<N>(self);
-        let (q, kl, s) = (&q[..n], self.matrix(2, n), self.vector(1, n));
+        let (q, kl, s) = (
+            &q[..n],
+            self.matrix(Matrix::KappaOverL, n),
+            self.vector(Vector::StrainQv, n),
+        );
         let mut quad = T::splat(0.0);
         for i in 0..n {
             for j in 0..n {
@@ -365,13 +377,13 @@ impl Packed<'_> {
     #[inline(always)]
     pub fn strain_projection<T: Real, const N: usize>(&self, q: &[T], v0: T, r: usize) -> T {
         let n = packed_modes::<N>(self);
-        let (q, c) = (&q[..n], self.matrix(3, n));
+        let (q, c) = (&q[..n], self.matrix(Matrix::C, n));
         let row = &c[r * n..(r + 1) * n];
         let mut acc = q[0] * row[0];
         for j in 1..n {
             acc += q[j] * row[j];
         }
-        acc - v0 * (self.scalar(Scalar::W, n) * self.vector(0, n)[r])
+        acc - v0 * (self.scalar(Scalar::W, n) * self.vector(Vector::EndValues, n)[r])
     }
 }
 
@@ -400,9 +412,16 @@ pub fn accelerations<T: Real, const N: usize>(
     let n = packed_modes::<N>(&c);
     // Slices of their exact lengths, so that with a compile-time N the bounds checks vanish.
     let x = &x[..2 * n + 4];
-    let (stiffness, damping) = (c.matrix(0, n), c.matrix(1, n));
-    let (u, inv_mass) = (c.vector(0, n), c.vector(2, n));
-    let (e0, e1, e2) = (c.vector(3, n), c.vector(4, n), c.vector(5, n));
+    let (stiffness, damping) = (c.matrix(Matrix::Stiffness, n), c.matrix(Matrix::Damping, n));
+    let (u, inv_mass) = (
+        c.vector(Vector::EndValues, n),
+        c.vector(Vector::InvModalMass, n),
+    );
+    let (e0, e1, e2) = (
+        c.vector(Vector::E0, n),
+        c.vector(Vector::E1, n),
+        c.vector(Vector::E2, n),
+    );
     let k_d = c.scalar(Scalar::TmdStiffness, n);
     let c_d = c.scalar(Scalar::TmdDamping, n);
     let (z_d, z_d_dot) = (x[2 * n], x[2 * n + 1]);
@@ -415,7 +434,7 @@ pub fn accelerations<T: Real, const N: usize>(
     let mut tmd_force = (z_d - v_bar) * k_d + (z_d_dot - v_bar_dot) * c_d;
     if c.scalar(Scalar::Moving, n) != 0.0 {
         // The car's velocity has the part V(Σ a_n′ q_n + W_L′ v₀) (docs/model §10.2).
-        let tq = c.vector(6, n);
+        let tq = c.vector(Vector::TmdMovingQ, n);
         let mut moving = sway.v0 * c.scalar(Scalar::TmdMovingV0, n);
         for i in 0..n {
             moving += x[i] * tq[i];
@@ -629,10 +648,13 @@ mod tests {
                 assert!((uw - uc).abs() <= 2e-14, "L = {l}: U {uw} vs {uc}");
                 for (w, c) in [
                     (warm.modes.modal_mass_kg[0], cold.modes.modal_mass_kg[0]),
-                    (warm.stiffness[0], cold.stiffness[0]),
+                    (warm.packed().stiffness()[0], cold.packed().stiffness()[0]),
                     (warm.modes.c[0], cold.modes.c[0]),
                     (warm.modes.excitation[2][0], cold.modes.excitation[2][0]),
-                    (warm.kappa_over_l[n * n - 1], cold.kappa_over_l[n * n - 1]),
+                    (
+                        warm.packed().kappa_over_l()[n * n - 1],
+                        cold.packed().kappa_over_l()[n * n - 1],
+                    ),
                 ] {
                     assert!(rel(w, c) <= 1e-14, "L = {l}: {w} vs {c}");
                 }

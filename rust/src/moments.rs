@@ -279,7 +279,7 @@ impl Stochastic {
         let mean_dot = &mut s.mean_dot[..d];
         let accel_rows = &mut s.accel_rows[..(n + 2) * d];
         let ms = &c.modes;
-        let ea = c.axial_stiffness_n;
+        let ea = c.packed().axial_stiffness_n();
         let length = ms.kinematics.length_m;
         // The mean and the covariances of z = [q, v₀] and u_M (v₀ = c₀ᵀx_f).
         let sway_mean = filter.outputs(&mean[f0..]);
@@ -314,12 +314,13 @@ impl Stochastic {
                 filter.v0(&sigma[u * d + f0..u * d + f0 + fdim])
             };
         }
+        let (kappa_over_l, w_squared) = (c.packed().kappa_over_l(), c.packed().w_squared());
         let sz = |i: usize, j: usize| -> f64 {
             match (i < n, j < n) {
-                (true, true) => c.kappa_over_l[i * n + j],
+                (true, true) => kappa_over_l[i * n + j],
                 (true, false) => ms.strain_qv[i],
                 (false, true) => ms.strain_qv[j],
-                (false, false) => c.w_squared,
+                (false, false) => w_squared,
             }
         };
         let g = |r: usize, j: usize| -> f64 {

@@ -524,7 +524,7 @@ fn coefficients<'py>(
     let ms = &c.modes;
     d.set_item("modal_mass_kg", ms.modal_mass_kg.clone())?;
     d.set_item("damping_n_s_per_m", ms.modal_damping_n_s_per_m.clone())?;
-    d.set_item("stiffness_n_per_m", c.stiffness.clone())?;
+    d.set_item("stiffness_n_per_m", c.packed().stiffness().to_vec())?;
     d.set_item("strain_qv", ms.strain_qv.clone())?;
     d.set_item("excitation", ms.excitation.to_vec())?;
     Ok(d)
