@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cablers.api import _float_array
+from cablers._checks import float_array as _float_array
 from cablers.exceedance._common import (
     _check_levels,
 )

@@ -11,7 +11,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from cablers import _core
-from cablers.api import _check_params, _float_array, _int, _real, modal_properties
+from cablers._checks import check_params as _check_params
+from cablers._checks import float_array as _float_array
+from cablers._checks import integer as _int
+from cablers._checks import real as _real
+from cablers.api import modal_properties
 from cablers.exceedance._common import (
     _FIXED_RESPONSES,
     _freeze,

@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cablers.api import _check_params, _real
+from cablers._checks import check_params as _check_params
+from cablers._checks import real as _real
 from cablers.exceedance._common import (
     MIN_DESIGN_PROBABILITY,
     Clumping,
