@@ -14,8 +14,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from cablers.files.input import read_input_file
 from cablers.limits import short
-from cablers.output import read_input_file
 
 __all__ = [
     "MAX_TOML_DEPTH",
