@@ -223,61 +223,9 @@ class ExceedanceResult(ReadOnlyArrays):
         """(a) P_f(t) (solid) with its bound (dashed) per level; (b) P_f over the run against
         the level, with the Monte Carlo fractions and their intervals if ``counts`` (or
         :attr:`monte_carlo`) is given. Returns a matplotlib ``Figure``."""
-        from matplotlib.figure import Figure
+        from cablers.figures.exceedance import result_figure
 
-        counts = counts if counts is not None else self.monte_carlo
-        fig = Figure(figsize=(10.0, 4.2), layout="constrained")
-        ax_t, ax_b = fig.subplots(1, 2)
-        colors = [f"C{i % 10}" for i in range(self.levels_m.size)]
-        for j, b in enumerate(self.levels_m):
-            ax_t.plot(
-                self.t_s,
-                self.first_passage_probability[:, j],
-                color=colors[j],
-                label=f"b = {b:.4g} {self.unit}",
-            )
-            ax_t.plot(
-                self.t_s,
-                self.first_passage_bound[:, j],
-                color=colors[j],
-                linestyle="--",
-                linewidth=0.9,
-            )
-        ax_t.set_xlabel("time $t$ [s]")
-        ax_t.set_ylabel("first-passage probability")
-        ax_t.set_title(
-            f"(a) P_f(t), {self.clumping} (dashed: bound)", loc="left", fontsize="medium"
-        )
-        ax_t.set_ylim(0.0, 1.02)
-        ax_t.legend(fontsize="small")
-        assert self._moments is not None
-        top = max(
-            float(np.max(self.levels_m)), float(np.max(np.abs(self.mean_y) + 5.0 * self.std_y))
-        )
-        grid = np.linspace(0.0, top if top > 0 else 1.0, 200)
-        ax_b.semilogy(
-            grid,
-            np.maximum(self.final_probability(grid), 1e-12),
-            color="black",
-            label=f"estimate ({self.clumping})",
-        )
-        ax_b.semilogy(
-            grid,
-            np.maximum(self.final_probability(grid, "bound"), 1e-12),
-            color="black",
-            linestyle="--",
-            label="upper bound",
-        )
-        if counts is not None:
-            counts.errorbar(ax_b)
-        ax_b.set_xlabel(f"level $b$ [{self.unit}]")
-        ax_b.set_ylabel("P_f over the run")
-        ax_b.set_ylim(1e-6, 1.5)
-        ax_b.set_title(f"(b) {self.response}", loc="left", fontsize="medium")
-        ax_b.legend(fontsize="small")
-        for ax in (ax_t, ax_b):
-            ax.grid(True, linewidth=0.4, alpha=0.5)
-        return fig
+        return result_figure(self, counts if counts is not None else self.monte_carlo)
 
 
 def comparison_table(results: Sequence[ExceedanceResult], counts: CrossingCounts) -> str:

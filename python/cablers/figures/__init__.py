@@ -5,7 +5,9 @@ global state). The public namespace is :mod:`cablers.plot`; the modules here:
 - ``design``: the sweep heat map and the TMD optimisation's convergence;
 - ``modes``: the convergence in the number of modes;
 - ``sway``: the spectra of the stochastic sway models;
-- ``travel``: a travel profile; ``parking``: a parking map.
+- ``travel``: a travel profile; ``parking``: a parking map;
+- ``exceedance``: the first-passage probabilities of a result and of a run file's
+  ``[exceedance]`` table.
 
 The submodules import matplotlib only when a figure is drawn.
 """

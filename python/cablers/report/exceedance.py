@@ -438,60 +438,9 @@ def _num(x: Any) -> str:
 def figure(run: ExceedanceRun) -> Any:
     """Per response: (left) P_f(t) of each level, estimate solid and bound dashed; (right) P_f
     over the run against the level, with the Monte Carlo fractions and their intervals."""
-    from matplotlib.figure import Figure
+    from cablers.figures.exceedance import results_figure
 
-    keys = list(run.results)
-    fig = Figure(figsize=(10.0, 3.6 * len(keys)), layout="constrained")
-    axes = fig.subplots(len(keys), 2, squeeze=False)
-    for row, key in enumerate(keys):
-        by = run.results[key]
-        first = next(iter(by.values()))
-        ax_t, ax_b = axes[row]
-        for j, b in enumerate(first.levels_m):
-            color = f"C{j % 10}"
-            ax_t.plot(
-                first.t_s,
-                first.first_passage_probability[:, j],
-                color=color,
-                label=f"b = {b:.4g} {first.unit}",
-            )
-            ax_t.plot(
-                first.t_s,
-                first.first_passage_bound[:, j],
-                color=color,
-                linestyle="--",
-                linewidth=0.9,
-            )
-        ax_t.set_xlabel("time $t$ [s]")
-        ax_t.set_ylabel("first-passage probability")
-        ax_t.set_title(
-            f"{key}: P_f(t), {first.clumping} (dashed: bound)", loc="left", fontsize="medium"
-        )
-        ax_t.set_ylim(0.0, 1.02)
-        ax_t.legend(fontsize="small")
-        top = max(
-            float(np.max(first.levels_m)), float(np.max(np.abs(first.mean_y) + 5.0 * first.std_y))
-        )
-        grid = np.linspace(0.0, top if top > 0 else 1.0, 200)
-        for name, r in by.items():
-            ax_b.semilogy(grid, np.maximum(r.final_probability(grid), 1e-12), label=name)
-        ax_b.semilogy(
-            grid,
-            np.maximum(first.final_probability(grid, "bound"), 1e-12),
-            color="black",
-            linestyle="--",
-            label="upper bound",
-        )
-        c = run.counts.get(key)
-        if c is not None:
-            c.errorbar(ax_b)
-        ax_b.set_xlabel(f"level $b$ [{first.unit}]")
-        ax_b.set_ylabel("P_f over the run")
-        ax_b.set_ylim(1e-6, 1.5)
-        ax_b.legend(fontsize="small")
-        for ax in (ax_t, ax_b):
-            ax.grid(True, linewidth=0.4, alpha=0.5)
-    return fig
+    return results_figure(run.results, run.counts)
 
 
 def tables_markdown(run: ExceedanceRun) -> list[str]:
