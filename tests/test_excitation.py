@@ -495,7 +495,7 @@ def test_linear_filter_tolerance_of_the_relative_degree_conditions() -> None:
         (lambda: PaperFilter(0.001, 0.9, 0.0), ValueError, r"PaperFilter.amplitude_m` = 0.0"),
         (lambda: PaperFilter(0.001, 0.9, 0.1, math.nan), ValueError, r"frequency_hz` = nan"),
         (lambda: PaperFilter(0.5, 1e-4), ValueError, r"must exceed ζ_f Ω₀³ A₀² / π = 4.57"),
-        (lambda: PaperFilter("0.001"), TypeError, r"PaperFilter.damping_ratio must be a real"),
+        (lambda: PaperFilter("0.001"), TypeError, r"PaperFilter.damping_ratio must be a real"),  # type: ignore[arg-type]
         (lambda: KanaiTajimiBuilding(0.0, 0.6, 0.1, 0.1, 0.02), ValueError, r"ground_frequency"),
         (lambda: KanaiTajimiBuilding(15.0, 0.0, 0.1, 0.1, 0.02), ValueError, r"ground_damping"),
         (lambda: KanaiTajimiBuilding(15.0, 0.6, 0.0, 0.1, 0.02), ValueError, r"ground_intensity"),

@@ -277,7 +277,7 @@ def test_journey_bad_legs() -> None:
     with pytest.raises(ValueError, match="at least one Trip"):
         Journey([Dwell(3.0)])
     with pytest.raises(TypeError, match=r"legs\[1\] must be a Trip or a Dwell"):
-        Journey([down, Parked(250.0)])
+        Journey([down, Parked(250.0)])  # type: ignore[list-item]
     with pytest.raises(TypeError, match="sequence"):
         Journey(down)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"Dwell.duration_s.*> 0"):
@@ -519,13 +519,13 @@ def test_check_run_arguments() -> None:
         (lambda: Trip(0.0, 250.0, 6.0, 1.0, 1.5), ValueError, r"start_length_m` = 0.0"),
         (lambda: Trip(58.66, 58.66, 6.0, 1.0, 1.5), ValueError, r"end_length_m.*must differ"),
         (lambda: Trip(58.66, 250.0, 6.0, 1.0, 1.5, -1.0), ValueError, r"start_time_s.*≥ 0"),
-        (lambda: Trip("58", 250.0, 6.0, 1.0, 1.5), TypeError, r"start_length_m must be a real"),
+        (lambda: Trip("58", 250.0, 6.0, 1.0, 1.5), TypeError, r"start_length_m must be a real"),  # type: ignore[arg-type]
         (lambda: Trip(58.66, 250.0, True, 1.0, 1.5), TypeError, r"max_speed_m_per_s"),
         (lambda: ConstantSpeed(math.nan, 1.0), ValueError, r"initial_length_m.*finite"),
         (lambda: ConstantSpeed(10.0, math.inf), ValueError, r"speed_m_per_s.*finite"),
         (lambda: ConstantAcceleration(10.0, 1.0, math.nan), ValueError, r"acceleration_m_per_s2"),
         (lambda: Parked(math.nan), ValueError, r"Parked.length_m.*finite"),
-        (lambda: Parked(None), TypeError, r"Parked.length_m"),
+        (lambda: Parked(None), TypeError, r"Parked.length_m"),  # type: ignore[arg-type]
         (lambda: Tabulated([0.0], [1.0]), ValueError, r"times_s.*1 samples.*at least 2"),
         (lambda: Tabulated([0.0, 1.0, 1.0], [1, 2, 3]), ValueError, r"times_s\[2\].*strictly"),
         (lambda: Tabulated([0.0, 2.0, 1.0], [1, 2, 3]), ValueError, r"times_s\[2\]` = 1.0"),
@@ -547,7 +547,7 @@ def test_bad_evaluation_times() -> None:
     with pytest.raises(ValueError, match="finite"):
         EXAMPLE.speed_m_per_s(np.array([0.0, math.inf]))
     with pytest.raises(TypeError, match="t_s"):
-        EXAMPLE.length_m("3")
+        EXAMPLE.length_m("3")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="t1_s"):
         EXAMPLE.extremes(3.0, 1.0)
     with pytest.raises(ValueError, match="derivative"):

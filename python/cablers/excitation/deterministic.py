@@ -156,6 +156,15 @@ class Harmonics(DeterministicSway):
     frequencies_hz: FloatArray
     phases_rad: FloatArray | None = None
 
+    if TYPE_CHECKING:  # the constructor converts what it is given (the fields hold the result)
+
+        def __init__(
+            self,
+            amplitudes_m: ArrayLike,
+            frequencies_hz: ArrayLike,
+            phases_rad: ArrayLike | None = None,
+        ) -> None: ...
+
     def __post_init__(self) -> None:
         n = "Harmonics"
         amp = float_array(n, "amplitudes_m", self.amplitudes_m, 1)
@@ -241,6 +250,10 @@ class Recorded(Samples, DeterministicSway):
     times_s: FloatArray
     sway_m: FloatArray
     _curve: PiecewiseCubic = dataclasses.field(init=False, repr=False, compare=False)
+
+    if TYPE_CHECKING:  # the constructor converts what it is given (the fields hold the result)
+
+        def __init__(self, times_s: ArrayLike, sway_m: ArrayLike) -> None: ...
 
     def __post_init__(self) -> None:
         t, v = self._check_samples()

@@ -140,6 +140,18 @@ class LinearFilter(StochasticSway):
     units: tuple[str, ...]
     initial_mean: FloatArray | None = None
 
+    if TYPE_CHECKING:  # the constructor converts what it is given (the fields hold the result)
+
+        def __init__(
+            self,
+            a: ArrayLike,
+            b: ArrayLike,
+            c0: ArrayLike,
+            labels: Sequence[str],
+            units: Sequence[str],
+            initial_mean: ArrayLike | None = None,
+        ) -> None: ...
+
     def __post_init__(self) -> None:
         n = "LinearFilter"
         a = float_array(n, "a", self.a, 2)

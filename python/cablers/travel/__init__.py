@@ -35,7 +35,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from numpy.typing import ArrayLike
 
 from cablers._pieces import (
     FloatArray,
@@ -83,6 +85,10 @@ class Tabulated(Samples, TravelProfile):
 
     times_s: FloatArray
     lengths_m: FloatArray
+
+    if TYPE_CHECKING:  # the constructor converts what it is given (the fields hold the result)
+
+        def __init__(self, times_s: ArrayLike, lengths_m: ArrayLike) -> None: ...
 
     def _check_fields(self) -> None:
         self._check_samples()

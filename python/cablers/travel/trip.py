@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from cablers._pieces import (
     FloatArray,
@@ -272,6 +272,10 @@ class Journey(TravelProfile):
 
     legs: tuple[Trip | Dwell, ...]
     start_time_s: float = 0.0
+
+    if TYPE_CHECKING:  # the constructor converts what it is given (the fields hold the result)
+
+        def __init__(self, legs: Sequence[Trip | Dwell], start_time_s: float = 0.0) -> None: ...
 
     def _check_fields(self) -> None:
         if isinstance(self.legs, str | bytes) or not isinstance(self.legs, Sequence):
