@@ -134,3 +134,56 @@ def test_every_text_is_escaped(params: cablers.Params) -> None:
     table = rows(html)  # still well formed, and the parsed text is the original
     assert table["labels"][0].startswith("<q>, q&dot")
     assert table["state components"][0].startswith('<q> ["-"], q&dot [1/s]')
+
+
+def test_travel_profiles() -> None:
+    speed = rows(cablers.ConstantSpeed(58.66, speed_m_per_s=2.5))
+    assert speed == {"initial_length_m": ("58.66", "m"), "constant_speed_m_per_s": ("2.5", "m/s")}
+    accel = rows(cablers.ConstantAcceleration(58.66, 2.5, -0.25))
+    assert accel["constant_acceleration_m_per_s2"] == ("-0.25", "m/s²")
+    assert rows(cablers.Parked(120.0)) == {"parked_length_m": ("120", "m")}
+    down = cablers.Trip(58.66, 250.0, 6.0, 1.0, 1.5)
+    trip = rows(down)
+    assert list(trip) == [f.name for f in dataclasses.fields(cablers.Trip)]
+    assert trip["max_speed_m_per_s"] == ("6", "m/s")
+    assert trip["max_acceleration_m_per_s2"] == ("1", "m/s²")
+    assert trip["max_jerk_m_per_s3"] == ("1.5", "m/s³")
+    assert trip["start_time_s"] == ("0", "s")
+    assert rows(cablers.Dwell(20.0)) == {"duration_s": ("20", "s")}
+    journey = rows(cablers.Journey([down, cablers.Dwell(20.0)], start_time_s=5.0))
+    assert journey["legs"][0].startswith("(Trip(start_length_m=58.66")
+    assert journey["start_time_s"] == ("5", "s")
+    tab = rows(cablers.Tabulated([0.0, 10.0, 20.0], [60.0, 80.0, 100.0]))
+    assert tab["times_s"] == ("float64 (3), 0 … 20", "s")
+    assert tab["lengths_m"] == ("float64 (3), 60 … 100", "m")
+
+
+def test_sway_models() -> None:
+    assert rows(cablers.Harmonic(0.2, 0.15)) == {
+        "amplitude_m": ("0.2", "m"),
+        "frequency_hz": ("0.15", "Hz"),
+    }
+    harmonics = rows(cablers.Harmonics([0.1, 0.05], [0.1, 0.3], [0.0, 1.5]))
+    assert harmonics["amplitudes_m"] == ("float64 (2), 0.05 … 0.1", "m")
+    assert harmonics["frequencies_hz"][1] == "Hz"
+    assert harmonics["phases_rad"] == ("float64 (2), 0 … 1.5", "rad")
+    recorded = rows(cablers.Recorded([0.0, 1.0, 2.0], [0.0, 0.1, -0.1]))
+    assert recorded["sway_m"] == ("float64 (3), -0.1 … 0.1", "m")
+    paper = rows(cablers.PaperFilter(0.001, 0.9, 0.1, 0.105))
+    assert paper["damping_ratio"] == ("0.001", "-")
+    assert paper["noise_intensity_m2_per_s3"] == ("0.9", "m²/s³")
+    kt = rows(cablers.KanaiTajimiBuilding(15.6, 0.6, 0.1, 0.105, 0.02))
+    assert kt["ground_frequency_rad_per_s"] == ("15.6", "rad/s")
+    assert kt["participation"] == ("1", "-")
+    assert "_filter" not in kt
+    # v₀ behind a chain of three states (relative degree 3), s³ + 2s² + 2s + 1 stable.
+    chain = cablers.LinearFilter(
+        [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, -2.0, -2.0]],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 0.0],
+        ["v", "w", "x"],
+        ["m", "m/s", "m/s²"],
+    )
+    f = rows(chain)
+    assert f["a"][0].startswith("float64 (3×3), -2 … 1")
+    assert f["state components"] == ("v [m], w [m/s], x [m/s²]", "")

@@ -20,6 +20,7 @@ import numpy as np
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
     ("_m2_per_s3", "m²/s³"),
     ("_n_s_per_m", "N s/m"),
+    ("_m_per_s3", "m/s³"),
     ("_kg_per_m", "kg/m"),
     ("_rad_per_s", "rad/s"),
     ("_m_per_s2", "m/s²"),

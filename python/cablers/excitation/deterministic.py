@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, overload
 import numpy as np
 from numpy.typing import ArrayLike
 
+from cablers._html import HtmlRepr
 from cablers._pieces import (
     FloatArray,
     PiecewiseCubic,
@@ -34,7 +35,7 @@ if TYPE_CHECKING:
     from cablers.params import Params
 
 
-class DeterministicSway(ReadOnlyState, abc.ABC):
+class DeterministicSway(ReadOnlyState, HtmlRepr, abc.ABC):
     """v₀(t) given in time [m]: the common interface of the deterministic sway models."""
 
     kind: ClassVar[str]

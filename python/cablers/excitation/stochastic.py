@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from cablers._html import HtmlRepr
 from cablers._pieces import (
     TWO_PI,
     FloatArray,
@@ -54,7 +55,7 @@ def lyapunov_kron(a: FloatArray, q: FloatArray) -> FloatArray:
     return np.asarray(0.5 * (p + p.T), dtype=np.float64)
 
 
-class StochasticSway(ReadOnlyState, abc.ABC):
+class StochasticSway(ReadOnlyState, HtmlRepr, abc.ABC):
     """A stationary Gaussian sway given as a linear filter: the common interface."""
 
     kind: ClassVar[str]

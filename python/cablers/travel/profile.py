@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, overload
 import numpy as np
 from numpy.typing import ArrayLike
 
+from cablers._html import HtmlRepr
 from cablers._pieces import (
     FloatArray,
     PiecewiseCubic,
@@ -23,11 +24,12 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 
-class TravelProfile(ReadOnlyState, abc.ABC):
+class TravelProfile(ReadOnlyState, HtmlRepr, abc.ABC):
     """A cable length L(t) [m]: the common interface of every travel profile.
 
     Subclasses are frozen dataclasses; their piecewise cubic is built (and their fields checked)
-    on construction.
+    on construction. In Jupyter a profile shows as a table of its fields with their units
+    (``_repr_html_``).
     """
 
     #: The profile's name in run files (``[travel] kind = "..."``).

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
+from cablers._html import HtmlRepr
 from cablers._pieces import (
     FloatArray,
     concatenate,
@@ -224,7 +225,7 @@ class Trip(TravelProfile):
 
 
 @dataclass(frozen=True)
-class Dwell:
+class Dwell(HtmlRepr):
     """A stop inside a :class:`Journey`: the car stands for ``duration_s`` [s] (> 0)."""
 
     kind: ClassVar[str] = "dwell"
