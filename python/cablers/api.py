@@ -45,6 +45,7 @@ from cablers._checks import check_params as _check_params
 from cablers._checks import float_array as _float_array
 from cablers._checks import integer as _int
 from cablers._checks import real as _real
+from cablers._pieces import real_array
 from cablers.limits import check_output_size
 from cablers.params import Params
 from cablers.results import FloatArray, ModalMatrices, ModalProperties, TmdTuning
@@ -129,12 +130,7 @@ def modal_properties(params: Params, length_m: ArrayLike) -> ModalProperties:
     (2, 2)
     """
     _check_params(params)
-    try:
-        raw_lengths = np.asarray(length_m)
-    except (TypeError, ValueError) as exc:  # ragged nesting
-        raise TypeError(f"length_m must be an array of real numbers: {exc}") from None
-    if raw_lengths.dtype.kind not in "iuf":
-        raise TypeError(f"length_m must be an array of real numbers, got dtype {raw_lengths.dtype}")
+    raw_lengths = real_array("length_m", length_m)
     n_modes = params.mode_count
     check_output_size(
         f"`length_m`: {raw_lengths.size} lengths × {n_modes} modes × {_MODAL_FIELDS} values",

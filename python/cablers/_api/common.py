@@ -5,7 +5,7 @@ solve."""
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, Literal, ParamSpec, TypeVar
 
 import numpy as np
@@ -25,24 +25,6 @@ from cablers.results import FloatArray, SolverStats
 
 if TYPE_CHECKING:
     from cablers._core import _Failure, _Stats
-
-__all__ = [
-    "DEFAULT_DETERMINISTIC_ATOL",
-    "DEFAULT_DETERMINISTIC_RTOL",
-    "DEFAULT_MOMENT_ATOL",
-    "DEFAULT_MOMENT_RTOL",
-    "PSD_TOLERANCE",
-    "Frequency",
-    "atol_arg",
-    "deterministic_row",
-    "moment_row",
-    "raise_on_failure",
-    "rtol_arg",
-    "solver_stats",
-    "step_limits",
-    "threads_arg",
-    "tidy_errors",
-]
 
 Frequency = Literal["omega", "omega_tilde"]
 
@@ -114,6 +96,19 @@ def step_limits(max_steps: Any, first_step: Any, max_step: Any) -> tuple[int, fl
 
 def solver_stats(d: _Stats) -> SolverStats:
     return SolverStats(**d)
+
+
+def run_fields(raw: Mapping[str, Any], params: Params) -> dict[str, Any]:
+    """The fields every solution takes alike from the core's result: the state names and units,
+    the kinematics L, V, a on the output grid, and the parameters solved for."""
+    return {
+        "labels": tuple(raw["labels"]),
+        "units": tuple(raw["units"]),
+        "length_m": raw["length_m"],
+        "speed_m_per_s": raw["speed_m_per_s"],
+        "acceleration_m_per_s2": raw["acceleration_m_per_s2"],
+        "params": params,
+    }
 
 
 def raise_on_failure(raw: _Failure, partial: Any) -> None:

@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike
 from cablers import _core
 from cablers._api.common import moment_row as _moment_row
 from cablers._api.common import raise_on_failure as _raise_on_failure
+from cablers._api.common import run_fields as _run_fields
 from cablers._api.common import threads_arg as _threads
 from cablers._api.common import tidy_errors as _tidy_errors
 from cablers._checks import check_output as _check_output
@@ -173,13 +174,8 @@ def monte_carlo(
             mean_stderr=raw["mean_stderr"],
             std=std,
             n_paths=int(raw["n_paths"]),
-            labels=tuple(raw["labels"]),
-            units=tuple(raw["units"]),
-            length_m=raw["length_m"],
-            speed_m_per_s=raw["speed_m_per_s"],
-            acceleration_m_per_s2=raw["acceleration_m_per_s2"],
-            params=params,
             crossings=ReadOnlyMapping(counted),
+            **_run_fields(raw, params),
         )
     _raise_on_failure(raw, result)
     assert result is not None

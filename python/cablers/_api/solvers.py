@@ -23,6 +23,7 @@ from cablers._api.common import deterministic_row as _deterministic_row
 from cablers._api.common import moment_row as _moment_row
 from cablers._api.common import raise_on_failure as _raise_on_failure
 from cablers._api.common import rtol_arg as _rtol
+from cablers._api.common import run_fields as _run_fields
 from cablers._api.common import solver_stats as _stats
 from cablers._api.common import step_limits as _step_limits
 from cablers._api.common import threads_arg as _threads
@@ -218,13 +219,8 @@ def _deterministic(raw: _DeterministicRaw, params: Params) -> DeterministicSolut
         t_s=raw["t_s"],
         state=raw["state"],
         v0=raw["v0"],
-        length_m=raw["length_m"],
-        speed_m_per_s=raw["speed_m_per_s"],
-        acceleration_m_per_s2=raw["acceleration_m_per_s2"],
         stats=_stats(raw["stats"]),
-        labels=tuple(raw["labels"]),
-        units=tuple(raw["units"]),
-        params=params,
+        **_run_fields(raw, params),
     )
 
 
@@ -235,12 +231,7 @@ def _moments(raw: _MomentsRaw, params: Params) -> MomentSolution:
         cov=raw["cov"],
         std=raw["std"],
         stats=_stats(raw["stats"]),
-        labels=tuple(raw["labels"]),
-        units=tuple(raw["units"]),
-        length_m=raw["length_m"],
-        speed_m_per_s=raw["speed_m_per_s"],
-        acceleration_m_per_s2=raw["acceleration_m_per_s2"],
-        params=params,
+        **_run_fields(raw, params),
     )
 
 
