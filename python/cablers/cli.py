@@ -108,13 +108,7 @@ def _parser() -> argparse.ArgumentParser:
         description="Run the parameters and computations of a TOML run file; writes the same "
         "kind of files as `cablers paper`.",
     )
-    r.add_argument("config", metavar="CONFIG.toml", help="the run file")
-    r.add_argument(
-        "--out",
-        default=None,
-        metavar="DIR",
-        help="output directory (default: the run file's name without .toml)",
-    )
+    _file_and_out(r, "run file")
     r.add_argument("--svg", action="store_true", help="also write the figures as SVG")
     r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
     _force(r)
@@ -179,7 +173,24 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("--quiet", action="store_true", help="no summary")
     _force(k)
 
-    exceedance.add_parser(sub, _force)
+    e = sub.add_parser(
+        "exceedance",
+        help="first-passage probabilities and design levels of a run file's [exceedance] table",
+        description="Crossing rates, first-passage probabilities and design levels of the "
+        "responses of the [exceedance] table of a TOML run file (docs/model §13), optionally "
+        "checked by Monte Carlo; writes exceedance.csv, exceedance.json, exceedance.png and "
+        "exceedance.md.",
+    )
+    _file_and_out(e, "run file")
+    e.add_argument(
+        "--mc-paths",
+        type=int,
+        default=None,
+        metavar="N",
+        help="Monte Carlo paths (overrides monte_carlo_paths of the table)",
+    )
+    e.add_argument("--quiet", action="store_true", help="no summary")
+    _force(e)
 
     for name, help_text, description in (
         (
@@ -203,16 +214,21 @@ def _parser() -> argparse.ArgumentParser:
         ),
     ):
         s = sub.add_parser(name, help=help_text, description=description)
-        s.add_argument("config", metavar="CONFIG.toml", help="the study file")
-        s.add_argument(
-            "--out",
-            default=None,
-            metavar="DIR",
-            help="output directory (default: the study file's name without .toml)",
-        )
+        _file_and_out(s, "study file")
         s.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
         _force(s)
     return parser
+
+
+def _file_and_out(p: argparse.ArgumentParser, what: str) -> None:
+    """The input file ``what`` (a run or study file) and ``--out``, by default its name."""
+    p.add_argument("config", metavar="CONFIG.toml", help=f"the {what}")
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help=f"output directory (default: the {what}'s name without .toml)",
+    )
 
 
 def _force(p: argparse.ArgumentParser) -> None:

@@ -26,7 +26,6 @@ adds the same as a section of ``report.md`` (with ``exceed.csv`` and ``exceed.pn
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 import json
@@ -491,34 +490,6 @@ def report_section(summary: Mapping[str, Any]) -> list[str]:
     if "exceedance" not in summary:
         return []
     return report_lines(summary["exceedance"])
-
-
-def add_parser(sub: Any, force: Callable[[argparse.ArgumentParser], None]) -> None:
-    """Registers ``cablers exceedance`` with the CLI's subparsers."""
-    e = sub.add_parser(
-        "exceedance",
-        help="first-passage probabilities and design levels of a run file's [exceedance] table",
-        description="Crossing rates, first-passage probabilities and design levels of the "
-        "responses of the [exceedance] table of a TOML run file (docs/model §13), optionally "
-        "checked by Monte Carlo; writes exceedance.csv, exceedance.json, exceedance.png and "
-        "exceedance.md.",
-    )
-    e.add_argument("config", metavar="CONFIG.toml", help="the run file")
-    e.add_argument(
-        "--out",
-        default=None,
-        metavar="DIR",
-        help="output directory (default: the run file's name without .toml)",
-    )
-    e.add_argument(
-        "--mc-paths",
-        type=int,
-        default=None,
-        metavar="N",
-        help="Monte Carlo paths (overrides monte_carlo_paths of the table)",
-    )
-    e.add_argument("--quiet", action="store_true", help="no summary")
-    force(e)
 
 
 def command(
