@@ -3,6 +3,9 @@ right-hand sides (docs/model §4, §5, §6), the linearization (§7) and the swa
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -171,6 +174,22 @@ def diffusion(params: Params) -> FloatArray:
     return np.asarray(_core.diffusion(params))
 
 
+def _gaussian_call(
+    core: Callable[[Params, float, FloatArray, FloatArray], tuple[Any, Any]],
+    params: Params,
+    t_s: float,
+    mean: ArrayLike,
+    cov: ArrayLike,
+) -> tuple[FloatArray, FloatArray]:
+    """``core(params, t, μ, Σ)`` on the checked arguments: a function of a Gaussian state at time
+    t that returns a vector and a matrix (:func:`linearize`, :func:`moment_rhs`)."""
+    _check_params(params)
+    vector, matrix = core(
+        params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)
+    )
+    return np.asarray(vector), np.asarray(matrix)
+
+
 @_tidy_errors
 def linearize(
     params: Params, t_s: float, mean: ArrayLike, cov: ArrayLike
@@ -203,13 +222,10 @@ def linearize(
     TypeError
         ``params`` is not a :class:`~cablers.Params`, or an argument is not real.
     ValueError
-        ``mean`` or ``cov`` has the wrong shape or is not finite, or π S₀ ≤ ζ_f Ω₀³ A₀² (eq. 14).
+        ``mean`` is not of shape (9,) or ``cov`` not of shape (9, 9), an entry is not finite, or
+        π S₀ ≤ ζ_f Ω₀³ A₀² (eq. 14).
     """
-    _check_params(params)
-    e, b = _core.linearize(
-        params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)
-    )
-    return np.asarray(e), np.asarray(b)
+    return _gaussian_call(_core.linearize, params, t_s, mean, cov)
 
 
 @_tidy_errors
@@ -243,10 +259,7 @@ def moment_rhs(
     TypeError
         ``params`` is not a :class:`~cablers.Params`, or an argument is not real.
     ValueError
-        ``mean`` or ``cov`` has the wrong shape or is not finite, or π S₀ ≤ ζ_f Ω₀³ A₀² (eq. 14).
+        ``mean`` or ``cov`` does not have one entry (row and column) per state component, an
+        entry is not finite, or π S₀ ≤ ζ_f Ω₀³ A₀² (eq. 14).
     """
-    _check_params(params)
-    dm, dc = _core.moment_rhs(
-        params, _real("t_s", t_s), _float_array("mean", mean, 1), _float_array("cov", cov, 2)
-    )
-    return np.asarray(dm), np.asarray(dc)
+    return _gaussian_call(_core.moment_rhs, params, t_s, mean, cov)
