@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
+from cablers._html import HtmlRepr
 from cablers._pieces import (
     FloatArray,
     concatenate,
@@ -224,7 +225,7 @@ class Trip(TravelProfile):
 
 
 @dataclass(frozen=True)
-class Dwell:
+class Dwell(HtmlRepr):
     """A stop inside a :class:`Journey`: the car stands for ``duration_s`` [s] (> 0)."""
 
     kind: ClassVar[str] = "dwell"
@@ -272,6 +273,10 @@ class Journey(TravelProfile):
 
     legs: tuple[Trip | Dwell, ...]
     start_time_s: float = 0.0
+
+    if TYPE_CHECKING:  # the constructor converts what it is given (the fields hold the result)
+
+        def __init__(self, legs: Sequence[Trip | Dwell], start_time_s: float = 0.0) -> None: ...
 
     def _check_fields(self) -> None:
         if isinstance(self.legs, str | bytes) or not isinstance(self.legs, Sequence):
