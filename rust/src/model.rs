@@ -166,6 +166,7 @@ struct PackedMut<'a> {
 }
 
 impl<'a> PackedMut<'a> {
+    #[inline(always)]
     fn split(n: usize, v: &'a mut [f64]) -> Self {
         let (mut matrix_part, scalars) = v.split_at_mut(N_MATRICES * n * n + N_VECTORS * n);
         let matrices = std::array::from_fn(|_| {
