@@ -2,8 +2,9 @@
 
 The paper's case (``cablers.Params.paper()``: one mode, the printed equations), solved by:
 
-* ``cablers``: ``solve_deterministic``, ``solve_moments``, their ``_batch`` forms and
-  ``monte_carlo`` (all threads);
+* ``cablers``: ``solve_deterministic``, ``solve_moments`` (RK45, the default, and
+  ``cablers DOP853``: ``method="DOP853"``), their ``_batch`` forms and ``monte_carlo`` (all
+  threads);
 * ``numba port``: :mod:`dopri5`, an ``@njit`` port of cablers' Dormand–Prince 5(4) stepper (same
   error norm and step control) on the right-hand sides of :mod:`model`, ported from the NumPy
   reference ``tests/reference/singlemode.py``; its ``prange`` batches (:mod:`batch`);
@@ -108,6 +109,10 @@ def available() -> tuple[dict[str, Any], list[str]]:
 # ------------------------------------------------------------------------------------------
 
 
+#: The name of cablers with ``method="DOP853"`` in the tables.
+DOP853 = "cablers DOP853"
+
+
 def atol_for(kind: str, rtol: float) -> float:
     return rtol * (DET_ATOL_PER_RTOL if kind == "deterministic" else MOM_ATOL_PER_RTOL)
 
@@ -118,12 +123,16 @@ def pack(mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
     return np.concatenate([mean, cov[:, iu[0], iu[1]]], axis=1)
 
 
-def cablers_solver(kind: str, params: Any, grid: np.ndarray) -> Callable[[float], np.ndarray]:
+def cablers_solver(
+    kind: str, params: Any, grid: np.ndarray, method: str = "RK45"
+) -> Callable[[float], np.ndarray]:
     def run(rtol: float) -> np.ndarray:
         atol = atol_for(kind, rtol)
         if kind == "deterministic":
-            return np.asarray(cablers.solve_deterministic(params, grid, rtol, atol).state)
-        sol = cablers.solve_moments(params, grid, rtol, atol)
+            return np.asarray(
+                cablers.solve_deterministic(params, grid, rtol, atol, method=method).state
+            )
+        sol = cablers.solve_moments(params, grid, rtol, atol, method=method)
         return pack(np.asarray(sol.mean), np.asarray(sol.cov))
 
     return run
@@ -238,7 +247,7 @@ def work_precision(
     csolve = cablers_solver(kind, params, grid)
     ref = csolve(REF_RTOL)
     peers, compile_s = peer_solvers(mods, kind, params, grid)
-    solvers = {"cablers": csolve, **peers}
+    solvers = {"cablers": csolve, DOP853: cablers_solver(kind, params, grid, "DOP853"), **peers}
     # Check: every peer gives cablers' answer to the tolerance (rtol 1e-10): its difference from
     # cablers at the same tolerance, and its error against the reference.
     check: dict[str, float] = {}
@@ -290,23 +299,23 @@ def work_precision(
     }
 
 
-def ratios(wp: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """Per peer: time ratios to cablers at equal error (over cablers' ladder points) and at the
-    same tolerance."""
+def ratios(wp: dict[str, Any], base: str = "cablers") -> dict[str, dict[str, Any]]:
+    """Per peer: time ratios to ``base`` (cablers RK45, or cablers DOP853) at equal error (over
+    the base's ladder points) and at the same tolerance."""
     pts = wp["points"]
     out: dict[str, dict[str, Any]] = {}
     for name, curve in pts.items():
-        if name == "cablers":
+        if name == base:
             continue
         peer_curve = [(e, t) for _, e, t in curve]
         same_err = []
-        for _, e_c, t_c in pts["cablers"]:
+        for _, e_c, t_c in pts[base]:
             t_p = time_at_error(peer_curve, e_c) if math.isfinite(e_c) else math.nan
             if math.isfinite(t_p):
                 same_err.append(t_p / t_c)
         same_tol = [
             t_p / t_c
-            for (_, _, t_c), (_, _, t_p) in zip(pts["cablers"], curve, strict=True)
+            for (_, _, t_c), (_, _, t_p) in zip(pts[base], curve, strict=True)
             if math.isfinite(t_p / t_c)
         ]
         out[name] = {"same_error": same_err, "same_tol": same_tol}
@@ -557,21 +566,30 @@ def write_markdown(path: Path, argv: list[str], res: dict[str, Any], notes: list
                 for n in names
             ]
             lines.append(f"| {rtol:g} | " + " | ".join(cells) + " |")
-        lines += ["", "Each cell: best time (error). Ratios peer time / cablers time:", ""]
+        lines += [
+            "",
+            "Each cell: best time (error). Ratios peer time / cablers time (cablers = RK45, the "
+            f"default; {DOP853} = `method=\"DOP853\"`):",
+            "",
+        ]
         lines.append(
             "| peer | at the same error | at the same rtol "
+            f"| / {DOP853} at the same error "
             f"| check at rtol {CHECK_RTOL:g}: difference from cablers / error |"
         )
-        lines.append("|---|---|---|---|")
+        lines.append("|---|---|---|---|---|")
+        vs_dop853 = ratios(wp, DOP853) if DOP853 in pts else {}
         for name, r in ratios(wp).items():
             extra = ""
             if name in wp["compile_s"]:
                 extra = f" (compile {wp['compile_s'][name]:.1f} s, excluded)"
+            d = fmt_range(vs_dop853[name]["same_error"]) if name in vs_dop853 else "1"
             lines.append(
                 f"| {name}{extra} | {fmt_range(r['same_error'])} | {fmt_range(r['same_tol'])} "
-                f"| {wp['diff'][name]:.1e} / {wp['check'][name]:.1e} |"
+                f"| {d} | {wp['diff'][name]:.1e} / {wp['check'][name]:.1e} |"
             )
-        lines.append(f"| cablers | 1 | 1 | 0 / {wp['check']['cablers']:.1e} |")
+        d = fmt_range(vs_dop853["cablers"]["same_error"]) if "cablers" in vs_dop853 else "n/a"
+        lines.append(f"| cablers | 1 | 1 | {d} | 0 / {wp['check']['cablers']:.1e} |")
         lines.append("")
         for failure in wp["failures"]:
             lines.append(f"- Failed: {failure}")

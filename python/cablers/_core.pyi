@@ -55,6 +55,8 @@ class _Stats(TypedDict):
     n_rhs_evals: int
     n_accepted: int
     n_rejected: int
+    #: "RK45" or "DOP853".
+    method: str
     #: Set by the single solves (not by the batches).
     core_time_s: NotRequired[float]
 
@@ -252,6 +254,7 @@ def solve_deterministic(
     max_steps: int,
     first_step: float | None,
     max_step: float,
+    method: str = "RK45",
 ) -> _DeterministicRaw: ...
 def filter_alpha(params_: Any) -> float: ...
 def stationary_v0_variance(params_: Any, alpha: float) -> float: ...
@@ -270,6 +273,7 @@ def solve_moments(
     max_steps: int,
     first_step: float | None,
     max_step: float,
+    method: str = "RK45",
 ) -> _MomentsRaw: ...
 def monte_carlo(
     params_: Any,
@@ -290,6 +294,7 @@ def solve_deterministic_batch(
     first_step: float | None,
     max_step: float,
     threads: int | None,
+    method: str = "RK45",
 ) -> list[_DeterministicRaw]: ...
 def solve_moments_batch(
     params_list: list[Any],
@@ -300,6 +305,7 @@ def solve_moments_batch(
     first_step: float | None,
     max_step: float,
     threads: int | None,
+    method: str = "RK45",
 ) -> list[_MomentsRaw]: ...
 def modal_matrices(params_: Any, length_m: float) -> _ModalMatricesRaw: ...
 def mode_end_values(params_: Any, t_s: _F) -> _F: ...

@@ -68,6 +68,7 @@ from cablers.files.toml import (
     parse_toml,
     read_text,
 )
+from cablers._method import check_method
 from cablers.limits import (
     MAX_PATHS,
     check_atol,
@@ -116,6 +117,8 @@ class RunOptions:
     moment_rtol, moment_atol : tolerances of the moment solve; ``moment_atol = None``: the
         solver's default (:data:`~cablers.DEFAULT_MOMENT_ATOL`, scaled per mode for N > 1,
         docs/model §9.9).
+    method : the Runge–Kutta pair of the deterministic and moment solves: "RK45" (default),
+        "DOP853" or "auto" (DOP853 at rtol ≤ 1e-6), as the solvers' ``method``.
     mc_paths, mc_seed : Monte Carlo sample size and seed.
     mc_step_s : RK4 step of the Monte Carlo [s]; mc_output_step_s: its output step [s] (a multiple).
     mc_filter_damping_ratio : ζ_f of the Monte Carlo; ``None``: ``params.filter_damping_ratio``.
@@ -136,6 +139,7 @@ class RunOptions:
     atol: float = DEFAULT_DETERMINISTIC_ATOL
     moment_rtol: float = DEFAULT_MOMENT_RTOL
     moment_atol: float | None = None
+    method: str = "RK45"
     mc_paths: int = 2000
     mc_seed: int = 20200101
     mc_step_s: float = 5e-3
@@ -227,6 +231,7 @@ RUN_DOCS: dict[str, str] = {
     "atol": "absolute tolerance of the deterministic solve",
     "moment_rtol": "relative tolerance of the moment solve",
     "moment_atol": "absolute tolerance of the moment solve",
+    "method": 'Runge-Kutta pair of both solves: "RK45", "DOP853" or "auto" (DOP853 at rtol <= 1e-6)',
     "mc_paths": "number of Monte Carlo paths (>= 2)",
     "mc_seed": "seed of the Monte Carlo random streams (>= 0)",
     "mc_step_s": "RK4 step of the Monte Carlo [s]",
@@ -335,6 +340,13 @@ def _load_run(ctx: TomlFile, table: dict[str, Any], params: Params) -> RunOption
             opts[key] = _checked(ctx, key, check_rtol, value)
         elif key in ("atol", "moment_atol"):
             opts[key] = _checked(ctx, key, check_atol, value)
+        elif key == "method":
+            if not isinstance(value, str):
+                raise ctx.error("run", key, f"`{key}` must be a string, got {describe(value)}")
+            try:
+                opts[key] = check_method(key, value)
+            except ValueError as exc:
+                raise ctx.error("run", key, str(exc)) from None
         elif key in ("output_step_s", "mc_step_s", "mc_output_step_s"):
             opts[key] = _real_option(ctx, key, value, lo=0.0, hi=t_end, hi_open=False)
         elif key == "mc_paths":

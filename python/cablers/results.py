@@ -140,13 +140,15 @@ class SolverStats(HtmlRepr):
 
     ``core_time_s`` [s] is the integration alone (with the GIL released), without parameter
     checks and the conversion of the result to NumPy; NaN where not measured (batch solves).
-    It is not part of equality.
+    It is not part of equality. ``method`` is the Runge–Kutta pair that ran.
     """
 
     n_rhs_evals: int
     n_accepted: int
     n_rejected: int
     core_time_s: float = field(default=math.nan, compare=False)
+    method: str = "RK45"
+    """The Runge–Kutta pair that ran: ``"RK45"`` or ``"DOP853"``."""
 
 
 @dataclass(frozen=True, slots=True)

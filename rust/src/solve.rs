@@ -2,7 +2,7 @@
 //! onto the breakpoints, and argument checks.
 
 use crate::error::{CablersError, Result};
-use crate::ode::{Dopri5, OdeSystem, Options, Output, Progress, Solution};
+use crate::ode::{Integrator, OdeSystem, Options, Output, Progress, Solution};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Largest number of float64 values one call may return (10⁸ values = 800 MB), summed over a
@@ -36,7 +36,7 @@ impl Cancel {
     }
 }
 
-/// Integrates `system` from (0, y0) to t_end, landing on every time of `stops`, checking
+/// Integrates `system` from (0, y0) to t_end with the pair `options.method` names, landing on every time of `stops`, checking
 /// `cancel` every [`STEPS_PER_CANCEL_CHECK`] step attempts. The solution carries its own
 /// failure (if any); cancelling returns [`CablersError::Cancelled`].
 pub fn integrate<S: OdeSystem>(
@@ -48,8 +48,8 @@ pub fn integrate<S: OdeSystem>(
     stops: &[f64],
     cancel: &Cancel,
 ) -> Result<Solution<S::State>> {
-    let mut solver =
-        Dopri5::new(system, 0.0, y0, t_end, output, options.clone())?.with_stops(stops.to_vec());
+    let mut solver = Integrator::new(system, 0.0, y0, t_end, output, options.clone())?
+        .with_stops(stops.to_vec());
     while let Progress::Paused = solver.advance(STEPS_PER_CANCEL_CHECK) {
         if cancel.is_cancelled() {
             return Err(CablersError::Cancelled);
@@ -68,4 +68,53 @@ pub fn check_state_len(name: &str, len: usize, dim: usize) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ode::{Atol, Method};
+    use nalgebra::SVector;
+
+    /// y″ = −y.
+    struct Oscillator;
+    impl OdeSystem for Oscillator {
+        type State = SVector<f64, 2>;
+        type Workspace = ();
+        fn workspace(&self) {}
+        fn rhs(&self, _: &mut (), _t: f64, y: &Self::State, dy: &mut Self::State) {
+            dy[0] = y[1];
+            dy[1] = -y[0];
+        }
+    }
+
+    #[test]
+    fn both_methods_honour_cancel_and_stops() {
+        for method in [Method::Rk45, Method::Dop853] {
+            let opts = Options {
+                method,
+                rtol: 1e-12,
+                atol: Atol::Scalar(1e-14),
+                ..Options::default()
+            };
+            let y0 = SVector::from([0.0, 1.0]);
+            let cancel = Cancel::default();
+            cancel.cancel();
+            let r = integrate(&Oscillator, y0, 1000.0, Output::Steps, &opts, &[], &cancel);
+            assert!(matches!(r, Err(CablersError::Cancelled)), "{method:?}");
+            let sol = integrate(
+                &Oscillator,
+                y0,
+                10.0,
+                Output::Steps,
+                &opts,
+                &[std::f64::consts::PI, 7.5],
+                &Cancel::default(),
+            )
+            .unwrap();
+            assert_eq!(sol.stats.method, method);
+            assert!(sol.t.contains(&std::f64::consts::PI) && sol.t.contains(&7.5));
+            assert!((sol.y.last().unwrap()[0] - 10f64.sin()).abs() < 1e-9);
+        }
+    }
 }

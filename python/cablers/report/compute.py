@@ -220,7 +220,9 @@ def compute(
     det = None
     if options.deterministic:
         with timed(timings, "deterministic", prog):
-            det = solve_deterministic(params, t, rtol=options.rtol, atol=options.atol)
+            det = solve_deterministic(
+                params, t, rtol=options.rtol, atol=options.atol, method=options.method
+            )
     moments: dict[float, MomentSolution] = {}
     if options.moments:
         for z in options.zetas(params):
@@ -230,6 +232,7 @@ def compute(
                     t,
                     rtol=options.moment_rtol,
                     atol=options.moment_atol,
+                    method=options.method,
                 )
     mc = mc_moments = None
     mc_zeta = None
@@ -247,7 +250,11 @@ def compute(
                 threads=options.mc_threads,
             )
             mc_moments = solve_moments(
-                p_mc, mc.t_s, rtol=options.moment_rtol, atol=options.moment_atol
+                p_mc,
+                mc.t_s,
+                rtol=options.moment_rtol,
+                atol=options.moment_atol,
+                method=options.method,
             )
     with timed(timings, "modal data", prog):
         resonance: dict[str, float | None] = {}

@@ -1,7 +1,13 @@
 //! The Dormand–Prince 5(4) stepper: FSAL, embedded error estimate, free 4th-order dense output.
 
-use super::{Atol, Failure, FailureKind, OdeState, OdeSystem, Options, Output, Solution, Stats};
-use crate::error::{CablersError, Result};
+use super::common::{
+    accept_factor, check_interval, check_underflow, combine, initial_solution, initial_step,
+    min_step, reject_factor, reserve_step_output, scaled_sum_of_squares, step_end,
+};
+use super::{
+    Failure, FailureKind, Method, OdeState, OdeSystem, Options, Output, Progress, Solution, Stats,
+};
+use crate::error::Result;
 
 // Butcher tableau of Dormand & Prince (1980), exact rationals (Hairer I, Table II.5.2).
 const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
@@ -90,15 +96,6 @@ const P: [[f64; 4]; 7] = [
 /// Order of the error estimator; the controller exponent is 1/(ORDER + 1).
 const ERROR_ORDER: f64 = 4.0;
 
-/// Whether [`Dopri5::advance`] stopped because it finished or because its step budget ran out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Progress {
-    /// More steps remain; call `advance` again.
-    Paused,
-    /// Reached t_end or failed (see the solution's `failure`).
-    Finished,
-}
-
 /// A resumable Dormand–Prince 5(4) integration (so callers can pause it, e.g. to check for
 /// interrupts, and resume it).
 pub struct Dopri5<'a, S: OdeSystem> {
@@ -136,61 +133,29 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     ) -> Result<Self> {
         let dim = y0.as_slice().len();
         options.validate(dim)?;
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(CablersError::invalid(
-                "t_end",
-                t_end,
-                format!("must be finite and ≥ t0 = {t0}"),
-            ));
-        }
-        if let Output::Times(ts) = &output {
-            if let Some(bad) = ts.iter().find(|&&t| !(t >= t0 && t <= t_end)) {
-                return Err(CablersError::invalid(
-                    "t_eval_s",
-                    bad,
-                    format!("every output time must lie in [{t0}, {t_end}]"),
-                ));
-            }
-            if ts.windows(2).any(|w| w[1] < w[0]) {
-                return Err(CablersError::invalid(
-                    "t_eval_s",
-                    "unsorted",
-                    "must be sorted ascending",
-                ));
-            }
-        }
+        check_interval(t0, t_end, &output)?;
         let mut workspace = system.workspace();
         let mut f0 = y0.clone();
         system.rhs(&mut workspace, t0, &y0, &mut f0);
         let mut stats = Stats {
             n_rhs_evals: 1,
+            method: Method::Rk45,
             ..Stats::default()
         };
-        let mut solution = Solution {
-            t: Vec::new(),
-            y: Vec::new(),
-            stats,
-            failure: None,
-        };
-        let mut next_output = 0;
-        match &output {
-            Output::Steps => {
-                solution.t.push(t0);
-                solution.y.push(y0.clone());
-            }
-            Output::Times(ts) => {
-                while next_output < ts.len() && ts[next_output] == t0 {
-                    solution.t.push(t0);
-                    solution.y.push(y0.clone());
-                    next_output += 1;
-                }
-            }
-        }
+        let (mut solution, next_output) = initial_solution(&output, t0, &y0, stats);
         let h_abs = match options.first_step {
             Some(h) => h.min(options.max_step),
             None => {
-                let (h, evals) =
-                    initial_step(system, &mut workspace, t0, &y0, &f0, t_end, &options);
+                let (h, evals) = initial_step(
+                    system,
+                    &mut workspace,
+                    t0,
+                    &y0,
+                    &f0,
+                    t_end,
+                    &options,
+                    ERROR_ORDER,
+                );
                 stats.n_rhs_evals += evals;
                 h
             }
@@ -270,21 +235,8 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
                 max_steps: self.options.max_steps,
             });
         }
-        let min_step = 10.0 * (next_up(self.t) - self.t);
-        let h_abs = self.h_abs.min(self.options.max_step).max(min_step);
-        while self.next_stop < self.stops.len() && self.stops[self.next_stop] <= self.t {
-            self.next_stop += 1;
-        }
-        let limit = self
-            .stops
-            .get(self.next_stop)
-            .copied()
-            .unwrap_or(self.t_end);
-        let t_new = if self.t + h_abs >= limit {
-            limit
-        } else {
-            self.t + h_abs
-        };
+        let h_abs = self.h_abs.min(self.options.max_step).max(min_step(self.t));
+        let t_new = step_end(self.t, h_abs, self.t_end, &self.stops, &mut self.next_stop);
         let h = t_new - self.t;
         self.rk_stages(h, t_new);
         self.solution.stats.n_rhs_evals += 6;
@@ -293,19 +245,12 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         let opts = &self.options;
         let stats = &mut self.solution.stats;
         if error < 1.0 {
-            let mut factor = if error == 0.0 {
-                opts.max_factor
-            } else {
-                let alpha = exponent - 0.75 * opts.beta;
-                (opts.safety * error.powf(-alpha) * self.previous_error.powf(opts.beta))
-                    .min(opts.max_factor)
-            };
-            if self.last_rejected {
-                factor = factor.min(1.0);
-            }
+            let alpha = exponent - 0.75 * opts.beta;
+            let factor = accept_factor(error, alpha, self.previous_error, self.last_rejected, opts);
             self.previous_error = error.max(1e-4);
             if matches!(self.output, Output::Steps) {
-                self.reserve_step_output()?;
+                let dim = self.y.as_slice().len();
+                reserve_step_output(&mut self.solution, dim, self.options.max_output_values)?;
             }
             self.solution.stats.n_accepted += 1;
             self.accept(t_new, h);
@@ -318,21 +263,9 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
             Ok(())
         } else {
             stats.n_rejected += 1;
-            let factor = if error.is_finite() {
-                (opts.safety * error.powf(-exponent)).max(opts.min_factor)
-            } else {
-                opts.min_factor
-            };
-            self.h_abs = h.abs() * factor;
+            self.h_abs = h.abs() * reject_factor(error, exponent, opts);
             self.last_rejected = true;
-            if self.h_abs < 10.0 * (next_up(self.t) - self.t) {
-                return Err(if error.is_finite() {
-                    FailureKind::StepSizeUnderflow { h: self.h_abs }
-                } else {
-                    FailureKind::NonFinite
-                });
-            }
-            Ok(())
+            check_underflow(self.t, self.h_abs, error)
         }
     }
 
@@ -378,43 +311,15 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
                 .filter(|(e, _)| **e != 0.0)
                 .map(|(e, k)| (*e, k.as_slice())),
         );
-        let y = &self.y.as_slice()[..n];
-        let y_new = &self.y_new.as_slice()[..n];
-        let err = &err[..n];
-        let rtol = self.options.rtol;
-        let sum: f64 = match &self.options.atol {
-            Atol::Scalar(a) => (0..n)
-                .map(|i| {
-                    let r = h * err[i] / (a + rtol * y[i].abs().max(y_new[i].abs()));
-                    r * r
-                })
-                .sum(),
-            Atol::PerComponent(a) => (0..n)
-                .map(|i| {
-                    let r = h * err[i] / (a[i] + rtol * y[i].abs().max(y_new[i].abs()));
-                    r * r
-                })
-                .sum(),
-        };
+        let sum = scaled_sum_of_squares(
+            h,
+            &err[..n],
+            self.y.as_slice(),
+            self.y_new.as_slice(),
+            self.options.rtol,
+            &self.options.atol,
+        );
         (sum / n as f64).sqrt()
-    }
-
-    /// Room for one more step in an output of every step, within `max_output_values` and
-    /// without aborting when memory runs out.
-    fn reserve_step_output(&mut self) -> Result<(), FailureKind> {
-        let dim = self.y.as_slice().len().max(1);
-        let limit = FailureKind::OutputLimit {
-            max_values: self.options.max_output_values,
-        };
-        let steps = self.solution.t.len() + 1;
-        if steps.saturating_mul(dim) > self.options.max_output_values {
-            return Err(limit);
-        }
-        let sol = &mut self.solution;
-        if sol.t.try_reserve(1).is_err() || sol.y.try_reserve(1).is_err() {
-            return Err(limit);
-        }
-        Ok(())
     }
 
     /// Reports the accepted step (t, y) → (t_new, y_new) and moves to t_new.
@@ -483,125 +388,6 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     pub fn y(&self) -> &S::State {
         &self.y
     }
-}
-
-/// out = base + Σ_j w_j k_j (base = 0 if None), accumulated term by term in the given order
-/// for each component (the terms are at most 7), in one pass over the components.
-#[inline(always)]
-fn combine<'k>(
-    out: &mut [f64],
-    base: Option<&[f64]>,
-    terms: impl Iterator<Item = (f64, &'k [f64])>,
-) {
-    let n = out.len();
-    let mut weights = [0.0; 7];
-    let mut ks: [&[f64]; 7] = [&[]; 7];
-    let mut m = 0;
-    for (w, k) in terms {
-        weights[m] = w;
-        ks[m] = &k[..n];
-        m += 1;
-    }
-    // One pass with the term count known at compile time, so the inner sum unrolls and the
-    // outer loop vectorises.
-    #[inline(always)]
-    fn pass<const M: usize>(out: &mut [f64], base: Option<&[f64]>, w: &[f64; 7], k: &[&[f64]; 7]) {
-        let n = out.len();
-        let k: [&[f64]; M] = std::array::from_fn(|j| &k[j][..n]);
-        match base {
-            Some(y) => {
-                let y = &y[..n];
-                for i in 0..n {
-                    let mut x = y[i];
-                    for j in 0..M {
-                        x += w[j] * k[j][i];
-                    }
-                    out[i] = x;
-                }
-            }
-            None => {
-                for i in 0..n {
-                    let mut x = w[0] * k[0][i];
-                    for j in 1..M {
-                        x += w[j] * k[j][i];
-                    }
-                    out[i] = x;
-                }
-            }
-        }
-    }
-    match m {
-        0 => match base {
-            Some(y) => out.copy_from_slice(&y[..n]),
-            None => out.fill(0.0),
-        },
-        1 => pass::<1>(out, base, &weights, &ks),
-        2 => pass::<2>(out, base, &weights, &ks),
-        3 => pass::<3>(out, base, &weights, &ks),
-        4 => pass::<4>(out, base, &weights, &ks),
-        5 => pass::<5>(out, base, &weights, &ks),
-        6 => pass::<6>(out, base, &weights, &ks),
-        _ => pass::<7>(out, base, &weights, &ks),
-    }
-}
-
-/// The next representable f64 above t.
-fn next_up(t: f64) -> f64 {
-    if t.is_nan() || t == f64::INFINITY {
-        return t;
-    }
-    if t == 0.0 {
-        return f64::from_bits(1);
-    }
-    let bits = t.to_bits();
-    f64::from_bits(if t > 0.0 { bits + 1 } else { bits - 1 })
-}
-
-/// Hairer's starting-step algorithm (Hairer I, II.4), as in SciPy's `select_initial_step`.
-/// Returns the step and the number of RHS evaluations it used.
-fn initial_step<S: OdeSystem>(
-    system: &S,
-    workspace: &mut S::Workspace,
-    t0: f64,
-    y0: &S::State,
-    f0: &S::State,
-    t_end: f64,
-    options: &Options,
-) -> (f64, usize) {
-    let interval = t_end - t0;
-    let y = y0.as_slice();
-    let n = y.len();
-    if n == 0 || interval == 0.0 {
-        return (interval.max(f64::MIN_POSITIVE), 0);
-    }
-    let scale: Vec<f64> = (0..n)
-        .map(|i| options.atol.get(i) + y[i].abs() * options.rtol)
-        .collect();
-    let rms = |v: &mut dyn Iterator<Item = f64>| (v.map(|x| x * x).sum::<f64>() / n as f64).sqrt();
-    let f = f0.as_slice();
-    let d0 = rms(&mut (0..n).map(|i| y[i] / scale[i]));
-    let d1 = rms(&mut (0..n).map(|i| f[i] / scale[i]));
-    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
-        1e-6
-    } else {
-        0.01 * d0 / d1
-    }
-    .min(interval);
-    let mut y1 = y0.clone();
-    for (x, d) in y1.as_mut_slice().iter_mut().zip(f) {
-        *x += h0 * d;
-    }
-    let mut f1 = y0.clone();
-    system.rhs(workspace, t0 + h0, &y1, &mut f1);
-    let f1s = f1.as_slice();
-    let d2 = rms(&mut (0..n).map(|i| (f1s[i] - f[i]) / scale[i])) / h0;
-    let h1 = if d1 <= 1e-15 && d2 <= 1e-15 {
-        (h0 * 1e-3).max(1e-6)
-    } else {
-        (0.01 / d1.max(d2)).powf(1.0 / (ERROR_ORDER + 1.0))
-    };
-    let h = (100.0 * h0).min(h1).min(interval).min(options.max_step);
-    (if h.is_finite() && h > 0.0 { h } else { h0 }, 1)
 }
 
 #[cfg(test)]

@@ -1,12 +1,18 @@
-//! An adaptive Dormand–Prince 5(4) integrator with dense output, generic over the state.
+//! Adaptive explicit Runge–Kutta integrators with dense output, generic over the state: the
+//! Dormand–Prince 5(4) pair ([`Dopri5`], `Method::Rk45`) and Hairer's 8(5,3) pair
+//! ([`Dop853`], `Method::Dop853`), picked by [`Options::method`] through [`Integrator`].
 //!
-//! The method, error norm, initial step selection and step-size controller follow Hairer,
-//! Nørsett & Wanner, *Solving ODEs I* (II.4, II.5), with the constants SciPy's `RK45` uses, so
-//! that step counts are directly comparable with `scipy.integrate.solve_ivp(method="RK45")`.
+//! The methods, error norms, initial step selection and step-size controller follow Hairer,
+//! Nørsett & Wanner, *Solving ODEs I* (II.4, II.5, II.10), with the constants SciPy's `RK45` and
+//! `DOP853` use, so that step counts are directly comparable with
+//! `scipy.integrate.solve_ivp(method="RK45" | "DOP853")`.
 
+mod common;
+mod dop853;
 mod dopri5;
 
-pub use dopri5::{Dopri5, Progress};
+pub use dop853::Dop853;
+pub use dopri5::Dopri5;
 
 use crate::error::{CablersError, Result};
 use nalgebra::{DVector, SVector};
@@ -69,7 +75,7 @@ pub enum Atol {
 
 impl Atol {
     #[inline]
-    fn get(&self, i: usize) -> f64 {
+    pub(crate) fn get(&self, i: usize) -> f64 {
         match self {
             Atol::Scalar(a) => *a,
             Atol::PerComponent(v) => v[i],
@@ -77,22 +83,62 @@ impl Atol {
     }
 }
 
+/// The Runge–Kutta pair.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Dormand–Prince 5(4), SciPy's `RK45` (the default; every pinned result uses it).
+    #[default]
+    Rk45,
+    /// Hairer's DOP853: order 8, 5th/3rd-order error estimator, 7th-order dense output.
+    Dop853,
+}
+
+impl Method {
+    /// The names the Python API uses, in the order of the variants.
+    pub const NAMES: [&'static str; 2] = ["RK45", "DOP853"];
+
+    /// The name the Python API uses ("RK45", "DOP853").
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Rk45 => Self::NAMES[0],
+            Method::Dop853 => Self::NAMES[1],
+        }
+    }
+
+    /// The method of a name ("RK45" or "DOP853", exactly).
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "RK45" => Ok(Method::Rk45),
+            "DOP853" => Ok(Method::Dop853),
+            _ => Err(CablersError::invalid(
+                "method",
+                format!("{name:?}"),
+                "must be 'RK45' or 'DOP853'",
+            )),
+        }
+    }
+}
+
 /// Options of the integrator; every default is stated and cited.
 ///
 /// ```text
+/// method      Rk45 | Dop853               the pair (default Rk45)
 /// rtol        > 0, ≥ 100 ε                relative tolerance (default 1e-6)
 /// atol        ≥ 0 (scalar or per comp.)   absolute tolerance (default 1e-9)
 /// max_steps   ≥ 1                         accepted + rejected steps (default 100 000)
 /// first_step  > 0 or None                 None: Hairer's starting-step algorithm (II.4)
 /// max_step    > 0                         default ∞
-/// safety      (0, 1)                      0.9   (SciPy RK45; dopri5.f uses 0.9)
-/// min_factor  (0, 1)                      0.2   (SciPy RK45; dopri5.f 1/fac1 = 0.2)
-/// max_factor  > 1                         10    (SciPy RK45; dopri5.f 1/fac2 = 10)
-/// beta        [0, 0.2)                    0: elementary controller h ∝ err^(−1/5) (SciPy);
-///                                         0.04: Gustafsson's PI controller of dopri5.f
+/// safety      (0, 1)                      0.9   (SciPy RK45 and DOP853; dopri5.f 0.9)
+/// min_factor  (0, 1)                      0.2   (SciPy; dopri5.f 1/fac1 = 0.2, dop853.f 0.333)
+/// max_factor  > 1                         10    (SciPy; dopri5.f 1/fac2 = 10, dop853.f 6)
+/// beta        [0, 0.2)                    0: elementary controller h ∝ err^(−1/5) (RK45) or
+///                                         err^(−1/8) (DOP853), as SciPy; 0.04: Gustafsson's
+///                                         PI controller of dopri5.f
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
+    /// The Runge–Kutta pair.
+    pub method: Method,
     /// Relative tolerance.
     pub rtol: f64,
     /// Absolute tolerance.
@@ -119,6 +165,7 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options {
+            method: Method::Rk45,
             rtol: 1e-6,
             atol: Atol::Scalar(1e-9),
             max_steps: 100_000,
@@ -226,6 +273,8 @@ pub struct Stats {
     pub n_accepted: usize,
     /// Rejected steps.
     pub n_rejected: usize,
+    /// The pair that ran.
+    pub method: Method,
 }
 
 /// Why an integration stopped early.
@@ -324,7 +373,86 @@ pub enum Output {
     Times(Vec<f64>),
 }
 
-/// Integrates `system` from (t0, y0) to t_end and reports at `output`, in one go.
+/// Whether [`Integrator::advance`] stopped because it finished or because its step budget ran
+/// out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Progress {
+    /// More steps remain; call `advance` again.
+    Paused,
+    /// Reached t_end or failed (see the solution's `failure`).
+    Finished,
+}
+
+/// A resumable integration by the pair [`Options::method`] names: what every driver uses, so
+/// that none depends on the method.
+pub enum Integrator<'a, S: OdeSystem> {
+    /// Dormand–Prince 5(4).
+    Rk45(Dopri5<'a, S>),
+    /// DOP853.
+    Dop853(Dop853<'a, S>),
+}
+
+impl<'a, S: OdeSystem> Integrator<'a, S> {
+    /// Sets up the integration of `system` from (t0, y0) to t_end ≥ t0 with `options.method`.
+    pub fn new(
+        system: &'a S,
+        t0: f64,
+        y0: S::State,
+        t_end: f64,
+        output: Output,
+        options: Options,
+    ) -> Result<Self> {
+        Ok(match options.method {
+            Method::Rk45 => Integrator::Rk45(Dopri5::new(system, t0, y0, t_end, output, options)?),
+            Method::Dop853 => {
+                Integrator::Dop853(Dop853::new(system, t0, y0, t_end, output, options)?)
+            }
+        })
+    }
+
+    /// Makes the steps land exactly on each of `stops` (see [`Dopri5::with_stops`]).
+    pub fn with_stops(self, stops: Vec<f64>) -> Self {
+        match self {
+            Integrator::Rk45(s) => Integrator::Rk45(s.with_stops(stops)),
+            Integrator::Dop853(s) => Integrator::Dop853(s.with_stops(stops)),
+        }
+    }
+
+    /// Takes at most `max_attempts` step attempts; returns whether it finished.
+    pub fn advance(&mut self, max_attempts: usize) -> Progress {
+        match self {
+            Integrator::Rk45(s) => s.advance(max_attempts),
+            Integrator::Dop853(s) => s.advance(max_attempts),
+        }
+    }
+
+    /// Current time.
+    pub fn t(&self) -> f64 {
+        match self {
+            Integrator::Rk45(s) => s.t(),
+            Integrator::Dop853(s) => s.t(),
+        }
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> Stats {
+        match self {
+            Integrator::Rk45(s) => s.stats(),
+            Integrator::Dop853(s) => s.stats(),
+        }
+    }
+
+    /// The solution so far (complete once `advance` returned `Finished`).
+    pub fn into_solution(self) -> Solution<S::State> {
+        match self {
+            Integrator::Rk45(s) => s.into_solution(),
+            Integrator::Dop853(s) => s.into_solution(),
+        }
+    }
+}
+
+/// Integrates `system` from (t0, y0) to t_end and reports at `output`, in one go, with the
+/// pair `options.method` names.
 pub fn integrate<S: OdeSystem>(
     system: &S,
     t0: f64,
@@ -333,7 +461,7 @@ pub fn integrate<S: OdeSystem>(
     output: Output,
     options: &Options,
 ) -> Result<Solution<S::State>> {
-    let mut solver = Dopri5::new(system, t0, y0, t_end, output, options.clone())?;
+    let mut solver = Integrator::new(system, t0, y0, t_end, output, options.clone())?;
     while let Progress::Paused = solver.advance(usize::MAX) {}
     Ok(solver.into_solution())
 }

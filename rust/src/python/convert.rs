@@ -267,5 +267,6 @@ pub fn stats_dict<'py>(py: Python<'py>, s: &Stats) -> PyResult<Bound<'py, PyDict
     d.set_item("n_rhs_evals", s.n_rhs_evals)?;
     d.set_item("n_accepted", s.n_accepted)?;
     d.set_item("n_rejected", s.n_rejected)?;
+    d.set_item("method", s.method.name())?;
     Ok(d)
 }

@@ -8,7 +8,7 @@ use crate::layout::Layout;
 use crate::modes::{self, TuningFrequency};
 use crate::moments::Stochastic;
 use crate::monte_carlo as mc;
-use crate::ode::{Atol, OdeState, Options, Output, Solution};
+use crate::ode::{Atol, Method, OdeState, Options, Output, Solution};
 use crate::problem::{Problem, StochasticProblem};
 use crate::solve::Cancel;
 use crate::{deterministic, filter, galerkin, moments};
@@ -116,8 +116,10 @@ fn options(
     max_steps: usize,
     first_step: Option<f64>,
     max_step: f64,
+    method: Method,
 ) -> Options {
     Options {
+        method,
         rtol,
         atol,
         max_steps,
@@ -352,7 +354,8 @@ fn deterministic_rhs<'py>(
 
 /// Solves the deterministic model; a dict with t_s, state, v0, length_m, stats, failure.
 #[pyfunction]
-#[pyo3(signature = (params_, t_eval_s, rtol, atol, max_steps, first_step, max_step))]
+#[pyo3(signature = (params_, t_eval_s, rtol, atol, max_steps, first_step, max_step, method = "RK45"))]
+#[allow(clippy::too_many_arguments)]
 fn solve_deterministic<'py>(
     py: Python<'py>,
     params_: PyParams<'_>,
@@ -362,9 +365,18 @@ fn solve_deterministic<'py>(
     max_steps: usize,
     first_step: Option<f64>,
     max_step: f64,
+    method: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
-    let opts = options(rtol, atol.into_atol(), max_steps, first_step, max_step);
+    let method = Method::from_name(method)?;
+    let opts = options(
+        rtol,
+        atol.into_atol(),
+        max_steps,
+        first_step,
+        max_step,
+        method,
+    );
     let out = output(t_eval_s);
     let (arrays, core_s) = timed_solve(py, |cancel| {
         let sol = deterministic::solve(&p, out, &opts, cancel)?;
@@ -533,7 +545,7 @@ fn coefficients<'py>(
 /// Solves the moment equations; a dict with t_s, mean (n, d), cov (n, d, d), std, stats,
 /// failure.
 #[pyfunction]
-#[pyo3(signature = (params_, t_eval_s, rtol, atol, mean0, cov0, max_steps, first_step, max_step))]
+#[pyo3(signature = (params_, t_eval_s, rtol, atol, mean0, cov0, max_steps, first_step, max_step, method = "RK45"))]
 #[allow(clippy::too_many_arguments)]
 fn solve_moments<'py>(
     py: Python<'py>,
@@ -546,6 +558,7 @@ fn solve_moments<'py>(
     max_steps: usize,
     first_step: Option<f64>,
     max_step: f64,
+    method: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params(params_)?;
     let opts = options(
@@ -554,6 +567,7 @@ fn solve_moments<'py>(
         max_steps,
         first_step,
         max_step,
+        Method::from_name(method)?,
     );
     let out = output(t_eval_s);
     let mean0 = mean0.map(|m| vec1(&m));
@@ -739,7 +753,7 @@ fn run_batch<T: Send>(
 
 /// Deterministic solves of many configurations in parallel; a list of dicts.
 #[pyfunction]
-#[pyo3(signature = (params_list, t_eval_s, rtol, atol, max_steps, first_step, max_step, threads))]
+#[pyo3(signature = (params_list, t_eval_s, rtol, atol, max_steps, first_step, max_step, threads, method = "RK45"))]
 #[allow(clippy::too_many_arguments)]
 fn solve_deterministic_batch<'py>(
     py: Python<'py>,
@@ -751,13 +765,21 @@ fn solve_deterministic_batch<'py>(
     first_step: Option<f64>,
     max_step: f64,
     threads: Option<usize>,
+    method: &str,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let ps = params_list
         .into_iter()
         .map(params)
         .collect::<PyResult<Vec<_>>>()?;
     let opts = batch_share(
-        options(rtol, atol.into_atol(), max_steps, first_step, max_step),
+        options(
+            rtol,
+            atol.into_atol(),
+            max_steps,
+            first_step,
+            max_step,
+            Method::from_name(method)?,
+        ),
         ps.len(),
     );
     let out = output(t_eval_s);
@@ -773,7 +795,7 @@ fn solve_deterministic_batch<'py>(
 /// Moment solves of many configurations in parallel (docs/model §7 initial state); a list of
 /// dicts.
 #[pyfunction]
-#[pyo3(signature = (params_list, t_eval_s, rtol, atol, max_steps, first_step, max_step, threads))]
+#[pyo3(signature = (params_list, t_eval_s, rtol, atol, max_steps, first_step, max_step, threads, method = "RK45"))]
 #[allow(clippy::too_many_arguments)]
 fn solve_moments_batch<'py>(
     py: Python<'py>,
@@ -785,8 +807,10 @@ fn solve_moments_batch<'py>(
     first_step: Option<f64>,
     max_step: f64,
     threads: Option<usize>,
+    method: &str,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let atol = atol.map(PyAtol::into_atol);
+    let method = Method::from_name(method)?;
     let ps = params_list
         .into_iter()
         .map(params)
@@ -801,6 +825,7 @@ fn solve_moments_batch<'py>(
                     max_steps,
                     first_step,
                     max_step,
+                    method,
                 ),
                 ps.len(),
             ))

@@ -1,0 +1,314 @@
+//! What the Runge–Kutta steppers share: argument checks, the first output, Hairer's starting
+//! step, the step-size controller, the scaled error sum, the output reservation and the
+//! vectorised linear combination of stages.
+
+use super::{Atol, FailureKind, OdeState, OdeSystem, Options, Output, Solution, Stats};
+use crate::error::{CablersError, Result};
+
+/// Checks t0 ≤ t_end (both finite) and that the output times are sorted inside [t0, t_end].
+pub(super) fn check_interval(t0: f64, t_end: f64, output: &Output) -> Result<()> {
+    if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
+        return Err(CablersError::invalid(
+            "t_end",
+            t_end,
+            format!("must be finite and ≥ t0 = {t0}"),
+        ));
+    }
+    if let Output::Times(ts) = output {
+        if let Some(bad) = ts.iter().find(|&&t| !(t >= t0 && t <= t_end)) {
+            return Err(CablersError::invalid(
+                "t_eval_s",
+                bad,
+                format!("every output time must lie in [{t0}, {t_end}]"),
+            ));
+        }
+        if ts.windows(2).any(|w| w[1] < w[0]) {
+            return Err(CablersError::invalid(
+                "t_eval_s",
+                "unsorted",
+                "must be sorted ascending",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The solution holding the output at t0, and the index of the next output time.
+pub(super) fn initial_solution<St: OdeState>(
+    output: &Output,
+    t0: f64,
+    y0: &St,
+    stats: Stats,
+) -> (Solution<St>, usize) {
+    let mut solution = Solution {
+        t: Vec::new(),
+        y: Vec::new(),
+        stats,
+        failure: None,
+    };
+    let mut next_output = 0;
+    match output {
+        Output::Steps => {
+            solution.t.push(t0);
+            solution.y.push(y0.clone());
+        }
+        Output::Times(ts) => {
+            while next_output < ts.len() && ts[next_output] == t0 {
+                solution.t.push(t0);
+                solution.y.push(y0.clone());
+                next_output += 1;
+            }
+        }
+    }
+    (solution, next_output)
+}
+
+/// The end of the next step from t: t + h_abs, cut at the next stop (or t_end) if it would pass
+/// it. Advances `next_stop` past the stops already reached.
+pub(super) fn step_end(
+    t: f64,
+    h_abs: f64,
+    t_end: f64,
+    stops: &[f64],
+    next_stop: &mut usize,
+) -> f64 {
+    while *next_stop < stops.len() && stops[*next_stop] <= t {
+        *next_stop += 1;
+    }
+    let limit = stops.get(*next_stop).copied().unwrap_or(t_end);
+    if t + h_abs >= limit {
+        limit
+    } else {
+        t + h_abs
+    }
+}
+
+/// The smallest step allowed at t: 10 ulp.
+#[inline]
+pub(super) fn min_step(t: f64) -> f64 {
+    10.0 * (next_up(t) - t)
+}
+
+/// Step-size factor after an accepted step of scaled error `error` < 1: the elementary
+/// controller h ∝ err^(−alpha) (alpha = 1/(order + 1)), or with `beta` > 0 Gustafsson's PI
+/// controller err^(−alpha) err_prev^beta, bounded by `max_factor` (and by 1 right after a rejection).
+pub(super) fn accept_factor(
+    error: f64,
+    alpha: f64,
+    previous_error: f64,
+    last_rejected: bool,
+    opts: &Options,
+) -> f64 {
+    let mut factor = if error == 0.0 {
+        opts.max_factor
+    } else {
+        (opts.safety * error.powf(-alpha) * previous_error.powf(opts.beta)).min(opts.max_factor)
+    };
+    if last_rejected {
+        factor = factor.min(1.0);
+    }
+    factor
+}
+
+/// Step-size factor after a rejected step of scaled error `error` ≥ 1 (NaN: `min_factor`).
+pub(super) fn reject_factor(error: f64, exponent: f64, opts: &Options) -> f64 {
+    if error.is_finite() {
+        (opts.safety * error.powf(-exponent)).max(opts.min_factor)
+    } else {
+        opts.min_factor
+    }
+}
+
+/// The failure of a rejected step whose next step `h_abs` fell below the minimum at t.
+pub(super) fn check_underflow(t: f64, h_abs: f64, error: f64) -> Result<(), FailureKind> {
+    if h_abs < min_step(t) {
+        return Err(if error.is_finite() {
+            FailureKind::StepSizeUnderflow { h: h_abs }
+        } else {
+            FailureKind::NonFinite
+        });
+    }
+    Ok(())
+}
+
+/// Σ_i (h err_i / (atol_i + rtol max(|y_i|, |y_new_i|)))² over the first `n` components.
+pub(super) fn scaled_sum_of_squares(
+    h: f64,
+    err: &[f64],
+    y: &[f64],
+    y_new: &[f64],
+    rtol: f64,
+    atol: &Atol,
+) -> f64 {
+    let n = err.len();
+    let y = &y[..n];
+    let y_new = &y_new[..n];
+    match atol {
+        Atol::Scalar(a) => (0..n)
+            .map(|i| {
+                let r = h * err[i] / (a + rtol * y[i].abs().max(y_new[i].abs()));
+                r * r
+            })
+            .sum(),
+        Atol::PerComponent(a) => (0..n)
+            .map(|i| {
+                let r = h * err[i] / (a[i] + rtol * y[i].abs().max(y_new[i].abs()));
+                r * r
+            })
+            .sum(),
+    }
+}
+
+/// Room for one more step in an output of every step, within `max_output_values` and
+/// without aborting when memory runs out.
+pub(super) fn reserve_step_output<St>(
+    solution: &mut Solution<St>,
+    dim: usize,
+    max_values: usize,
+) -> Result<(), FailureKind> {
+    let limit = FailureKind::OutputLimit { max_values };
+    let steps = solution.t.len() + 1;
+    if steps.saturating_mul(dim.max(1)) > max_values {
+        return Err(limit);
+    }
+    if solution.t.try_reserve(1).is_err() || solution.y.try_reserve(1).is_err() {
+        return Err(limit);
+    }
+    Ok(())
+}
+
+/// Largest number of terms [`combine`] takes.
+pub(super) const MAX_TERMS: usize = 16;
+
+/// out = base + Σ_j w_j k_j (base = 0 if None), accumulated term by term in the given order
+/// for each component (at most [`MAX_TERMS`] terms), in one pass over the components.
+#[inline(always)]
+pub(super) fn combine<'k>(
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    terms: impl Iterator<Item = (f64, &'k [f64])>,
+) {
+    let n = out.len();
+    let mut weights = [0.0; MAX_TERMS];
+    let mut ks: [&[f64]; MAX_TERMS] = [&[]; MAX_TERMS];
+    let mut m = 0;
+    for (w, k) in terms {
+        weights[m] = w;
+        ks[m] = &k[..n];
+        m += 1;
+    }
+    // One pass with the term count known at compile time, so the inner sum unrolls and the
+    // outer loop vectorises.
+    #[inline(always)]
+    fn pass<const M: usize>(
+        out: &mut [f64],
+        base: Option<&[f64]>,
+        w: &[f64; MAX_TERMS],
+        k: &[&[f64]; MAX_TERMS],
+    ) {
+        let n = out.len();
+        let k: [&[f64]; M] = std::array::from_fn(|j| &k[j][..n]);
+        match base {
+            Some(y) => {
+                let y = &y[..n];
+                for i in 0..n {
+                    let mut x = y[i];
+                    for j in 0..M {
+                        x += w[j] * k[j][i];
+                    }
+                    out[i] = x;
+                }
+            }
+            None => {
+                for i in 0..n {
+                    let mut x = w[0] * k[0][i];
+                    for j in 1..M {
+                        x += w[j] * k[j][i];
+                    }
+                    out[i] = x;
+                }
+            }
+        }
+    }
+    match m {
+        0 => match base {
+            Some(y) => out.copy_from_slice(&y[..n]),
+            None => out.fill(0.0),
+        },
+        1 => pass::<1>(out, base, &weights, &ks),
+        2 => pass::<2>(out, base, &weights, &ks),
+        3 => pass::<3>(out, base, &weights, &ks),
+        4 => pass::<4>(out, base, &weights, &ks),
+        5 => pass::<5>(out, base, &weights, &ks),
+        6 => pass::<6>(out, base, &weights, &ks),
+        7 => pass::<7>(out, base, &weights, &ks),
+        8 => pass::<8>(out, base, &weights, &ks),
+        9 => pass::<9>(out, base, &weights, &ks),
+        10 => pass::<10>(out, base, &weights, &ks),
+        11 => pass::<11>(out, base, &weights, &ks),
+        12 => pass::<12>(out, base, &weights, &ks),
+        _ => pass::<MAX_TERMS>(out, base, &weights, &ks),
+    }
+}
+
+/// The next representable f64 above t.
+pub(super) fn next_up(t: f64) -> f64 {
+    if t.is_nan() || t == f64::INFINITY {
+        return t;
+    }
+    if t == 0.0 {
+        return f64::from_bits(1);
+    }
+    let bits = t.to_bits();
+    f64::from_bits(if t > 0.0 { bits + 1 } else { bits - 1 })
+}
+
+/// Hairer's starting-step algorithm (Hairer I, II.4), as in SciPy's `select_initial_step`, for
+/// an error estimator of order `error_order` (h₁ = (0.01 / max(d₁, d₂))^(1/(order + 1))).
+/// Returns the step and the number of RHS evaluations it used.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn initial_step<S: OdeSystem>(
+    system: &S,
+    workspace: &mut S::Workspace,
+    t0: f64,
+    y0: &S::State,
+    f0: &S::State,
+    t_end: f64,
+    options: &Options,
+    error_order: f64,
+) -> (f64, usize) {
+    let interval = t_end - t0;
+    let y = y0.as_slice();
+    let n = y.len();
+    if n == 0 || interval == 0.0 {
+        return (interval.max(f64::MIN_POSITIVE), 0);
+    }
+    let scale: Vec<f64> = (0..n)
+        .map(|i| options.atol.get(i) + y[i].abs() * options.rtol)
+        .collect();
+    let rms = |v: &mut dyn Iterator<Item = f64>| (v.map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+    let f = f0.as_slice();
+    let d0 = rms(&mut (0..n).map(|i| y[i] / scale[i]));
+    let d1 = rms(&mut (0..n).map(|i| f[i] / scale[i]));
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    }
+    .min(interval);
+    let mut y1 = y0.clone();
+    for (x, d) in y1.as_mut_slice().iter_mut().zip(f) {
+        *x += h0 * d;
+    }
+    let mut f1 = y0.clone();
+    system.rhs(workspace, t0 + h0, &y1, &mut f1);
+    let f1s = f1.as_slice();
+    let d2 = rms(&mut (0..n).map(|i| (f1s[i] - f[i]) / scale[i])) / h0;
+    let h1 = if d1 <= 1e-15 && d2 <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / d1.max(d2)).powf(1.0 / (error_order + 1.0))
+    };
+    let h = (100.0 * h0).min(h1).min(interval).min(options.max_step);
+    (if h.is_finite() && h > 0.0 { h } else { h0 }, 1)
+}
