@@ -568,8 +568,10 @@ def write_markdown(path: Path, argv: list[str], res: dict[str, Any], notes: list
             lines.append(f"| {rtol:g} | " + " | ".join(cells) + " |")
         lines += [
             "",
-            "Each cell: best time (error). Ratios peer time / cablers time (cablers = RK45, the "
-            f"default; {DOP853} = `method=\"DOP853\"`):",
+            (
+                "Each cell: best time (error). Ratios peer time / cablers time (cablers = RK45, the "
+                f'default; {DOP853} = `method="DOP853"`):'
+            ),
             "",
         ]
         lines.append(

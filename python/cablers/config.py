@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from cablers import _core
+from cablers._method import check_method
 from cablers.api import (
     DEFAULT_DETERMINISTIC_ATOL,
     DEFAULT_DETERMINISTIC_RTOL,
@@ -68,7 +69,6 @@ from cablers.files.toml import (
     parse_toml,
     read_text,
 )
-from cablers._method import check_method
 from cablers.limits import (
     MAX_PATHS,
     check_atol,

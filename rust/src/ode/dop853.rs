@@ -10,6 +10,10 @@
 //! extra stages are evaluated only for accepted steps that contain an output time strictly
 //! inside them (never for `Output::Steps`).
 
+// The coefficients keep the 30 digits of the source they are copied from (each rounds to the
+// nearest f64, as in SciPy).
+#![allow(clippy::excessive_precision)]
+
 use super::common::{
     accept_factor, check_interval, check_underflow, combine, initial_solution, initial_step,
     min_step, reject_factor, reserve_step_output, scaled_sum_of_squares, step_end,
@@ -644,8 +648,8 @@ impl<'a, S: OdeSystem> Dop853<'a, S> {
     /// Stages 1..11 and k_12 = f(t_new, y_new) (y_new = y + h Σ B_j k_j is row 12 of A);
     /// k[0] must hold f(t, y).
     fn rk_stages(&mut self, h: f64, t_new: f64) {
-        for s in 1..STAGES {
-            self.stage(s, h, self.t + C[s] * h, false);
+        for (s, c) in C.iter().enumerate().take(STAGES).skip(1) {
+            self.stage(s, h, self.t + c * h, false);
         }
         self.stage(STAGES, h, t_new, true);
     }
@@ -1029,7 +1033,7 @@ mod tests {
         // 2 evaluations to start, 12 per attempt, 3 per step holding output times inside it.
         let attempts = sol.stats.n_accepted + sol.stats.n_rejected;
         let extra = sol.stats.n_rhs_evals - 2 - 12 * attempts;
-        assert!(extra % 3 == 0 && extra > 0 && extra / 3 <= sol.stats.n_accepted);
+        assert!(extra.is_multiple_of(3) && extra > 0 && extra / 3 <= sol.stats.n_accepted);
         // Every step: no dense output at all.
         let sol = integrate(&Nonlinear, 0.0, exact(0.0), 10.0, Output::Steps, &opts).unwrap();
         let attempts = sol.stats.n_accepted + sol.stats.n_rejected;
