@@ -6,7 +6,7 @@
 use cablers::deterministic::{self, Deterministic};
 use cablers::moments::{self, MomentSystem, Stochastic};
 use cablers::monte_carlo;
-use cablers::ode::{Atol, OdeSystem, Options, Output};
+use cablers::ode::{Atol, Method, OdeSystem, Options, Output};
 use cablers::problem::Problem;
 use cablers::solve::Cancel;
 use cablers::{modes, Params};
@@ -134,6 +134,28 @@ fn bench_moment_solve(c: &mut Criterion) {
     let p = Params::paper();
     let opts = moment_options();
     c.bench_function("moment_solve", |b| {
+        b.iter(|| {
+            moments::solve(
+                black_box(&p),
+                None,
+                None,
+                Output::Steps,
+                black_box(&opts),
+                &Cancel::default(),
+            )
+            .unwrap()
+        })
+    });
+}
+
+/// (e′) The moment solve of (e) with `Method::Dop853`.
+fn bench_moment_solve_dop853(c: &mut Criterion) {
+    let p = Params::paper();
+    let opts = Options {
+        method: Method::Dop853,
+        ..moment_options()
+    };
+    c.bench_function("moment_solve_dop853", |b| {
         b.iter(|| {
             moments::solve(
                 black_box(&p),
@@ -289,6 +311,7 @@ criterion_group! {
         bench_moment_rhs,
         bench_deterministic_solve,
         bench_moment_solve,
+        bench_moment_solve_dop853,
         bench_monte_carlo,
         bench_monte_carlo_threads,
         bench_moment_solve_modes,
