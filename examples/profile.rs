@@ -8,12 +8,15 @@
 //!
 //! Cases: `deterministic`, `moments` (the Python API's default tolerances, every accepted step
 //! reported, as `cablers.solve_deterministic`/`solve_moments` do), `monte-carlo` (paths per repeat
-//! as the third argument, default 128; threads as the fourth, default 1). Prints the wall time per repeat.
+//! as the third argument, default 128; threads as the fourth, default 1), `monte-carlo-crossings`
+//! (the same, counting 4 responses × 50 levels). Prints the wall time per repeat.
 
+use cablers::crossings::Crossing;
 use cablers::deterministic;
 use cablers::moments;
 use cablers::monte_carlo;
 use cablers::ode::{Atol, Options, Output};
+use cablers::responses::{response_rows, Response};
 use cablers::solve::Cancel;
 use cablers::Params;
 use std::hint::black_box;
@@ -61,8 +64,58 @@ fn main() {
                 let t_eval: Vec<f64> = (0..=800).map(|i| i as f64 * 0.1).collect();
                 black_box(monte_carlo::run(&p, paths, 1, &t_eval, 5e-3, Some(threads)).unwrap());
             }
+            "monte-carlo-crossings" => {
+                // As `monte-carlo`, counting 4 responses × 50 levels (rows from the core's
+                // response definitions, docs/model §13).
+                let paths = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(128);
+                let threads = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1);
+                let t_eval: Vec<f64> = (0..=800).map(|i| i as f64 * 0.1).collect();
+                let n_steps = 16_000;
+                let steps: Vec<f64> = (0..=n_steps).map(|k| k as f64 * 5e-3).collect();
+                let n = p.mode_count;
+                let crossings: Vec<Crossing> = [
+                    Response::TmdStroke,
+                    Response::VBarM,
+                    Response::CarLateral,
+                    Response::Rope { depth_m: 50.0 },
+                ]
+                .iter()
+                .map(|&r| {
+                    let rows = response_rows(&p, r, &steps).unwrap();
+                    // [q, z_d, u_M, v₀] → [q, q̇, z_d, ż_d, u_M, u̇_M, v₀].
+                    let mut mech = vec![0.0; (n_steps + 1) * (2 * n + 5)];
+                    for (k, row) in rows.h.chunks_exact(rows.width).enumerate() {
+                        let out = &mut mech[k * (2 * n + 5)..(k + 1) * (2 * n + 5)];
+                        out[..n].copy_from_slice(&row[..n]);
+                        out[2 * n] = row[n];
+                        out[2 * n + 2] = row[n + 1];
+                        out[2 * n + 4] = row[n + 2];
+                    }
+                    Crossing {
+                        rows: mech,
+                        levels: (0..50).map(|i| i as f64 * 0.5 / 49.0).collect(),
+                        two_sided: true,
+                    }
+                })
+                .collect();
+                black_box(
+                    monte_carlo::run_with_crossings(
+                        &p,
+                        paths,
+                        1,
+                        &t_eval,
+                        5e-3,
+                        Some(threads),
+                        &crossings,
+                    )
+                    .unwrap(),
+                );
+            }
             other => {
-                eprintln!("unknown case {other:?}: deterministic | moments | monte-carlo");
+                eprintln!(
+                    "unknown case {other:?}: deterministic | moments | monte-carlo | \
+                     monte-carlo-crossings"
+                );
                 std::process::exit(2);
             }
         }

@@ -412,6 +412,33 @@ def test_result_is_consistent(
         assert np.all(rate_neg >= -1e-15 * r.crossing_rate_per_s.max())
 
 
+@pytest.mark.parametrize("two_sided", [True, False])
+def test_curve_rates_are_rices_formula_at_the_nodes(moving, two_sided: bool) -> None:  # type: ignore[no-untyped-def]
+    """The core's node rates (rust/src/rice.rs) against :func:`upcrossing_rate` (NumPy, tested
+    against quadrature above) of y and of −y, on the moving run and on a sinusoidal mean."""
+    cases = [
+        (moving, "tmd_stroke", np.linspace(0.0, 0.4, 9)),
+        (Prescribed(np.linspace(0.0, 5.0, 501), 1.0, 2 * math.pi, 0.05), "q1", [0.0, 0.5, 1.2]),
+    ]
+    for sol, name, levels in cases:
+        r = cablers.exceedance(sol, name, levels, two_sided=two_sided)
+        b = np.asarray(levels)[None, :]
+        cov = (r.correlation * r.std_y * r.std_ydot)[:, None]
+        args = [r.mean_y[:, None], (r.std_y**2)[:, None], r.mean_ydot[:, None]]
+        up = cablers.upcrossing_rate(b, *args, (r.std_ydot**2)[:, None], cov)
+        expected = up
+        if two_sided:
+            args = [-r.mean_y[:, None], (r.std_y**2)[:, None], -r.mean_ydot[:, None]]
+            expected = up + cablers.upcrossing_rate(b, *args, (r.std_ydot**2)[:, None], cov)
+        # Nodes more than 20 σ from the level on both sides of them count 0 (< 1e-87 of a peak);
+        # in the tail the two differ by ~1e-12 relative (the covariance is rebuilt from the
+        # correlation here, and φ(z) amplifies the round-off of z by z²).
+        np.testing.assert_allclose(
+            r.crossing_rate_per_s, expected, rtol=1e-9, atol=1e-20 * expected.max()
+        )
+        assert expected.max() > 0
+
+
 def test_design_level_inverts_the_probability(moving) -> None:  # type: ignore[no-untyped-def]
     for clumping in ("poisson", "vanmarcke"):
         r = cablers.exceedance(moving, "tmd_stroke", [0.2], clumping=clumping)

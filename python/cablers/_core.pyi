@@ -229,6 +229,9 @@ DEFAULT_MOMENT_RTOL: float
 DEFAULT_MOMENT_ATOL: float
 PSD_TOLERANCE: float
 MC_CHUNK_PATHS: int
+RICE_Z_FORM_MIN_DZ: float
+RICE_SWEEP_DZ: float
+RICE_VANMARCKE_EXPONENT: float
 MC_MAX_COEFFICIENT_BYTES: int
 MAX_MODES: int
 MAX_OUTPUT_VALUES: int
@@ -303,5 +306,20 @@ def solve_moments_batch(
 ) -> list[_MomentsRaw]: ...
 def modal_matrices(params_: Any, length_m: float) -> _ModalMatricesRaw: ...
 def mode_end_values(params_: Any, t_s: _F) -> _F: ...
+def eigenvalue_derivative(params_: Any, length_m: float, n: int) -> float: ...
+def exceedance_curves(
+    t_s: _F,
+    mean_y: _F,
+    var_y: _F,
+    mean_ydot: _F,
+    var_ydot: _F,
+    cov_y_ydot: _F,
+    levels_m: _F,
+    two_sided: bool,
+    bandwidth: _F | None = None,
+) -> tuple[_F, _F, _F, _F, _F, _F]: ...
+def response_rows(
+    params_: Any, response: str, t_s: _F, depth_m: float | None = None
+) -> tuple[_F, _F, list[int]]: ...
 def rest_systems(params_: Any, lengths_m: _F) -> _RestSystemsRaw: ...
 def default_params(paper: bool = False) -> _DefaultParamsRaw: ...

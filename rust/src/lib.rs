@@ -18,7 +18,10 @@
 //! - [`deterministic`]: the response to harmonic sway (§4);
 //! - [`moments`]: equivalent (Gaussian) linearization, the mean and covariance equations (§7);
 //! - [`monte_carlo`]: Monte Carlo simulation of the nonlinear SDE (§8);
-//! - [`parking`]: the lateral linear system of the car at rest, for the parking map (§11).
+//! - [`parking`]: the lateral linear system of the car at rest, for the parking map (§11);
+//! - [`responses`], [`rice`], [`crossings`]: named linear responses, their crossing rates and
+//!   first-passage curves from the moments, and their level crossings on the Monte Carlo paths
+//!   (§13); [`special`]: the normal distribution.
 
 pub mod crossings;
 pub mod deterministic;
@@ -37,8 +40,11 @@ pub mod params;
 pub mod parking;
 pub mod problem;
 pub mod real;
+pub mod responses;
+pub mod rice;
 pub mod rng;
 pub mod solve;
+pub mod special;
 pub mod travel;
 
 pub use error::{CablersError, Result};

@@ -185,6 +185,13 @@ impl Travel {
         }
     }
 
+    /// The jerk ȧ = d³L/dt³ [m/s³] at t (piecewise constant; the right-hand value at a
+    /// breakpoint).
+    #[inline]
+    pub fn jerk_m_per_s3(&self, t_s: f64) -> f64 {
+        6.0 * self.coefficients[self.piece(t_s)][3]
+    }
+
     /// The breakpoints strictly inside (t0, t1) \[s\]: where the stepper must stop.
     pub fn breakpoints_in(&self, t0: f64, t1: f64) -> Vec<f64> {
         self.breaks

@@ -9,6 +9,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from cablers import _core
 from cablers.results import FloatArray
 
 BoolArray = NDArray[np.bool_]
@@ -19,19 +20,14 @@ Estimate = Literal["probability", "bound"]
 #: The smallest probability :meth:`ExceedanceResult.design_level` accepts.
 MIN_DESIGN_PROBABILITY: float = 1e-60
 
-#: Vanmarcke's empirical exponent: the bandwidth enters as δ_e = δ^1.2 (Vanmarcke 1975).
-VANMARCKE_EXPONENT: float = 1.2
+#: Vanmarcke's empirical exponent: the bandwidth enters as δ_e = δ^1.2 (Vanmarcke 1975; the
+#: core's constant, rust/src/rice.rs).
+VANMARCKE_EXPONENT: float = _core.RICE_VANMARCKE_EXPONENT
 
 _FIXED_RESPONSES: tuple[str, ...] = ("v_bar_M", "car_lateral", "tmd_stroke", "u_M", "rope")
 _SQRT_2PI = math.sqrt(2.0 * math.pi)
 # |z| beyond which φ(z) < 1e-297 is taken as 0 (and Φ(z) as 0 or 1).
 _Z_LIVE = 37.0
-# In the crossing curves, |z| = |b ∓ μ_y|/σ_y beyond this contributes < 1e-87 of a peak rate:
-# intervals with both ends beyond it (on one side of the level) are skipped, and probabilities
-# below Φ(−20) ≈ 3e-89 are 0.
-_Z_ACTIVE = 20.0
-# The smallest barrier distance r = (b ∓ μ_y)/σ_y used in Vanmarcke's factor.
-_R_FLOOR = 1e-3
 
 
 def _freeze(obj: Any) -> None:

@@ -4,7 +4,8 @@ what it counted (docs/model §13).
 
 The core counts on every RK4 step t_k = k h of every path, on the SIMD lanes, with the rule of
 :meth:`CrossingCounts.from_paths`; y = h(t_k)ᵀ [mechanical states, v₀] with v₀ the sway filter's
-output (so any filter works), the rows h from :func:`linear_response` on the step grid.
+output (so any filter works), the rows h from :func:`linear_response` on the step grid (computed
+in the core, rust/src/responses.rs: a few ms for the 16 001 steps of the paper's trip).
 """
 
 from __future__ import annotations

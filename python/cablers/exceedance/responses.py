@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from cablers import _core
-from cablers.api import _check_params, _float_array, _int, _real, modal_properties
+from cablers.api import _check_params, _float_array, _int, _real
 from cablers.exceedance._common import (
     _FIXED_RESPONSES,
     _freeze,
@@ -47,16 +47,6 @@ def _check_response(params: Params, response: Any) -> str:
     return response
 
 
-def _bending(eta: FloatArray) -> FloatArray:
-    """W(η) = 3η² − 2η³ (docs/model §2)."""
-    return np.asarray(eta * eta * (3.0 - 2.0 * eta))
-
-
-def _bending_slope(eta: FloatArray) -> FloatArray:
-    """W′(η) = 6η(1 − η)."""
-    return np.asarray(6.0 * eta * (1.0 - eta))
-
-
 def _kinematics(params: Params, t_s: FloatArray) -> tuple[FloatArray, FloatArray]:
     """L(t) and V(t) = L̇ of the travel profile: ``params.travel`` (docs/model §11), or
     L₀ + V t + a t²/2 of the scalar fields (docs/model §2)."""
@@ -71,45 +61,13 @@ def _kinematics(params: Params, t_s: FloatArray) -> tuple[FloatArray, FloatArray
     return np.asarray(length), np.asarray(v + a * t_s)
 
 
-def _tension(params: Params) -> float:
-    """T_Md = (M + m_d)(g − a) [N] (eq. 9)."""
-    return (params.car_mass_kg + params.tmd_mass_kg) * (
-        params.gravity_m_per_s2 - params.acceleration_m_per_s2
-    )
-
-
-def _eigen_derivative(params: Params, lam: FloatArray, length: FloatArray) -> FloatArray:
-    """dλ/dL = −F_L/F_λ on the roots λ of F(λ, L) = (k − (M/m)Tλ²) sin λL + Tλ cos λL = 0."""
-    k = params.guide_stiffness_n_per_m
-    tension = _tension(params)
-    mass_ratio = params.car_mass_kg / (params.rope_count * params.rope_mass_per_length_kg_per_m)
-    z = lam * length
-    s, c = np.sin(z), np.cos(z)
-    a = k - mass_ratio * tension * lam * lam
-    f_length = a * lam * c - tension * lam * lam * s
-    f_lambda = (
-        -2.0 * mass_ratio * tension * lam * s + a * length * c + tension * c - tension * z * s
-    )
-    return np.asarray(-f_length / f_lambda)
-
-
 def eigenvalue_derivative(params: Params, length_m: float, n: int = 1) -> float:
     """dλ_n/dL [1/m²] at length L [m], by implicit differentiation of the frequency equation
     (eq. 9) F(λ, L) = (k − (M/m) T_Md λ²) sin(λL) + T_Md λ cos(λL) = 0:
     λ′ = −(∂F/∂L)/(∂F/∂λ) at λ = λ_n(L) (docs/model §3, §13)."""
     _check_params(params)
     length = _real("length_m", length_m)
-    lam = float(_core.eigenvalue(params, length, _int("n", n, 1)))
-    return float(_eigen_derivative(params, np.array([lam]), np.array([length]))[0])
-
-
-def _modal_columns(params: Params, length: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """λ_n(L), U_n(L) for the kept modes (n_t, N), and W_L (n_t,), from the core."""
-    props = modal_properties(params, length)
-    lam = np.asarray(props.eigenvalue_per_m, dtype=np.float64).reshape(length.size, -1)
-    end = np.asarray(props.end_value, dtype=np.float64).reshape(length.size, -1)
-    w_l = np.asarray(props.bending_at_car, dtype=np.float64).reshape(length.size, -1)[:, 0]
-    return lam, end, w_l
+    return float(_core.eigenvalue_derivative(params, length, _int("n", n, 1)))
 
 
 def _velocity_label(label: str) -> str:
@@ -202,45 +160,19 @@ def linear_response(
     name = _check_response(params, response)
     t = _float_array("t_s", np.atleast_1d(np.asarray(t_s, dtype=np.float64)), 1)
     labs = tuple(state_labels(params.mode_count) if labels is None else labels)
-    length, speed = _kinematics(params, t)
+    length, _ = _kinematics(params, t)
     depth = _check_depth(name, depth_m, t, length)
     n_modes = params.mode_count
     modes = _mode_labels(labs, n_modes)
 
-    # Coefficients c_i(t) and their derivatives ċ_i(t) of y = Σ c_i Y_i over displacements.
-    coef: dict[str, tuple[FloatArray, FloatArray]] = {}
-    zero = np.zeros_like(t)
-    if name.startswith("q") and name[1:].isdigit():
-        coef[modes[int(name[1:]) - 1]] = (np.ones_like(t), zero)
-    elif name == "u_M":
-        coef["u_M"] = (np.ones_like(t), zero)
-    else:
-        lam, end, w_l = _modal_columns(params, length)
-        dlam = _eigen_derivative(params, lam, length[:, None])
-        z0 = params.building_height_m
-        dw_l = _bending_slope((z0 - length) / z0) * (-speed / z0)
-        if name == "rope":
-            assert depth is not None
-            w = (w_l - 1.0) / length
-            dw = dw_l / length - (w_l - 1.0) * speed / (length * length)
-            modal = np.sin(lam * depth)
-            dmodal = depth * np.cos(lam * depth) * dlam * speed[:, None]
-            base = 1.0 + w * depth - float(_bending(np.array((z0 - depth) / z0)))
-            dbase = dw * depth
-            for i, m in enumerate(modes):
-                coef[m] = (modal[:, i], dmodal[:, i])
-            coef["v0"] = (base, dbase)
-        else:
-            # a_n = U_n(L) = sin(λ_n L): ȧ_n = cos(λ_n L)(λ_n′ L + λ_n) V.
-            dend = np.cos(lam * length[:, None]) * (dlam * length[:, None] + lam) * speed[:, None]
-            sign = -1.0 if name == "tmd_stroke" else 1.0
-            for i, m in enumerate(modes):
-                coef[m] = (sign * end[:, i], sign * dend[:, i])
-            if name in ("car_lateral", "tmd_stroke"):
-                coef["v0"] = (sign * w_l, sign * dw_l)
-            if name == "tmd_stroke":
-                coef["z_d"] = (np.ones_like(t), zero)
-
+    # Coefficients c_i(t) and their derivatives ċ_i(t) of y = Σ c_i Y_i over the displacements
+    # [q₁ … q_N, z_d, u_M, v₀], from the core (rust/src/responses.rs, the one place the
+    # formulas of docs/model §13 are written).
+    rows, rows_dot, used = _core.response_rows(params, name, t, depth)
+    components = [*modes, "z_d", "u_M", "v0"]
+    coef: dict[str, tuple[FloatArray, FloatArray]] = {
+        components[j]: (rows[:, j], rows_dot[:, j]) for j in used
+    }
     index = {lab: i for i, lab in enumerate(labs)}
     h = np.zeros((t.size, len(labs)))
     h_dot = np.zeros_like(h)

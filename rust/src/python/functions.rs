@@ -11,7 +11,7 @@ use crate::monte_carlo as mc;
 use crate::ode::{Atol, OdeState, Options, Output, Solution};
 use crate::problem::{Problem, StochasticProblem};
 use crate::solve::Cancel;
-use crate::{deterministic, filter, galerkin, moments};
+use crate::{deterministic, filter, galerkin, moments, responses, rice};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyRuntimeError;
@@ -213,6 +213,94 @@ fn mode_end_values<'py>(
     let values = detached(py, || Problem::new(&p)?.end_values(&t))?;
     array2(py, values, n)
 }
+
+/// The rows h(t), ḣ(t) of a named response over `[q₁ … q_N, z_d, u_M, v₀]` at each time
+/// (docs/model §13), (n, N + 3) each, and the columns it uses.
+#[pyfunction]
+#[pyo3(signature = (params_, response, t_s, depth_m=None))]
+fn response_rows<'py>(
+    py: Python<'py>,
+    params_: PyParams<'_>,
+    response: &str,
+    t_s: PyReadonlyArray1<'py, f64>,
+    depth_m: Option<f64>,
+) -> PyResult<ResponseRowsRaw<'py>> {
+    let p = params(params_)?;
+    let t = vec1(&t_s);
+    let r = responses::Response::parse(response, depth_m, p.mode_count)?;
+    let rows = detached(py, || responses::response_rows(&p, r, &t))?;
+    let w = rows.width;
+    Ok((
+        array2(py, rows.h, w)?,
+        array2(py, rows.h_dot, w)?,
+        r.columns(p.mode_count),
+    ))
+}
+
+/// dλ_n/dL [1/m²] at one length (docs/model §3, §13).
+#[pyfunction]
+fn eigenvalue_derivative(params_: PyParams<'_>, length_m: f64, n: usize) -> PyResult<f64> {
+    let p = params(params_)?;
+    Ok(responses::eigenvalue_derivative(&p, length_m, n)?)
+}
+
+/// The crossing curves of a Gaussian response (docs/model §13): (rate, expected, pointwise,
+/// lower, upper, probability), each (n times, m levels).
+#[pyfunction]
+#[pyo3(signature = (t_s, mean_y, var_y, mean_ydot, var_ydot, cov_y_ydot, levels_m, two_sided, bandwidth=None))]
+#[allow(clippy::too_many_arguments)]
+fn exceedance_curves<'py>(
+    py: Python<'py>,
+    t_s: PyReadonlyArray1<'py, f64>,
+    mean_y: PyReadonlyArray1<'py, f64>,
+    var_y: PyReadonlyArray1<'py, f64>,
+    mean_ydot: PyReadonlyArray1<'py, f64>,
+    var_ydot: PyReadonlyArray1<'py, f64>,
+    cov_y_ydot: PyReadonlyArray1<'py, f64>,
+    levels_m: PyReadonlyArray1<'py, f64>,
+    two_sided: bool,
+    bandwidth: Option<PyReadonlyArray1<'py, f64>>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let t = vec1(&t_s);
+    let (my, vy, mv, vv, c) = (
+        vec1(&mean_y),
+        vec1(&var_y),
+        vec1(&mean_ydot),
+        vec1(&var_ydot),
+        vec1(&cov_y_ydot),
+    );
+    let levels = vec1(&levels_m);
+    let delta = bandwidth.as_ref().map(vec1);
+    let m = levels.len();
+    let curves = detached(py, || {
+        let g = rice::Gaussian {
+            mean_y: &my,
+            var_y: &vy,
+            mean_v: &mv,
+            var_v: &vv,
+            cov_yv: &c,
+        };
+        rice::curves(&t, &g, &levels, two_sided, delta.as_deref())
+    })?;
+    PyTuple::new(
+        py,
+        [
+            array2(py, curves.rate, m)?,
+            array2(py, curves.expected, m)?,
+            array2(py, curves.pointwise, m)?,
+            array2(py, curves.lower, m)?,
+            array2(py, curves.upper, m)?,
+            array2(py, curves.probability, m)?,
+        ],
+    )
+}
+
+/// h, ḣ and the used columns of [`response_rows`].
+type ResponseRowsRaw<'py> = (
+    Bound<'py, numpy::PyArray2<f64>>,
+    Bound<'py, numpy::PyArray2<f64>>,
+    Vec<usize>,
+);
 
 /// Validates parameters (docs/model §1); with `stochastic`, also the filter's rules.
 #[pyfunction]
@@ -1037,6 +1125,12 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_moments_batch, m)?)?;
     m.add_function(wrap_pyfunction!(modal_matrices, m)?)?;
     m.add_function(wrap_pyfunction!(mode_end_values, m)?)?;
+    m.add_function(wrap_pyfunction!(response_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(eigenvalue_derivative, m)?)?;
+    m.add_function(wrap_pyfunction!(exceedance_curves, m)?)?;
+    m.add("RICE_Z_FORM_MIN_DZ", rice::Z_FORM_MIN_DZ)?;
+    m.add("RICE_SWEEP_DZ", rice::SWEEP_DZ)?;
+    m.add("RICE_VANMARCKE_EXPONENT", rice::VANMARCKE_EXPONENT)?;
     m.add("MC_MAX_COEFFICIENT_BYTES", mc::MAX_COEFFICIENT_BYTES)?;
     Ok(())
 }
