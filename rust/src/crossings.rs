@@ -119,11 +119,24 @@ impl Counter {
         y
     }
 
-    /// The bracket (s_{k−1}, s_k] of the sorted levels that holds `y` (k = the number of
-    /// levels below y; ±∞ beyond the ends).
+    /// The number k of sorted levels below `y`, walked from `k` (a step of y usually passes
+    /// no level or one: this is cheaper than a binary search, whatever the number of levels).
     #[inline(always)]
-    fn bracket(&self, y: f64) -> (f64, f64) {
-        let k = self.sorted.partition_point(|&b| b < y);
+    fn below_from(&self, mut k: usize, y: f64) -> usize {
+        let sorted = &self.sorted;
+        while k < sorted.len() && sorted[k] < y {
+            k += 1;
+        }
+        while k > 0 && sorted[k - 1] >= y {
+            k -= 1;
+        }
+        k
+    }
+
+    /// The bracket (s_{k−1}, s_k] of the sorted levels with k levels below it (±∞ beyond the
+    /// ends).
+    #[inline(always)]
+    fn bracket_at(&self, k: usize) -> (f64, f64) {
         let lo = if k > 0 {
             self.sorted[k - 1]
         } else {
@@ -141,8 +154,9 @@ impl Counter {
     /// b < e = y (|y| two-sided), so the levels passed for the first time in the step are those
     /// in [E, e), E the largest e so far. Each lane keeps the bracket of levels around y (and
     /// −y) and E: a step that leaves both brackets and E alone (most steps) crosses nothing,
-    /// which is checked branch-free over the lanes; the others find their range by binary
-    /// search, whatever the number of levels.
+    /// which is checked branch-free over the lanes; the others walk their index (the number of
+    /// levels below) from where it was, one level per level passed, whatever the number of
+    /// levels.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn step<const L: usize>(
@@ -172,7 +186,6 @@ impl Counter {
         }
         let m = self.levels.len();
         let sorted = &self.sorted;
-        let below = |x: f64| sorted.partition_point(|&b| b < x);
         let counts = &mut lanes.counts[batch * m..(batch + 1) * m];
         let first = &mut lanes.first[batch * m..(batch + 1) * m];
         for lane in 0..valid {
@@ -181,24 +194,30 @@ impl Counter {
             }
             let (a, b) = (y0.0[lane], y1.0[lane]);
             if !((br.up_lo[lane] < b) & (b <= br.up_hi[lane])) {
-                if b > a {
-                    for s in below(a)..below(b) {
-                        counts[self.order[s]][lane] += 1;
-                    }
+                // k = the levels below a; up-crossings of the levels in [a, b).
+                let k = br.up_k[lane];
+                let k1 = self.below_from(k, b);
+                for s in k..k1 {
+                    counts[self.order[s]][lane] += 1;
                 }
-                (br.up_lo[lane], br.up_hi[lane]) = self.bracket(b);
+                br.up_k[lane] = k1;
+                (br.up_lo[lane], br.up_hi[lane]) = self.bracket_at(k1);
             }
             if two && !((br.down_lo[lane] < -b) & (-b <= br.down_hi[lane])) {
-                if b < a {
-                    for s in below(-a)..below(-b) {
-                        counts[self.order[s]][lane] += 1;
-                    }
+                // Down-crossings of −s for the levels s in [−a, −b).
+                let k = br.down_k[lane];
+                let k1 = self.below_from(k, -b);
+                for s in k..k1 {
+                    counts[self.order[s]][lane] += 1;
                 }
-                (br.down_lo[lane], br.down_hi[lane]) = self.bracket(-b);
+                br.down_k[lane] = k1;
+                (br.down_lo[lane], br.down_hi[lane]) = self.bracket_at(k1);
             }
             let e = if two { b.abs() } else { b };
             if e > br.reach[lane] {
-                for s in below(br.reach[lane])..below(e) {
+                let k = br.reach_k[lane];
+                let k1 = self.below_from(k, e);
+                for s in k..k1 {
                     let level = sorted[s];
                     let barrier = if b > level { level } else { -level };
                     let span = if b != a { b - a } else { 1.0 };
@@ -206,6 +225,7 @@ impl Counter {
                     first[self.order[s]][lane] = t0 + frac * (t1 - t0);
                 }
                 br.reach[lane] = e;
+                br.reach_k[lane] = k1;
             }
         }
     }
@@ -229,8 +249,11 @@ impl Counter {
                 lanes.first[batch * m + self.order[s]][lane] = 0.0;
             }
             br.reach[lane] = e;
-            (br.up_lo[lane], br.up_hi[lane]) = self.bracket(v);
-            (br.down_lo[lane], br.down_hi[lane]) = self.bracket(-v);
+            br.reach_k[lane] = sorted.partition_point(|&b| b < e);
+            br.up_k[lane] = sorted.partition_point(|&b| b < v);
+            br.down_k[lane] = sorted.partition_point(|&b| b < -v);
+            (br.up_lo[lane], br.up_hi[lane]) = self.bracket_at(br.up_k[lane]);
+            (br.down_lo[lane], br.down_hi[lane]) = self.bracket_at(br.down_k[lane]);
         }
     }
 }
@@ -244,6 +267,10 @@ struct Brackets<const L: usize> {
     down_lo: [f64; L],
     down_hi: [f64; L],
     reach: [f64; L],
+    /// The number of sorted levels below y, below −y and below `reach`.
+    up_k: [usize; L],
+    down_k: [usize; L],
+    reach_k: [usize; L],
 }
 
 /// The counts of one response inside a chunk, lane-major for the SIMD loop: entry
@@ -268,6 +295,9 @@ impl<const L: usize> LaneCounts<L> {
                     down_lo: [f64::NEG_INFINITY; L],
                     down_hi: [f64::INFINITY; L],
                     reach: [f64::INFINITY; L],
+                    up_k: [0; L],
+                    down_k: [0; L],
+                    reach_k: [0; L],
                 };
                 n_batches
             ],
