@@ -416,20 +416,23 @@ def test_result_is_consistent(
 def test_curve_rates_are_rices_formula_at_the_nodes(moving, two_sided: bool) -> None:  # type: ignore[no-untyped-def]
     """The core's node rates (rust/src/rice.rs) against :func:`upcrossing_rate` (NumPy, tested
     against quadrature above) of y and of −y, on the moving run and on a sinusoidal mean."""
-    cases = [
+    cases: list[tuple[object, str, np.ndarray]] = [
         (moving, "tmd_stroke", np.linspace(0.0, 0.4, 9)),
-        (Prescribed(np.linspace(0.0, 5.0, 501), 1.0, 2 * math.pi, 0.05), "q1", [0.0, 0.5, 1.2]),
+        (
+            Prescribed(np.linspace(0.0, 5.0, 501), 1.0, 2 * math.pi, 0.05),
+            "q1",
+            np.array([0.0, 0.5, 1.2]),
+        ),
     ]
     for sol, name, levels in cases:
         r = cablers.exceedance(sol, name, levels, two_sided=two_sided)
         b = np.asarray(levels)[None, :]
+        var_y, var_v = (r.std_y**2)[:, None], (r.std_ydot**2)[:, None]
         cov = (r.correlation * r.std_y * r.std_ydot)[:, None]
-        args = [r.mean_y[:, None], (r.std_y**2)[:, None], r.mean_ydot[:, None]]
-        up = cablers.upcrossing_rate(b, *args, (r.std_ydot**2)[:, None], cov)
-        expected = up
+        my, mv = r.mean_y[:, None], r.mean_ydot[:, None]
+        expected = cablers.upcrossing_rate(b, my, var_y, mv, var_v, cov)
         if two_sided:
-            args = [-r.mean_y[:, None], (r.std_y**2)[:, None], -r.mean_ydot[:, None]]
-            expected = up + cablers.upcrossing_rate(b, *args, (r.std_ydot**2)[:, None], cov)
+            expected = expected + cablers.upcrossing_rate(b, -my, var_y, -mv, var_v, cov)
         # Nodes more than 20 σ from the level on both sides of them count 0 (< 1e-87 of a peak);
         # in the tail the two differ by ~1e-12 relative (the covariance is rebuilt from the
         # correlation here, and φ(z) amplifies the round-off of z by z²).

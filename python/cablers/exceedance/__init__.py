@@ -28,12 +28,17 @@ Responses (:func:`responses`), each a row h(t) over the state and a row g(t) wit
 ẏ is built from the state's own velocity components (q̇_n, ż_d, u̇_M, v̇₀), which is exact and
 needs no drift, plus the ḣ part where h depends on L(t): U_n(L) = sin(λ_n L) and U_n(x) through
 λ_n(L) (λ_n′(L) by implicit differentiation of the frequency equation,
-:func:`eigenvalue_derivative`), W_L and w through L, with L̇ = V.
+:func:`eigenvalue_derivative`), W_L and w through L, with L̇ = V. The rows are computed in the
+core (rust/src/responses.rs) on the state's own modes: the roots of eq. 9 at the tension the
+equations of motion use, (M + m_d)g in the "consistent" formulation and (M + m_d)(g − a(t))
+otherwise, so ḣ also holds the tension's rate where a travel profile's acceleration changes.
 
 Monte Carlo counts the same crossings on its paths, in Rust, between integration steps
 (``cablers.monte_carlo(..., crossings=...)`` gives :class:`CrossingCounts`).
 
-SciPy is needed (special functions, and root finding for :meth:`ExceedanceResult.design_level`).
+The crossing curves are computed in the core (rust/src/rice.rs). SciPy is needed by
+:func:`upcrossing_rate`, the Clopper–Pearson intervals of :class:`CrossingCounts` and the root
+finding of :meth:`ExceedanceResult.design_level`.
 
 The package's modules: ``responses`` (the rows h, g), ``rice`` (Rice's formula and the crossing
 curves), ``bandwidth`` (Vanmarcke's δ), ``counts`` (Monte Carlo counts), ``result``
