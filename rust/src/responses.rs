@@ -341,8 +341,8 @@ mod tests {
         let t = [0.0, 40.0];
         let car = rows(&p, Response::CarLateral, &t);
         let stroke = rows(&p, Response::TmdStroke, &t);
-        for j in 0..2 {
-            let l = p.travel_profile().at(t[j]).length_m;
+        for (j, &tj) in t.iter().enumerate() {
+            let l = p.travel_profile().at(tj).length_m;
             for i in 0..2 {
                 let lam = crate::modes::eigenvalue(&p, l, i + 1).unwrap();
                 assert!((car.h[j * 5 + i] - (lam * l).sin()).abs() < 1e-14);

@@ -13,6 +13,8 @@
 //! The arithmetic mirrors the NumPy formulation it replaced step by step (NaN propagates
 //! through max and min as in NumPy), so the results agree with it to round-off.
 
+#![allow(clippy::needless_range_loop)] // index loops over neighbouring nodes read like the rules
+
 use crate::error::{CablersError, Result};
 use crate::special::normal_density_and_tail;
 use rayon::prelude::*;
@@ -272,7 +274,8 @@ fn quadrature(nd: &Nodes, pr: &Prepared, sign: f64, t: &[f64]) -> Quadrature {
         let d = z1 - z0;
         let zb = z0 + 0.5 * d;
         // (NaN where an end has σ_y = 0: those stay trapezoids.)
-        if !(d.abs() * (1.0 + zb.abs()) >= 1e-2) {
+        let spread = d.abs() * (1.0 + zb.abs());
+        if spread.is_nan() || spread < 1e-2 {
             continue;
         }
         // Φ(z₁) − Φ(z₀) from the tail that does not cancel.
