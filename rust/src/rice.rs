@@ -1,4 +1,4 @@
-//! Rice's crossing rate and the crossing curves E[N(t)], P_f(t) of a Gaussian response
+//! Rice's crossing rate and the crossing curves E\[N(t)\], P_f(t) of a Gaussian response
 //! (docs/model §13), the kernel of `cablers.exceedance`.
 //!
 //! Given the means and (co)variances of (y, ẏ) at the output times, each level b and barrier
@@ -6,7 +6,7 @@
 //! Rice's rate ν = φ(z)/σ_y · max(σ_c φ(u) + m_c Φ(u), 0), u = m_c/σ_c, with m_c, σ_c the
 //! conditional mean and deviation of ±ẏ given y = b; per interval, ∫ν dt by the rules of
 //! `cablers.exceedance.rice._quadrature` (the z-form, the φ-centroid rule, the trapezoid; its
-//! docstring states them), floored at the rise of P(±y > b); then the cumulative E[N], the
+//! docstring states them), floored at the rise of P(±y > b); then the cumulative E\[N\], the
 //! bracket of P_f and its Poisson or Vanmarcke estimate. Each level is independent: the levels
 //! run in parallel, and the result does not depend on the number of threads.
 //!
@@ -79,13 +79,13 @@ pub struct Gaussian<'a> {
 pub struct Curves {
     /// ν(t, b) [1/s] (both barriers, two-sided).
     pub rate: Vec<f64>,
-    /// E[N(t)], cumulative.
+    /// E\[N(t)\], cumulative.
     pub expected: Vec<f64>,
     /// P(|y(t)| > b) (or P(y(t) > b)).
     pub pointwise: Vec<f64>,
     /// max_{s ≤ t} of `pointwise`: a lower bound of P_f(t).
     pub lower: Vec<f64>,
-    /// min(P(0) + E[N(t)], 1): an upper bound of P_f(t).
+    /// min(P(0) + E\[N(t)\], 1): an upper bound of P_f(t).
     pub upper: Vec<f64>,
     /// The Poisson or Vanmarcke estimate of P_f(t), inside the bounds.
     pub probability: Vec<f64>,
