@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from cablers._html import HtmlRepr
 from cablers._pieces import (
     TWO_PI,
     FloatArray,
@@ -54,7 +55,7 @@ def lyapunov_kron(a: FloatArray, q: FloatArray) -> FloatArray:
     return np.asarray(0.5 * (p + p.T), dtype=np.float64)
 
 
-class StochasticSway(ReadOnlyState, abc.ABC):
+class StochasticSway(ReadOnlyState, HtmlRepr, abc.ABC):
     """A stationary Gaussian sway given as a linear filter: the common interface."""
 
     kind: ClassVar[str]
@@ -139,6 +140,18 @@ class LinearFilter(StochasticSway):
     labels: tuple[str, ...]
     units: tuple[str, ...]
     initial_mean: FloatArray | None = None
+
+    if TYPE_CHECKING:  # the constructor converts what it is given (the fields hold the result)
+
+        def __init__(
+            self,
+            a: ArrayLike,
+            b: ArrayLike,
+            c0: ArrayLike,
+            labels: Sequence[str],
+            units: Sequence[str],
+            initial_mean: ArrayLike | None = None,
+        ) -> None: ...
 
     def __post_init__(self) -> None:
         n = "LinearFilter"
