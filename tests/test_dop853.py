@@ -120,7 +120,8 @@ def test_max_steps_fails_with_a_partial_solution_as_for_rk45() -> None:
         assert partial.stats.method == method
         assert partial.stats.n_accepted + partial.stats.n_rejected == 7
         assert len(partial.t_s) == partial.stats.n_accepted + 1
-        assert 0.0 < info.value.time_s < 20.0
+        time_s = info.value.time_s
+        assert time_s is not None and 0.0 < time_s < 20.0
 
 
 SOLVERS: list[tuple[Any, Any]] = [

@@ -32,6 +32,7 @@ from cablers._checks import check_output as _check_output
 from cablers._checks import check_params as _check_params
 from cablers._checks import float_array as _float_array
 from cablers._checks import times as _times
+from cablers._method import resolve_method
 from cablers.errors import IntegrationError
 from cablers.limits import MAX_BATCH_SIZE
 from cablers.params import Params
@@ -62,6 +63,7 @@ def solve_deterministic(
     max_steps: int = 1_000_000,
     first_step: float | None = None,
     max_step: float = math.inf,
+    method: str = "RK45",
 ) -> DeterministicSolution:
     """Deterministic nonlinear response to the sway v₀(t) (docs/model §4, §5, §12).
 
@@ -91,6 +93,10 @@ def solve_deterministic(
         Initial step [s]; ``None`` (default) chooses it automatically.
     max_step : float, default inf
         Largest step [s].
+    method : {"RK45", "DOP853", "auto"}, default "RK45"
+        The Runge–Kutta pair: Dormand–Prince 5(4), Hairer's 8th-order DOP853 (fewer steps at
+        tight tolerances), or ``"auto"``: DOP853 when ``rtol`` ≤ 1e-6
+        (``cablers._method.AUTO_DOP853_RTOL``), else RK45. ``stats.method`` says which ran.
 
     Returns
     -------
@@ -119,6 +125,7 @@ def solve_deterministic(
         _rtol(rtol),
         _atol(atol),
         *_step_limits(max_steps, first_step, max_step),
+        method=resolve_method(method, _rtol(rtol)),
     )
     sol = _deterministic(raw, params)
     _raise_on_failure(raw, sol)
@@ -137,6 +144,7 @@ def solve_moments(
     max_steps: int = 1_000_000,
     first_step: float | None = None,
     max_step: float = math.inf,
+    method: str = "RK45",
 ) -> MomentSolution:
     """Mean and covariance of the response by equivalent (Gaussian) linearization (docs/model §7).
 
@@ -176,6 +184,10 @@ def solve_moments(
         Initial step [s]; ``None`` (default): automatic.
     max_step : float, default inf
         Largest step [s].
+    method : {"RK45", "DOP853", "auto"}, default "RK45"
+        The Runge–Kutta pair: Dormand–Prince 5(4), Hairer's 8th-order DOP853 (fewer steps at
+        tight tolerances), or ``"auto"``: DOP853 when ``rtol`` ≤ 1e-6
+        (``cablers._method.AUTO_DOP853_RTOL``), else RK45. ``stats.method`` says which ran.
 
     Returns
     -------
@@ -208,6 +220,7 @@ def solve_moments(
         None if mean0 is None else _float_array("mean0", mean0, 1),
         None if cov0 is None else _float_array("cov0", cov0, 2),
         *_step_limits(max_steps, first_step, max_step),
+        method=resolve_method(method, _rtol(rtol)),
     )
     sol = _moments(raw, params)
     _raise_on_failure(raw, sol)
@@ -298,6 +311,7 @@ def solve_deterministic_batch(
     first_step: float | None = None,
     max_step: float = math.inf,
     threads: int | None = None,
+    method: str = "RK45",
 ) -> list[DeterministicSolution]:
     """:func:`solve_deterministic` for many configurations, solved in parallel in Rust.
 
@@ -323,6 +337,10 @@ def solve_deterministic_batch(
         Largest step [s].
     threads : int, optional
         Number of worker threads, ≥ 1; ``None`` (default): all cores.
+    method : {"RK45", "DOP853", "auto"}, default "RK45"
+        The Runge–Kutta pair: Dormand–Prince 5(4), Hairer's 8th-order DOP853 (fewer steps at
+        tight tolerances), or ``"auto"``: DOP853 when ``rtol`` ≤ 1e-6
+        (``cablers._method.AUTO_DOP853_RTOL``), else RK45. ``stats.method`` says which ran.
 
     Returns
     -------
@@ -352,6 +370,7 @@ def solve_deterministic_batch(
         _atol(atol),
         *_step_limits(max_steps, first_step, max_step),
         _threads(threads),
+        method=resolve_method(method, _rtol(rtol)),
     )
     results = [_deterministic(raw, p) for raw, p in zip(raws, items, strict=True)]
     _raise_on_batch_failure(raws, results)
@@ -369,6 +388,7 @@ def solve_moments_batch(
     first_step: float | None = None,
     max_step: float = math.inf,
     threads: int | None = None,
+    method: str = "RK45",
 ) -> list[MomentSolution]:
     """:func:`solve_moments` for many configurations, solved in parallel in Rust.
 
@@ -395,6 +415,10 @@ def solve_moments_batch(
         Largest step [s].
     threads : int, optional
         Number of worker threads, ≥ 1; ``None`` (default): all cores.
+    method : {"RK45", "DOP853", "auto"}, default "RK45"
+        The Runge–Kutta pair: Dormand–Prince 5(4), Hairer's 8th-order DOP853 (fewer steps at
+        tight tolerances), or ``"auto"``: DOP853 when ``rtol`` ≤ 1e-6
+        (``cablers._method.AUTO_DOP853_RTOL``), else RK45. ``stats.method`` says which ran.
 
     Returns
     -------
@@ -424,6 +448,7 @@ def solve_moments_batch(
         None if atol is None else _atol(atol),
         *_step_limits(max_steps, first_step, max_step),
         _threads(threads),
+        method=resolve_method(method, _rtol(rtol)),
     )
     results = [_moments(raw, p) for raw, p in zip(raws, items, strict=True)]
     _raise_on_batch_failure(raws, results)
