@@ -2,7 +2,7 @@
 //! step, the step-size controller, the scaled error sum, the output reservation and the
 //! vectorised linear combination of stages.
 
-use super::{Atol, FailureKind, OdeState, OdeSystem, Options, Output, Solution, Stats};
+use super::{Atol, FailureKind, Method, OdeState, OdeSystem, Options, Output, Solution, Stats};
 use crate::error::{CablersError, Result};
 
 /// Checks t0 ≤ t_end (both finite) and that the output times are sorted inside [t0, t_end].
@@ -311,4 +311,73 @@ pub(super) fn initial_step<S: OdeSystem>(
     };
     let h = (100.0 * h0).min(h1).min(interval).min(options.max_step);
     (if h.is_finite() && h > 0.0 { h } else { h0 }, 1)
+}
+
+/// What a stepper starts from: its workspace, f(t0, y0), the solution with the first output
+/// and the index of the next output time, and the first step size.
+pub(super) struct Start<S: OdeSystem> {
+    pub workspace: S::Workspace,
+    pub f0: S::State,
+    pub solution: Solution<S::State>,
+    pub next_output: usize,
+    pub h_abs: f64,
+}
+
+/// The checks and the first evaluations every stepper starts with: `options` and the interval
+/// validated, f(t0, y0), the first output, and the first step (`options.first_step`, else
+/// Hairer's starting step for a method whose error estimate has order `error_order`).
+pub(super) fn start<S: OdeSystem>(
+    system: &S,
+    t0: f64,
+    y0: &S::State,
+    t_end: f64,
+    output: &Output,
+    options: &Options,
+    method: Method,
+    error_order: f64,
+) -> Result<Start<S>> {
+    options.validate(y0.as_slice().len())?;
+    check_interval(t0, t_end, output)?;
+    let mut workspace = system.workspace();
+    let mut f0 = y0.clone();
+    system.rhs(&mut workspace, t0, y0, &mut f0);
+    let mut stats = Stats {
+        n_rhs_evals: 1,
+        method,
+        ..Stats::default()
+    };
+    let (mut solution, next_output) = initial_solution(output, t0, y0, stats);
+    let h_abs = match options.first_step {
+        Some(h) => h.min(options.max_step),
+        None => {
+            let (h, evals) = initial_step(
+                system,
+                &mut workspace,
+                t0,
+                y0,
+                &f0,
+                t_end,
+                options,
+                error_order,
+            );
+            stats.n_rhs_evals += evals;
+            h
+        }
+    };
+    solution.stats = stats;
+    Ok(Start {
+        workspace,
+        f0,
+        solution,
+        next_output,
+        h_abs,
+    })
+}
+
+/// The stops a stepper must land on: those strictly inside (t, t_end), finite, sorted, once.
+pub(super) fn usable_stops(mut stops: Vec<f64>, t: f64, t_end: f64) -> Vec<f64> {
+    stops.retain(|&s| s > t && s < t_end && s.is_finite());
+    stops.sort_by(f64::total_cmp);
+    stops.dedup();
+    stops
 }

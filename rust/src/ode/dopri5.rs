@@ -1,8 +1,8 @@
 //! The Dormand–Prince 5(4) stepper: FSAL, embedded error estimate, free 4th-order dense output.
 
 use super::common::{
-    accept_factor, check_interval, check_underflow, combine, initial_solution, initial_step,
-    min_step, reject_factor, reserve_step_output, scaled_sum_of_squares, step_end,
+    accept_factor, check_underflow, combine, min_step, reject_factor, reserve_step_output,
+    scaled_sum_of_squares, start, step_end, usable_stops, Start,
 };
 use super::{
     Failure, FailureKind, Method, OdeState, OdeSystem, Options, Output, Progress, Solution, Stats,
@@ -131,36 +131,22 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         output: Output,
         options: Options,
     ) -> Result<Self> {
-        let dim = y0.as_slice().len();
-        options.validate(dim)?;
-        check_interval(t0, t_end, &output)?;
-        let mut workspace = system.workspace();
-        let mut f0 = y0.clone();
-        system.rhs(&mut workspace, t0, &y0, &mut f0);
-        let mut stats = Stats {
-            n_rhs_evals: 1,
-            method: Method::Rk45,
-            ..Stats::default()
-        };
-        let (mut solution, next_output) = initial_solution(&output, t0, &y0, stats);
-        let h_abs = match options.first_step {
-            Some(h) => h.min(options.max_step),
-            None => {
-                let (h, evals) = initial_step(
-                    system,
-                    &mut workspace,
-                    t0,
-                    &y0,
-                    &f0,
-                    t_end,
-                    &options,
-                    ERROR_ORDER,
-                );
-                stats.n_rhs_evals += evals;
-                h
-            }
-        };
-        solution.stats = stats;
+        let Start {
+            workspace,
+            f0,
+            solution,
+            next_output,
+            h_abs,
+        } = start(
+            system,
+            t0,
+            &y0,
+            t_end,
+            &output,
+            &options,
+            Method::Rk45,
+            ERROR_ORDER,
+        )?;
         let k = std::array::from_fn(|_| f0.clone());
         Ok(Dopri5 {
             system,
@@ -187,11 +173,8 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     /// Makes the steps land exactly on each of `stops` (e.g. where the right-hand side's
     /// derivatives jump), as `tstops` do in DifferentialEquations.jl; times outside (t0, t_end)
     /// are ignored.
-    pub fn with_stops(mut self, mut stops: Vec<f64>) -> Self {
-        stops.retain(|&s| s > self.t && s < self.t_end && s.is_finite());
-        stops.sort_by(f64::total_cmp);
-        stops.dedup();
-        self.stops = stops;
+    pub fn with_stops(mut self, stops: Vec<f64>) -> Self {
+        self.stops = usable_stops(stops, self.t, self.t_end);
         self.next_stop = 0;
         self
     }
