@@ -37,6 +37,26 @@ impl Layout {
         }
     }
 
+    /// This layout, with its sizes the compile-time constants of a kernel where it has them
+    /// (`N` modes when N > 0; state dimension `D` when also D > 0), so that the compiler folds
+    /// every index. The values are the layout's own.
+    #[inline(always)]
+    pub fn fixed<const N: usize, const D: usize>(self) -> Self {
+        if N == 0 {
+            return self;
+        }
+        debug_assert_eq!(N, self.n_modes);
+        debug_assert!(D == 0 || D == self.dim());
+        Layout {
+            n_modes: N,
+            filter_dim: if D > 0 {
+                D - (2 * N + 4)
+            } else {
+                self.filter_dim
+            },
+        }
+    }
+
     /// q_r (r = 0-based).
     #[inline(always)]
     pub fn q(&self, r: usize) -> usize {

@@ -29,6 +29,7 @@ pub mod error;
 pub mod excitation;
 pub mod filter;
 pub mod galerkin;
+pub mod isa;
 pub mod layout;
 pub mod model;
 pub mod modes;

@@ -238,18 +238,19 @@ impl Coefficients {
             damping[k] = 0.0;
         }
         c_matrix.copy_from_slice(&ms.c[..n * n]);
+        // One loop over the modes (not five copies of N numbers: for small N those are calls).
         for r in 0..n {
             // k_r + K_rr, as in the single-mode model.
             stiffness[r * n + r] =
                 ms.modal_stiffness_n_per_m[r] + ms.geometric_stiffness[r * n + r];
             damping[r * n + r] = ms.modal_damping_n_s_per_m[r];
             inv_modal_mass[r] = 1.0 / ms.modal_mass_kg[r];
+            end_values[r] = ms.end_values[r];
+            strain_qv[r] = ms.strain_qv[r];
+            e0[r] = ms.excitation[0][r];
+            e1[r] = ms.excitation[1][r];
+            e2[r] = ms.excitation[2][r];
         }
-        end_values.copy_from_slice(&ms.end_values[..n]);
-        strain_qv.copy_from_slice(&ms.strain_qv[..n]);
-        e0.copy_from_slice(&ms.excitation[0][..n]);
-        e1.copy_from_slice(&ms.excitation[1][..n]);
-        e2.copy_from_slice(&ms.excitation[2][..n]);
         tmd_moving_q.fill(0.0);
         let mut tmd_moving_v0 = 0.0;
         if self.moving {
@@ -540,6 +541,7 @@ impl CoefficientHistory {
     }
 
     /// The coefficients at `kin`.
+    #[inline]
     pub fn at(&mut self, p: &Params, kin: Kinematics) -> Result<&Coefficients> {
         if self.count == 0 || self.last.kinematics() != kin {
             self.evaluate(p, kin)?;

@@ -18,6 +18,7 @@
 
 use crate::error::{CablersError, Result};
 use crate::excitation::Sway;
+use crate::isa::Isa;
 use crate::layout::Layout;
 use crate::model::{
     accelerations, mechanical_rhs_nonlinear, mode_count, CoefficientHistory, Coefficients,
@@ -256,7 +257,7 @@ impl Stochastic {
         mean: &[f64],
         s: &mut Scratch,
     ) {
-        let l = self.layout;
+        let l = self.layout.fixed::<N, D>();
         let n = mode_count::<N>(c);
         let nz = n + 1;
         let d = state_dim::<D>(l);
@@ -417,6 +418,7 @@ impl Stochastic {
         filter.drift(&mean[f0..], &sway_mean, &mut mean_dot[f0..]);
         // The acceleration rows of B; the filter columns by the chain rule through c₀, c₁, c₂.
         let [c0, c1, c2] = filter.outputs_matrix();
+        let (c0, c1, c2) = (&c0[..fdim], &c1[..fdim], &c2[..fdim]);
         for (k, a) in acc[..n + 2].iter().enumerate() {
             let row = &mut accel_rows[k * d..(k + 1) * d];
             row[..mech].copy_from_slice(&a.d[..mech]);
@@ -438,7 +440,7 @@ impl Stochastic {
         dy: &mut [f64],
         s: &mut Scratch,
     ) {
-        let l = self.layout;
+        let l = self.layout.fixed::<N, D>();
         let n = mode_count::<N>(c);
         let d = state_dim::<D>(l);
         let fdim = d - (2 * n + 4);
@@ -481,28 +483,22 @@ impl Stochastic {
         };
         for k in 0..n + 2 {
             let dst = accel_targets(k);
-            let out = &mut q[dst * d..(dst + 1) * d];
-            out.fill(0.0);
-            for (m, &b) in accel_rows[k * d..(k + 1) * d].iter().enumerate() {
-                if b != 0.0 {
-                    for (x, sv) in out.iter_mut().zip(&sigma[m * d..(m + 1) * d]) {
-                        *x += b * sv;
-                    }
-                }
-            }
+            combine_rows::<D>(
+                d,
+                accel_rows[k * d..(k + 1) * d]
+                    .iter()
+                    .enumerate()
+                    .map(|(m, &b)| (b, &sigma[m * d..(m + 1) * d])),
+                &mut q[dst * d..(dst + 1) * d],
+            );
         }
-        let a = self.problem.filter.drift_matrix();
+        let a = &self.problem.filter.drift_matrix()[..fdim * fdim];
         for i in 0..fdim {
-            let out = &mut q[(f0 + i) * d..(f0 + i + 1) * d];
-            out.fill(0.0);
-            for m in 0..fdim {
-                let b = a[i * fdim + m];
-                if b != 0.0 {
-                    for (x, sv) in out.iter_mut().zip(&sigma[(f0 + m) * d..(f0 + m + 1) * d]) {
-                        *x += b * sv;
-                    }
-                }
-            }
+            combine_rows::<D>(
+                d,
+                (0..fdim).map(|m| (a[i * fdim + m], &sigma[(f0 + m) * d..(f0 + m + 1) * d])),
+                &mut q[(f0 + i) * d..(f0 + i + 1) * d],
+            );
         }
         let q: &[f64] = q;
         let out = &mut dy[d..d + d * (d + 1) / 2];
@@ -513,11 +509,44 @@ impl Stochastic {
                 k += 1;
             }
         }
-        let b = self.problem.filter.diffusion();
+        let b = &self.problem.filter.diffusion()[..fdim];
         for i in 0..fdim {
             if b[i] != 0.0 {
                 for j in i..fdim {
                     dy[l.packed_index(f0 + i, f0 + j)] += b[i] * b[j];
+                }
+            }
+        }
+    }
+}
+
+/// `out` = Σ_m b_m row_m over the `terms` (b_m, row_m) with b_m ≠ 0, rows of length `d` (the
+/// constant `D` when it is not 0). With a constant width the sum is kept in registers (`out` may
+/// alias nothing the loop reads, but the compiler cannot know that of slices of one scratch);
+/// the additions are the same, in the same order, either way.
+#[inline(always)]
+fn combine_rows<'s, const D: usize>(
+    d: usize,
+    terms: impl Iterator<Item = (f64, &'s [f64])>,
+    out: &mut [f64],
+) {
+    if D > 0 {
+        let mut acc = [0.0; D];
+        for (b, row) in terms {
+            if b != 0.0 {
+                for (x, sv) in acc.iter_mut().zip(&row[..D]) {
+                    *x += b * sv;
+                }
+            }
+        }
+        out[..D].copy_from_slice(&acc);
+    } else {
+        let out = &mut out[..d];
+        out.fill(0.0);
+        for (b, row) in terms {
+            if b != 0.0 {
+                for (x, sv) in out.iter_mut().zip(&row[..d]) {
+                    *x += b * sv;
                 }
             }
         }
@@ -564,6 +593,7 @@ pub struct MomentSystem<'a, const N: usize, const K: usize, const D: usize> {
     variance_floor: Vec<f64>,
     psd_tolerance: f64,
     accepted: std::sync::atomic::AtomicUsize,
+    isa: Isa,
 }
 
 impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, D> {
@@ -583,7 +613,69 @@ impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, 
             variance_floor,
             psd_tolerance: PSD_TOLERANCE,
             accepted: std::sync::atomic::AtomicUsize::new(0),
+            isa: Isa::detected(),
         }
+    }
+
+    /// Runs the kernel with `isa` instead (if this machine supports it; for tests and benches).
+    /// Every instruction set gives bitwise the same derivative: the wider ones only do the same
+    /// operations on more entries at once (no fused multiply-add, no reordering).
+    pub fn with_isa(mut self, isa: Isa) -> Self {
+        if isa.is_supported() {
+            self.isa = isa;
+        }
+        self
+    }
+
+    /// The instruction set the kernel runs with.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// The right-hand side: the coefficients at t (from the history when L, V, a are
+    /// unchanged), then the kernel. Inlined into each instruction set's copy.
+    #[inline(always)]
+    fn rhs_inline(
+        &self,
+        ws: &mut (CoefficientHistory, Scratch),
+        t: f64,
+        y: &DVector<f64>,
+        dy: &mut DVector<f64>,
+    ) {
+        let model = self.model;
+        let (history, scratch) = ws;
+        let kin = model.problem.problem.kinematics(t);
+        // (No closure here: it would be compiled on its own, for the baseline.)
+        match history.at(model.params(), kin) {
+            Ok(c) => {
+                model.moment_derivative::<N, K, D>(c, y.as_slice(), dy.as_mut_slice(), scratch)
+            }
+            Err(_) => dy.fill(f64::NAN),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn rhs_avx2(
+        &self,
+        ws: &mut (CoefficientHistory, Scratch),
+        t: f64,
+        y: &DVector<f64>,
+        dy: &mut DVector<f64>,
+    ) {
+        self.rhs_inline(ws, t, y, dy);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+    fn rhs_avx512(
+        &self,
+        ws: &mut (CoefficientHistory, Scratch),
+        t: f64,
+        y: &DVector<f64>,
+        dy: &mut DVector<f64>,
+    ) {
+        self.rhs_inline(ws, t, y, dy);
     }
 }
 
@@ -600,16 +692,19 @@ impl<const N: usize, const K: usize, const D: usize> OdeSystem for MomentSystem<
 
     #[inline]
     fn rhs(&self, ws: &mut Self::Workspace, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
-        let model = self.model;
-        let (history, scratch) = ws;
-        let kin = model.problem.problem.kinematics(t);
-        if history
-            .with(model.params(), kin, |c| {
-                model.moment_derivative::<N, K, D>(c, y.as_slice(), dy.as_mut_slice(), scratch)
-            })
-            .is_err()
-        {
-            dy.fill(f64::NAN);
+        match self.isa {
+            Isa::Baseline => self.rhs_inline(ws, t, y, dy),
+            // SAFETY (both): `isa` is `Avx2`/`Avx512` only when `is_x86_feature_detected!` has
+            // reported every feature the function enables (`Isa::detect`, `with_isa`), the
+            // precondition of calling it.
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unsafe_code)]
+            Isa::Avx2 => unsafe { self.rhs_avx2(ws, t, y, dy) },
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unsafe_code)]
+            Isa::Avx512 => unsafe { self.rhs_avx512(ws, t, y, dy) },
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => self.rhs_inline(ws, t, y, dy),
         }
     }
 
@@ -961,6 +1056,49 @@ mod tests {
         assert!(psd_check_slice(&cov(1e-2), d, &[1e-13; 2], PSD_TOLERANCE, &mut work).is_err());
         assert!(psd_check_slice(&cov(1e-3), d, &[1e-13, 1e-6], PSD_TOLERANCE, &mut work).is_ok());
         assert!(psd_check_slice(&cov(1e-2), d, &[1e-13, 1e-13], 1e-4, &mut work).is_err());
+    }
+
+    #[test]
+    fn the_moment_kernel_is_bitwise_the_same_on_every_instruction_set() {
+        // Baseline, AVX2 and AVX-512 copies of the right-hand side (with a constant state
+        // dimension and without) give the same bits; 10 modes run with a run-time N.
+        for (n, formulation) in [
+            (1, Formulation::Paper),
+            (2, Formulation::Consistent),
+            (3, Formulation::Frozen),
+            (10, Formulation::Consistent),
+        ] {
+            let p = params(n, formulation);
+            let model = Stochastic::new(&p).unwrap();
+            let l = model.layout();
+            let (mean, cov) = random_gaussian(l.dim(), 11 + n as u64);
+            let y = DVector::from_vec(pack(l, &mean, &cov));
+            let floor = vec![DEFAULT_ATOL; l.dim()];
+            let bits = |isa: Isa, fixed_dim: bool| -> Vec<u64> {
+                let mut dy = y.clone();
+                crate::with_mode_count!(n, |N, K| {
+                    if fixed_dim && N > 0 {
+                        let system = MomentSystem::<N, K, K>::new(&model, floor.clone());
+                        let system = system.with_isa(isa);
+                        system.rhs(&mut system.workspace(), 3.7, &y, &mut dy);
+                    } else {
+                        let system = MomentSystem::<N, K, 0>::new(&model, floor.clone());
+                        let system = system.with_isa(isa);
+                        system.rhs(&mut system.workspace(), 3.7, &y, &mut dy);
+                    }
+                });
+                assert!(dy.iter().all(|v| v.is_finite()));
+                dy.iter().map(|v| v.to_bits()).collect()
+            };
+            let reference = bits(Isa::Baseline, false);
+            for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512] {
+                if isa.is_supported() {
+                    for fixed_dim in [false, true] {
+                        assert_eq!(bits(isa, fixed_dim), reference, "N = {n}, {isa:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

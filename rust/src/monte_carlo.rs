@@ -13,6 +13,7 @@
 
 use crate::crossings::{Counter, Crossing, LaneCounts, Tally, MAX_ROW_BYTES};
 use crate::error::{CablersError, Result};
+pub use crate::isa::Isa;
 use crate::layout::Layout;
 use crate::model::{mechanical_rhs_nonlinear, Packed};
 use crate::parallel;
@@ -740,50 +741,6 @@ impl Plan {
             mean_stderr,
             n_paths: m.count,
             crossings: m.crossings,
-        }
-    }
-}
-
-/// The instruction sets Monte Carlo is compiled for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Isa {
-    /// The target's baseline (x86-64: SSE2).
-    Baseline,
-    /// AVX2 + FMA.
-    Avx2,
-    /// AVX-512 F/DQ/VL.
-    Avx512,
-}
-
-impl Isa {
-    /// The widest supported on this machine.
-    pub fn detect() -> Self {
-        [Isa::Avx512, Isa::Avx2]
-            .into_iter()
-            .find(|isa| isa.is_supported())
-            .unwrap_or(Isa::Baseline)
-    }
-
-    /// Whether this machine supports it.
-    pub fn is_supported(self) -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::is_x86_feature_detected as has;
-            match self {
-                Isa::Baseline => true,
-                Isa::Avx2 => has!("avx2") && has!("fma"),
-                Isa::Avx512 => {
-                    has!("avx2")
-                        && has!("fma")
-                        && has!("avx512f")
-                        && has!("avx512dq")
-                        && has!("avx512vl")
-                }
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            self == Isa::Baseline
         }
     }
 }

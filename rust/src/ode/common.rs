@@ -4,6 +4,7 @@
 
 use super::{Atol, FailureKind, Method, OdeState, OdeSystem, Options, Output, Solution, Stats};
 use crate::error::{CablersError, Result};
+use crate::isa::Isa;
 
 /// Checks t0 ≤ t_end (both finite) and that the output times are sorted inside [t0, t_end].
 pub(super) fn check_interval(t0: f64, t_end: f64, output: &Output) -> Result<()> {
@@ -177,13 +178,29 @@ pub(super) fn reserve_step_output<St>(
     Ok(())
 }
 
-/// Largest number of terms [`combine`] takes.
+/// Largest number of terms [`combine_on`] takes.
 pub(super) const MAX_TERMS: usize = 16;
 
+/// The instruction set a stepper's stage sums run on for states of `len` components: the
+/// widest of this machine, but the baseline for short states (there a call to a wider copy
+/// costs more than it saves).
+pub(super) fn stage_isa(len: usize) -> Isa {
+    if len < WIDE_COMBINE_MIN_LEN {
+        Isa::Baseline
+    } else {
+        Isa::detected()
+    }
+}
+
+/// The state length from which [`stage_isa`] picks the widest instruction set.
+const WIDE_COMBINE_MIN_LEN: usize = 16;
+
 /// out = base + Σ_j w_j k_j (base = 0 if None), accumulated term by term in the given order
-/// for each component (at most [`MAX_TERMS`] terms), in one pass over the components.
+/// for each component (at most [`MAX_TERMS`] terms), in one pass over the components, compiled
+/// for `isa` (bitwise the same on every instruction set).
 #[inline(always)]
-pub(super) fn combine<'k>(
+pub(super) fn combine_on<'k>(
+    isa: Isa,
     out: &mut [f64],
     base: Option<&[f64]>,
     terms: impl Iterator<Item = (f64, &'k [f64])>,
@@ -197,57 +214,100 @@ pub(super) fn combine<'k>(
         ks[m] = &k[..n];
         m += 1;
     }
-    // One pass with the term count known at compile time, so the inner sum unrolls and the
-    // outer loop vectorises.
-    #[inline(always)]
-    fn pass<const M: usize>(
-        out: &mut [f64],
-        base: Option<&[f64]>,
-        w: &[f64; MAX_TERMS],
-        k: &[&[f64]; MAX_TERMS],
-    ) {
-        let n = out.len();
-        let k: [&[f64]; M] = std::array::from_fn(|j| &k[j][..n]);
-        match base {
-            Some(y) => {
-                let y = &y[..n];
-                for i in 0..n {
-                    let mut x = y[i];
-                    for j in 0..M {
-                        x += w[j] * k[j][i];
-                    }
-                    out[i] = x;
-                }
-            }
-            None => {
-                for i in 0..n {
-                    let mut x = w[0] * k[0][i];
-                    for j in 1..M {
-                        x += w[j] * k[j][i];
-                    }
-                    out[i] = x;
-                }
-            }
-        }
-    }
     match m {
         0 => match base {
             Some(y) => out.copy_from_slice(&y[..n]),
             None => out.fill(0.0),
         },
-        1 => pass::<1>(out, base, &weights, &ks),
-        2 => pass::<2>(out, base, &weights, &ks),
-        3 => pass::<3>(out, base, &weights, &ks),
-        4 => pass::<4>(out, base, &weights, &ks),
-        5 => pass::<5>(out, base, &weights, &ks),
-        6 => pass::<6>(out, base, &weights, &ks),
-        7 => pass::<7>(out, base, &weights, &ks),
-        8 => pass::<8>(out, base, &weights, &ks),
-        9 => pass::<9>(out, base, &weights, &ks),
-        10 => pass::<10>(out, base, &weights, &ks),
-        11 => pass::<11>(out, base, &weights, &ks),
-        12 => pass::<12>(out, base, &weights, &ks),
-        _ => pass::<MAX_TERMS>(out, base, &weights, &ks),
+        1 => pass_on::<1>(isa, out, base, &weights, &ks),
+        2 => pass_on::<2>(isa, out, base, &weights, &ks),
+        3 => pass_on::<3>(isa, out, base, &weights, &ks),
+        4 => pass_on::<4>(isa, out, base, &weights, &ks),
+        5 => pass_on::<5>(isa, out, base, &weights, &ks),
+        6 => pass_on::<6>(isa, out, base, &weights, &ks),
+        7 => pass_on::<7>(isa, out, base, &weights, &ks),
+        8 => pass_on::<8>(isa, out, base, &weights, &ks),
+        9 => pass_on::<9>(isa, out, base, &weights, &ks),
+        10 => pass_on::<10>(isa, out, base, &weights, &ks),
+        11 => pass_on::<11>(isa, out, base, &weights, &ks),
+        12 => pass_on::<12>(isa, out, base, &weights, &ks),
+        13 => pass_on::<13>(isa, out, base, &weights, &ks),
+        14 => pass_on::<14>(isa, out, base, &weights, &ks),
+        15 => pass_on::<15>(isa, out, base, &weights, &ks),
+        // (More than MAX_TERMS terms stopped at `weights[m]` above.)
+        _ => pass_on::<MAX_TERMS>(isa, out, base, &weights, &ks),
+    }
+}
+
+/// One pass of [`combine_on`] with the term count known at compile time, so the inner sum unrolls
+/// and the outer loop vectorises.
+#[inline(always)]
+fn pass<const M: usize>(
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    w: &[f64; MAX_TERMS],
+    k: &[&[f64]; MAX_TERMS],
+) {
+    let n = out.len();
+    let k: [&[f64]; M] = std::array::from_fn(|j| &k[j][..n]);
+    match base {
+        Some(y) => {
+            let y = &y[..n];
+            for i in 0..n {
+                let mut x = y[i];
+                for j in 0..M {
+                    x += w[j] * k[j][i];
+                }
+                out[i] = x;
+            }
+        }
+        None => {
+            for i in 0..n {
+                let mut x = w[0] * k[0][i];
+                for j in 1..M {
+                    x += w[j] * k[j][i];
+                }
+                out[i] = x;
+            }
+        }
+    }
+}
+
+/// Terms of a [`combine_on`] pass: the weights and the vectors.
+type Terms<'a, 'k> = (&'a [f64; MAX_TERMS], &'a [&'k [f64]; MAX_TERMS]);
+
+/// One pass of [`combine_on`] with M terms, compiled for `isa` (the same additions in the same
+/// order for each component on every instruction set: only more components at once).
+#[inline(always)]
+fn pass_on<const M: usize>(
+    isa: Isa,
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    w: &[f64; MAX_TERMS],
+    k: &[&[f64]; MAX_TERMS],
+) {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn avx2<const M: usize>(out: &mut [f64], base: Option<&[f64]>, (w, k): Terms<'_, '_>) {
+        pass::<M>(out, base, w, k);
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+    fn avx512<const M: usize>(out: &mut [f64], base: Option<&[f64]>, (w, k): Terms<'_, '_>) {
+        pass::<M>(out, base, w, k);
+    }
+    match isa {
+        Isa::Baseline => pass::<M>(out, base, w, k),
+        // SAFETY (both): `Isa::detected` reports `Avx2`/`Avx512` only when
+        // `is_x86_feature_detected!` has reported every feature the function enables.
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        Isa::Avx2 => unsafe { avx2::<M>(out, base, (w, k)) },
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        Isa::Avx512 => unsafe { avx512::<M>(out, base, (w, k)) },
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => pass::<M>(out, base, w, k),
     }
 }
 
@@ -380,4 +440,65 @@ pub(super) fn usable_stops(mut stops: Vec<f64>, t: f64, t_end: f64) -> Vec<f64> 
     stops.sort_by(f64::total_cmp);
     stops.dedup();
     stops
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reproducible numbers of mixed signs and magnitudes (SplitMix64).
+    fn numbers(seed: u64, len: usize) -> Vec<f64> {
+        let mut state = seed;
+        (0..len)
+            .map(|_| {
+                state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+                let mut z = state;
+                z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+                z ^= z >> 31;
+                let unit = (z >> 11) as f64 / (1u64 << 53) as f64;
+                (unit - 0.5) * 10f64.powi((z % 7) as i32 - 3)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn combine_is_the_plain_sum_bitwise_on_every_instruction_set() {
+        for len in [1, 3, 6, 9, 54, 67] {
+            for m in 0..=MAX_TERMS {
+                let ks: Vec<Vec<f64>> = (0..m)
+                    .map(|j| numbers(100 * len as u64 + j as u64, len))
+                    .collect();
+                let w = numbers(7 + m as u64, m);
+                let y = numbers(999, len);
+                for base in [Some(&y[..]), None] {
+                    // The definition: term by term, in order, for each component.
+                    let expected: Vec<u64> = (0..len)
+                        .map(|i| {
+                            let mut x = match (base, m) {
+                                (Some(y), _) => y[i],
+                                (None, 0) => 0.0,
+                                (None, _) => w[0] * ks[0][i],
+                            };
+                            let first = usize::from(base.is_none() && m > 0);
+                            for j in first..m {
+                                x += w[j] * ks[j][i];
+                            }
+                            x.to_bits()
+                        })
+                        .collect();
+                    for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512] {
+                        if !isa.is_supported() {
+                            continue;
+                        }
+                        let mut out = vec![f64::NAN; len];
+                        let terms = w.iter().zip(&ks).map(|(&wj, k)| (wj, &k[..]));
+                        combine_on(isa, &mut out, base, terms);
+                        let got: Vec<u64> = out.iter().map(|x| x.to_bits()).collect();
+                        assert_eq!(got, expected, "{isa:?}, {len} components, {m} terms");
+                    }
+                }
+            }
+        }
+    }
 }

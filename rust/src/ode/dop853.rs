@@ -15,13 +15,14 @@
 #![allow(clippy::excessive_precision)]
 
 use super::common::{
-    accept_factor, check_underflow, combine, min_step, reject_factor, reserve_step_output,
-    scaled_sum_of_squares, start, step_end, usable_stops, Start,
+    accept_factor, check_underflow, combine_on, min_step, reject_factor, reserve_step_output,
+    scaled_sum_of_squares, stage_isa, start, step_end, usable_stops, Start,
 };
 use super::{
     Failure, FailureKind, Method, OdeState, OdeSystem, Options, Output, Progress, Solution, Stats,
 };
 use crate::error::Result;
+use crate::isa::Isa;
 
 /// Stages of one step (k_0 = f(t, y) .. k_11), plus k_12 = f(t_new, y_new).
 const STAGES: usize = 12;
@@ -439,6 +440,8 @@ const ERROR_ORDER: f64 = 7.0;
 /// A resumable DOP853 integration (the same interface as [`super::Dopri5`]).
 pub struct Dop853<'a, S: OdeSystem> {
     system: &'a S,
+    /// The instruction set of the stage sums ([`stage_isa`]).
+    isa: Isa,
     workspace: S::Workspace,
     t: f64,
     y: S::State,
@@ -494,6 +497,7 @@ impl<'a, S: OdeSystem> Dop853<'a, S> {
         let dense = std::array::from_fn(|_| y0.clone());
         Ok(Dop853 {
             system,
+            isa: stage_isa(y0.as_slice().len()),
             workspace,
             t: t0,
             y_new: y0.clone(),
@@ -615,7 +619,8 @@ impl<'a, S: OdeSystem> Dop853<'a, S> {
         } else {
             &mut self.stage
         };
-        combine(
+        combine_on(
+            self.isa,
             out.as_mut_slice(),
             Some(self.y.as_slice()),
             A[s][..s]
@@ -645,9 +650,11 @@ impl<'a, S: OdeSystem> Dop853<'a, S> {
         if n == 0 {
             return 0.0;
         }
+        let isa = self.isa;
         let weighted =
             |e: &'static [f64; 13], k: &'_ [S::State; STAGES_EXTENDED], out: &mut [f64]| {
-                combine(
+                combine_on(
+                    isa,
                     out,
                     None,
                     e.iter()
@@ -684,6 +691,7 @@ impl<'a, S: OdeSystem> Dop853<'a, S> {
                     } else {
                         if !prepared {
                             prepare_dense(
+                                self.isa,
                                 self.system,
                                 &mut self.workspace,
                                 self.t,
@@ -729,6 +737,7 @@ impl<'a, S: OdeSystem> Dop853<'a, S> {
         let t_new = self.t + h;
         self.rk_stages(h, t_new);
         prepare_dense(
+            self.isa,
             self.system,
             &mut self.workspace,
             self.t,
@@ -748,6 +757,7 @@ impl<'a, S: OdeSystem> Dop853<'a, S> {
 /// F_0 = Δy, F_1 = h k_0 − Δy, F_2 = 2Δy − h (k_0 + k_12), F_{3+r} = h Σ_j D_rj k_j.
 #[allow(clippy::too_many_arguments)]
 fn prepare_dense<S: OdeSystem>(
+    isa: Isa,
     system: &S,
     workspace: &mut S::Workspace,
     t: f64,
@@ -760,7 +770,8 @@ fn prepare_dense<S: OdeSystem>(
 ) {
     for s in STAGES + 1..STAGES_EXTENDED {
         let (done, rest) = k.split_at_mut(s);
-        combine(
+        combine_on(
+            isa,
             stage.as_mut_slice(),
             Some(y.as_slice()),
             A[s][..s]
@@ -781,7 +792,8 @@ fn prepare_dense<S: OdeSystem>(
         f2.as_mut_slice()[i] = 2.0 * dy - h * (f_new[i] + f_old[i]);
     }
     for (f, d) in rest.iter_mut().zip(D.iter()) {
-        combine(
+        combine_on(
+            isa,
             f.as_mut_slice(),
             None,
             d.iter()

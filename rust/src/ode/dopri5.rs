@@ -1,13 +1,14 @@
 //! The Dormand–Prince 5(4) stepper: FSAL, embedded error estimate, free 4th-order dense output.
 
 use super::common::{
-    accept_factor, check_underflow, combine, min_step, reject_factor, reserve_step_output,
-    scaled_sum_of_squares, start, step_end, usable_stops, Start,
+    accept_factor, check_underflow, combine_on, min_step, reject_factor, reserve_step_output,
+    scaled_sum_of_squares, stage_isa, start, step_end, usable_stops, Start,
 };
 use super::{
     Failure, FailureKind, Method, OdeState, OdeSystem, Options, Output, Progress, Solution, Stats,
 };
 use crate::error::Result;
+use crate::isa::Isa;
 
 // Butcher tableau of Dormand & Prince (1980), exact rationals (Hairer I, Table II.5.2).
 const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
@@ -100,6 +101,8 @@ const ERROR_ORDER: f64 = 4.0;
 /// interrupts, and resume it).
 pub struct Dopri5<'a, S: OdeSystem> {
     system: &'a S,
+    /// The instruction set of the stage sums ([`stage_isa`]).
+    isa: Isa,
     workspace: S::Workspace,
     t: f64,
     y: S::State,
@@ -150,6 +153,7 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         let k = std::array::from_fn(|_| f0.clone());
         Ok(Dopri5 {
             system,
+            isa: stage_isa(y0.as_slice().len()),
             workspace,
             t: t0,
             y_new: y0.clone(),
@@ -262,7 +266,8 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
             } else {
                 &mut self.stage
             };
-            combine(
+            combine_on(
+                self.isa,
                 out.as_mut_slice(),
                 Some(self.y.as_slice()),
                 A[s][..s]
@@ -286,7 +291,8 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         }
         // err = Σ_j E_j k_j, into the stage buffer (free until the next step).
         let err = self.stage.as_mut_slice();
-        combine(
+        combine_on(
+            self.isa,
             err,
             None,
             E.iter()

@@ -1,0 +1,54 @@
+//! The instruction sets of the run-time dispatch.
+
+/// The instruction sets the hot kernels are compiled for (Monte Carlo, the moment right-hand
+/// side, the steppers' stage sums), chosen at run time. Every one gives bitwise the same
+/// results: the wider ones do the same operations, in the same order, on more entries at once
+/// (fused multiply-add is never used: Rust does not contract a·b + c).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// The target's baseline (x86-64: SSE2).
+    Baseline,
+    /// AVX2 + FMA.
+    Avx2,
+    /// AVX-512 F/DQ/VL.
+    Avx512,
+}
+
+impl Isa {
+    /// The widest supported on this machine.
+    pub fn detect() -> Self {
+        [Isa::Avx512, Isa::Avx2]
+            .into_iter()
+            .find(|isa| isa.is_supported())
+            .unwrap_or(Isa::Baseline)
+    }
+
+    /// [`Isa::detect`], detected once per process.
+    pub fn detected() -> Self {
+        static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *ISA.get_or_init(Isa::detect)
+    }
+
+    /// Whether this machine supports it.
+    pub fn is_supported(self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::is_x86_feature_detected as has;
+            match self {
+                Isa::Baseline => true,
+                Isa::Avx2 => has!("avx2") && has!("fma"),
+                Isa::Avx512 => {
+                    has!("avx2")
+                        && has!("fma")
+                        && has!("avx512f")
+                        && has!("avx512dq")
+                        && has!("avx512vl")
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self == Isa::Baseline
+        }
+    }
+}
