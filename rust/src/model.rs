@@ -267,6 +267,10 @@ impl Coefficients {
                 },
             );
         }
+        // (An array, so that the eleven stores need no index checks.)
+        let scalars: &mut [f64; N_SCALARS] = scalars
+            .try_into()
+            .expect("the block ends in N_SCALARS scalars");
         let mut set = |s: Scalar, value: f64| scalars[s as usize] = value;
         set(Scalar::WSquared, ms.w_per_m * ms.w_per_m);
         set(Scalar::InverseLength, 1.0 / l);
@@ -578,7 +582,7 @@ impl CoefficientHistory {
     /// divide by their differences).
     fn record(&mut self) {
         let l = self.last.kinematics().length_m;
-        if self.count > 0 && self.lengths.iter().rev().take(self.count).any(|&x| x == l) {
+        if self.lengths[3 - self.count..].contains(&l) {
             return;
         }
         let n = self.last.n;

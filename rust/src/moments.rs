@@ -578,11 +578,17 @@ pub fn pack(l: Layout, mean: &[f64], cov: &[f64]) -> Vec<f64> {
 pub fn unpack(l: Layout, y: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let d = l.dim();
     let mut cov = vec![0.0; d * d];
+    unpack_covariance(l, y, &mut cov);
+    (y[..d].to_vec(), cov)
+}
+
+/// Σ (full, row-major d × d) of a packed moment state into `cov`.
+fn unpack_covariance(l: Layout, y: &[f64], cov: &mut [f64]) {
+    let d = l.dim();
     for (k, (i, j)) in l.upper_triangle().enumerate() {
         cov[i * d + j] = y[d + k];
         cov[j * d + i] = y[d + k];
     }
-    (y[..d].to_vec(), cov)
 }
 
 /// The moment equations as an ODE system (N a constant, or 0 for a run-time count; K the dual
@@ -594,6 +600,8 @@ pub struct MomentSystem<'a, const N: usize, const K: usize, const D: usize> {
     psd_tolerance: f64,
     accepted: std::sync::atomic::AtomicUsize,
     isa: Isa,
+    /// Σ and the Cholesky factor of the PSD check (allocated once).
+    psd_scratch: std::sync::Mutex<(Vec<f64>, Vec<f64>)>,
 }
 
 impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, D> {
@@ -614,6 +622,7 @@ impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, 
             psd_tolerance: PSD_TOLERANCE,
             accepted: std::sync::atomic::AtomicUsize::new(0),
             isa: Isa::detected(),
+            psd_scratch: std::sync::Mutex::default(),
         }
     }
 
@@ -716,15 +725,16 @@ impl<const N: usize, const K: usize, const D: usize> OdeSystem for MomentSystem<
             return Ok(());
         }
         let l = self.model.layout;
-        let (_, cov) = unpack(l, y.as_slice());
-        let mut work = vec![0.0; cov.len()];
-        psd_check_slice(
-            &cov,
-            l.dim(),
-            &self.variance_floor,
-            self.psd_tolerance,
-            &mut work,
-        )
+        let d = l.dim();
+        let mut scratch = self
+            .psd_scratch
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (cov, work) = &mut *scratch;
+        cov.resize(d * d, 0.0);
+        work.resize(d * d, 0.0);
+        unpack_covariance(l, y.as_slice(), cov);
+        psd_check_slice(cov, d, &self.variance_floor, self.psd_tolerance, work)
     }
 }
 
