@@ -16,7 +16,7 @@ use cablers::deterministic;
 use cablers::moments;
 use cablers::monte_carlo;
 use cablers::ode::{Atol, Options, Output};
-use cablers::responses::{response_rows, Response};
+use cablers::responses::{step_rows, Response};
 use cablers::solve::Cancel;
 use cablers::Params;
 use std::hint::black_box;
@@ -70,34 +70,28 @@ fn main() {
                 let paths = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(128);
                 let threads = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1);
                 let t_eval: Vec<f64> = (0..=800).map(|i| i as f64 * 0.1).collect();
-                let n_steps = 16_000;
-                let steps: Vec<f64> = (0..=n_steps).map(|k| k as f64 * 5e-3).collect();
-                let n = p.mode_count;
-                let crossings: Vec<Crossing> = [
-                    Response::TmdStroke,
-                    Response::VBarM,
-                    Response::CarLateral,
-                    Response::Rope { depth_m: 50.0 },
-                ]
-                .iter()
-                .map(|&r| {
-                    let rows = response_rows(&p, r, &steps).unwrap();
-                    // [q, z_d, u_M, v₀] → [q, q̇, z_d, ż_d, u_M, u̇_M, v₀].
-                    let mut mech = vec![0.0; (n_steps + 1) * (2 * n + 5)];
-                    for (k, row) in rows.h.chunks_exact(rows.width).enumerate() {
-                        let out = &mut mech[k * (2 * n + 5)..(k + 1) * (2 * n + 5)];
-                        out[..n].copy_from_slice(&row[..n]);
-                        out[2 * n] = row[n];
-                        out[2 * n + 2] = row[n + 1];
-                        out[2 * n + 4] = row[n + 2];
-                    }
-                    Crossing {
-                        rows: mech,
+                // The rows on the step grid, the mode roots once per step for the four (what
+                // `cablers.monte_carlo(..., crossings=...)` computes).
+                let rows = step_rows(
+                    &p,
+                    &[
+                        Response::TmdStroke,
+                        Response::VBarM,
+                        Response::CarLateral,
+                        Response::Rope { depth_m: 50.0 },
+                    ],
+                    16_000,
+                    5e-3,
+                )
+                .unwrap();
+                let crossings: Vec<Crossing> = rows
+                    .into_iter()
+                    .map(|rows| Crossing {
+                        rows,
                         levels: (0..50).map(|i| i as f64 * 0.5 / 49.0).collect(),
                         two_sided: true,
-                    }
-                })
-                .collect();
+                    })
+                    .collect();
                 black_box(
                     monte_carlo::run_with_crossings(
                         &p,

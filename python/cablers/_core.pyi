@@ -24,6 +24,7 @@ __all__ = [
     "STATE_LABELS",
     "__version__",
     "coefficients",
+    "crossing_rows",
     "default_params",
     "deterministic_rhs",
     "diffusion",
@@ -333,5 +334,8 @@ def exceedance_curves(
 def response_rows(
     params_: Any, response: str, t_s: _F, depth_m: float | None = None
 ) -> tuple[_F, _F, list[int]]: ...
+def crossing_rows(
+    params_: Any, responses: list[tuple[str, float | None]], n_steps: int, step_s: float
+) -> list[_F]: ...
 def rest_systems(params_: Any, lengths_m: _F) -> _RestSystemsRaw: ...
 def default_params(paper: bool = False) -> _DefaultParamsRaw: ...

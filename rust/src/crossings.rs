@@ -34,14 +34,25 @@ pub struct Crossing {
 /// A response prepared for counting: only the columns that are not identically 0.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Counter {
-    /// State index of each kept column; `mech` stands for v₀.
+    /// State index of each kept column (ascending); `mech` stands for v₀.
     cols: Vec<usize>,
+    /// The kept mechanical columns (`cols` without v₀, which is last when kept).
+    mech_cols: Vec<usize>,
+    /// Whether v₀ is a kept column.
+    has_v0: bool,
     /// The kept columns at every step, row-major ((n_steps + 1) × cols.len()).
     rows: Vec<f64>,
     pub(crate) levels: Vec<f64>,
     /// The levels in ascending order, and the index in `levels` of each.
     sorted: Vec<f64>,
     order: Vec<usize>,
+    /// The bracket ends: `ends[k]`, `ends[k + 1]` = s_{k−1}, s_k of the sorted levels
+    /// (−∞ and +∞ beyond the ends), so that the bracket with k levels below it is
+    /// (ends[k], ends[k + 1]].
+    ends: Vec<f64>,
+    /// next_up(ends[k]) and next_down(−ends[k]): the strict bracket ends as closed ones.
+    ends_up: Vec<f64>,
+    neg_ends_down: Vec<f64>,
     two_sided: bool,
 }
 
@@ -91,12 +102,24 @@ impl Counter {
         }
         let mut order: Vec<usize> = (0..c.levels.len()).collect();
         order.sort_by(|&i, &j| c.levels[i].total_cmp(&c.levels[j]));
+        let sorted: Vec<f64> = order.iter().map(|&i| c.levels[i]).collect();
+        let ends: Vec<f64> = std::iter::once(f64::NEG_INFINITY)
+            .chain(sorted.iter().copied())
+            .chain(std::iter::once(f64::INFINITY))
+            .collect();
+        let has_v0 = cols.last() == Some(&mech);
+        let mech_cols = cols.iter().copied().filter(|&c| c < mech).collect();
         Ok(Counter {
             cols,
+            mech_cols,
+            has_v0,
             rows,
             levels: c.levels.clone(),
-            sorted: order.iter().map(|&i| c.levels[i]).collect(),
+            sorted,
             order,
+            ends_up: ends.iter().map(|e| e.next_up()).collect(),
+            neg_ends_down: ends.iter().map(|e| (-e).next_down()).collect(),
+            ends,
             two_sided: c.two_sided,
         })
     }
@@ -109,12 +132,15 @@ impl Counter {
         x: &[Lanes<L>],
         v0: Lanes<L>,
     ) -> Lanes<L> {
+        // Σ_c h_c x_c in the order of the columns (v₀, when kept, is the last), from 0.
         let n = self.cols.len();
         let row = &self.rows[step * n..(step + 1) * n];
         let mut y = Lanes::<L>::default();
-        for (&c, &h) in self.cols.iter().zip(row) {
-            let s = if c < x.len() { x[c] } else { v0 };
-            y += s * h;
+        for (&c, &h) in self.mech_cols.iter().zip(row) {
+            y += x[c] * h;
+        }
+        if self.has_v0 {
+            y += v0 * row[n - 1];
         }
         y
     }
@@ -133,17 +159,31 @@ impl Counter {
         k
     }
 
-    /// The bracket (s_{k−1}, s_k] of the sorted levels with k levels below it (±∞ beyond the
-    /// ends).
+    /// Whether y lies in the bracket (s_{k−1}, s_k] with k levels below it.
     #[inline(always)]
-    fn bracket_at(&self, k: usize) -> (f64, f64) {
-        let lo = if k > 0 {
-            self.sorted[k - 1]
+    fn in_bracket(&self, k: usize, y: f64) -> bool {
+        (self.ends[k] < y) & (y <= self.ends[k + 1])
+    }
+
+    /// Sets the quiet interval [lo, hi] of `lane` from its indices: y in it (and only such a
+    /// finite y) stays in the up bracket (s_{k−1} < y ≤ s_k, k = `up_k`), two-sided in the
+    /// down bracket of −y, and passes no level not passed before (e ≤ s_k, k = `reach_k`, e = y
+    /// or |y|): exactly the steps on which [`Counter::step_loud`] would change nothing. A
+    /// strict a < y is written next_up(a) ≤ y, so that the test is two comparisons per lane.
+    #[inline(always)]
+    fn set_quiet<const L: usize>(&self, br: &mut Brackets<L>, lane: usize) {
+        let (ku, kr) = (br.up_k[lane], br.reach_k[lane]);
+        let (mut lo, mut hi) = (self.ends_up[ku], self.ends[ku + 1]);
+        let reach = self.ends[kr + 1];
+        if self.two_sided {
+            let kd = br.down_k[lane];
+            lo = lo.max(-self.ends[kd + 1]).max(-reach);
+            hi = hi.min(self.neg_ends_down[kd]).min(reach);
         } else {
-            f64::NEG_INFINITY
-        };
-        let hi = self.sorted.get(k).copied().unwrap_or(f64::INFINITY);
-        (lo, hi)
+            hi = hi.min(reach);
+        }
+        br.quiet_lo.0[lane] = lo;
+        br.quiet_hi.0[lane] = hi;
     }
 
     /// Counts the step from `y0` (time `t0`) to `y1` (time `t1`) of one batch (batch index
@@ -152,10 +192,11 @@ impl Counter {
     /// With the levels sorted, the levels a step crosses are one range: up-crossings of b are
     /// the b in [y_k, y_{k+1}), down-crossings of −b the b in [−y_k, −y_{k+1}); y is above b iff
     /// b < e = y (|y| two-sided), so the levels passed for the first time in the step are those
-    /// in [E, e), E the largest e so far. Each lane keeps the bracket of levels around y (and
-    /// −y) and E: a step that leaves both brackets and E alone (most steps) crosses nothing,
-    /// which is checked branch-free over the lanes; the others walk their index (the number of
-    /// levels below) from where it was, one level per level passed, whatever the number of
+    /// in [E, e), E the largest e so far. Each lane keeps the number of levels below y, below −y
+    /// and below E, and the interval of y in which a step changes none of them and passes no
+    /// level ([`Counter::set_quiet`]): a step with every lane in it (most steps) crosses
+    /// nothing, which is checked with two comparisons per lane, vectorised; the others walk
+    /// their indices from where they were, one level per level passed, whatever the number of
     /// levels.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -169,53 +210,69 @@ impl Counter {
         t0: f64,
         t1: f64,
     ) {
+        let br = &lanes.brackets[batch];
+        // Some lane outside its quiet interval (NaN included)? The lanes that are not paths
+        // keep (−∞, ∞).
+        let mut loud = false;
+        for lane in 0..L {
+            let y = y1.0[lane];
+            loud |= !((br.quiet_lo.0[lane] <= y) & (y <= br.quiet_hi.0[lane]));
+        }
+        if loud {
+            self.step_loud(lanes, batch, valid, y0, y1, t0, t1);
+        }
+    }
+
+    /// The part of [`Counter::step`] for a batch with a lane outside its quiet interval: each
+    /// such path, one at a time.
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn step_loud<const L: usize>(
+        &self,
+        lanes: &mut LaneCounts<L>,
+        batch: usize,
+        valid: usize,
+        y0: Lanes<L>,
+        y1: Lanes<L>,
+        t0: f64,
+        t1: f64,
+    ) {
         let two = self.two_sided;
         let br = &mut lanes.brackets[batch];
-        let mut quiet = [false; L];
-        let mut all_quiet = true;
-        for lane in 0..L {
-            let (b, nb) = (y1.0[lane], -y1.0[lane]);
-            let e = if two { b.abs() } else { b };
-            let up = (br.up_lo[lane] < b) & (b <= br.up_hi[lane]);
-            let down = !two | ((br.down_lo[lane] < nb) & (nb <= br.down_hi[lane]));
-            quiet[lane] = up & down & (e <= br.reach[lane]);
-            all_quiet &= quiet[lane];
-        }
-        if all_quiet {
-            return;
-        }
         let m = self.levels.len();
         let sorted = &self.sorted;
         let counts = &mut lanes.counts[batch * m..(batch + 1) * m];
+        let totals = &mut lanes.totals;
         let first = &mut lanes.first[batch * m..(batch + 1) * m];
         for lane in 0..valid {
-            if quiet[lane] {
+            let (a, b) = (y0.0[lane], y1.0[lane]);
+            if (br.quiet_lo.0[lane] <= b) & (b <= br.quiet_hi.0[lane]) {
                 continue;
             }
-            let (a, b) = (y0.0[lane], y1.0[lane]);
-            if !((br.up_lo[lane] < b) & (b <= br.up_hi[lane])) {
+            let k = br.up_k[lane];
+            if !self.in_bracket(k, b) {
                 // k = the levels below a; up-crossings of the levels in [a, b).
-                let k = br.up_k[lane];
                 let k1 = self.below_from(k, b);
                 for s in k..k1 {
                     counts[self.order[s]][lane] += 1;
+                    totals[self.order[s]] += 1;
                 }
                 br.up_k[lane] = k1;
-                (br.up_lo[lane], br.up_hi[lane]) = self.bracket_at(k1);
             }
-            if two && !((br.down_lo[lane] < -b) & (-b <= br.down_hi[lane])) {
+            let k = br.down_k[lane];
+            if two && !self.in_bracket(k, -b) {
                 // Down-crossings of −s for the levels s in [−a, −b).
-                let k = br.down_k[lane];
                 let k1 = self.below_from(k, -b);
                 for s in k..k1 {
                     counts[self.order[s]][lane] += 1;
+                    totals[self.order[s]] += 1;
                 }
                 br.down_k[lane] = k1;
-                (br.down_lo[lane], br.down_hi[lane]) = self.bracket_at(k1);
             }
+            // The levels not passed before (k and above) that e is above.
             let e = if two { b.abs() } else { b };
-            if e > br.reach[lane] {
-                let k = br.reach_k[lane];
+            let k = br.reach_k[lane];
+            if e > self.ends[k + 1] {
                 let k1 = self.below_from(k, e);
                 for s in k..k1 {
                     let level = sorted[s];
@@ -224,13 +281,13 @@ impl Counter {
                     let frac = ((barrier - a) / span).clamp(0.0, 1.0);
                     first[self.order[s]][lane] = t0 + frac * (t1 - t0);
                 }
-                br.reach[lane] = e;
                 br.reach_k[lane] = k1;
             }
+            self.set_quiet(br, lane);
         }
     }
 
-    /// Marks the first passages already at t = 0 (y₀ above the level) and sets the brackets.
+    /// Marks the first passages already at t = 0 (y₀ above the level) and sets the indices.
     #[inline(always)]
     pub(crate) fn start<const L: usize>(
         &self,
@@ -245,29 +302,25 @@ impl Counter {
         for lane in 0..valid {
             let v = y.0[lane];
             let e = if self.two_sided { v.abs() } else { v };
-            for s in 0..sorted.partition_point(|&b| b < e) {
+            let reach_k = sorted.partition_point(|&b| b < e);
+            for s in 0..reach_k {
                 lanes.first[batch * m + self.order[s]][lane] = 0.0;
             }
-            br.reach[lane] = e;
-            br.reach_k[lane] = sorted.partition_point(|&b| b < e);
+            br.reach_k[lane] = reach_k;
             br.up_k[lane] = sorted.partition_point(|&b| b < v);
             br.down_k[lane] = sorted.partition_point(|&b| b < -v);
-            (br.up_lo[lane], br.up_hi[lane]) = self.bracket_at(br.up_k[lane]);
-            (br.down_lo[lane], br.down_hi[lane]) = self.bracket_at(br.down_k[lane]);
+            self.set_quiet(br, lane);
         }
     }
 }
 
-/// Per lane of a batch: the brackets of levels around y and −y, and the largest e so far (the
-/// lanes that are not paths keep (−∞, ∞] and +∞: they never leave them).
+/// Per lane of a batch: the numbers of sorted levels below y, below −y and below the largest e
+/// so far, and the quiet interval of y ([`Counter::set_quiet`]; the lanes that are not paths
+/// keep (−∞, ∞) and are never counted).
 #[derive(Debug, Clone)]
 struct Brackets<const L: usize> {
-    up_lo: [f64; L],
-    up_hi: [f64; L],
-    down_lo: [f64; L],
-    down_hi: [f64; L],
-    reach: [f64; L],
-    /// The number of sorted levels below y, below −y and below `reach`.
+    quiet_lo: Lanes<L>,
+    quiet_hi: Lanes<L>,
     up_k: [usize; L],
     down_k: [usize; L],
     reach_k: [usize; L],
@@ -278,8 +331,10 @@ struct Brackets<const L: usize> {
 #[derive(Debug, Clone)]
 pub(crate) struct LaneCounts<const L: usize> {
     counts: Vec<[u32; L]>,
+    /// Σ of `counts` over the paths (the lanes that are paths), per level.
+    totals: Vec<u64>,
     first: Vec<[f64; L]>,
-    /// Per batch: the brackets and the largest y (|y| two-sided) so far of each lane.
+    /// Per batch: the level indices and quiet intervals of each lane.
     brackets: Vec<Brackets<L>>,
 }
 
@@ -287,14 +342,12 @@ impl<const L: usize> LaneCounts<L> {
     pub(crate) fn new(n_batches: usize, n_levels: usize) -> Self {
         LaneCounts {
             counts: vec![[0; L]; n_batches * n_levels],
+            totals: vec![0; n_levels],
             first: vec![[f64::INFINITY; L]; n_batches * n_levels],
             brackets: vec![
                 Brackets {
-                    up_lo: [f64::NEG_INFINITY; L],
-                    up_hi: [f64::INFINITY; L],
-                    down_lo: [f64::NEG_INFINITY; L],
-                    down_hi: [f64::INFINITY; L],
-                    reach: [f64::INFINITY; L],
+                    quiet_lo: Lanes([f64::NEG_INFINITY; L]),
+                    quiet_hi: Lanes([f64::INFINITY; L]),
                     up_k: [0; L],
                     down_k: [0; L],
                     reach_k: [0; L],
@@ -304,12 +357,11 @@ impl<const L: usize> LaneCounts<L> {
         }
     }
 
-    /// Σ over the `count` paths of the crossings so far, per level, added to `out`.
-    pub(crate) fn add_totals(&self, n_levels: usize, count: usize, out: &mut [f64]) {
-        for (i, c) in self.counts.iter().enumerate() {
-            let (b, j) = (i / n_levels, i % n_levels);
-            let valid = count.saturating_sub(b * L).min(L);
-            out[j] += c[..valid].iter().map(|&v| f64::from(v)).sum::<f64>();
+    /// Σ over the paths of the crossings so far, per level, added to `out` (an integer below
+    /// 2⁵³, so the same f64 as the sum of the paths' counts in any order).
+    pub(crate) fn add_totals(&self, out: &mut [f64]) {
+        for (o, &total) in out.iter_mut().zip(&self.totals) {
+            *o += total as f64;
         }
     }
 
@@ -411,7 +463,7 @@ mod tests {
         assert!((t.first_passage_s[2] - (1.0 + 1.0 / 3.0)).abs() < 1e-15);
         assert!((t.first_passage_s[3] - (1.0 + 2.0 / 3.0)).abs() < 1e-15);
         let mut totals = [0.0; 2];
-        lanes.add_totals(2, 2, &mut totals);
+        lanes.add_totals(&mut totals);
         assert_eq!(totals, [2.0, 1.0]);
         // One-sided: the down-crossings are not counted; a level touched (y = b) is not passed;
         // the second lane is not a path (valid = 1) and is not totalled.
@@ -427,7 +479,7 @@ mod tests {
             1.0,
         );
         let mut totals = [0.0];
-        lanes.add_totals(1, 1, &mut totals);
+        lanes.add_totals(&mut totals);
         assert_eq!(totals, [0.0]);
         let mut t = Tally::empty(1, 1);
         t.reset(1, 1, false);

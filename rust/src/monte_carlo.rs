@@ -470,7 +470,7 @@ impl Plan {
                     }
                 }
                 let m = tally.n_levels;
-                lane_counts[r].add_totals(m, count, &mut tally.cumulative[k * m..(k + 1) * m]);
+                lane_counts[r].add_totals(&mut tally.cumulative[k * m..(k + 1) * m]);
             }
             for b in 0..n_batches {
                 let x = &xs[b * mech..(b + 1) * mech];

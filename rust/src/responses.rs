@@ -258,6 +258,142 @@ fn rows_block(p: &Params, response: Response, times: &[f64]) -> Result<(Vec<f64>
     Ok((h, hd))
 }
 
+/// The rows h(t_k) of several responses over the mechanical states and the sway v₀,
+/// `[q₁ … q_N, q̇₁ … q̇_N, z_d, ż_d, u_M, u̇_M, v₀]` (2N + 5 columns, the velocities 0), at the
+/// Monte Carlo steps t_k = k `step_s`, k = 0..=`n_steps` (row-major, (n_steps + 1) × (2N + 5)
+/// each): what the crossing counts need (docs/model §13), h only.
+///
+/// The mode roots are solved once per time for all the responses (not once per response), in
+/// the blocks of [`response_rows`] with the same warm starts, so every value is bitwise that of
+/// [`response_rows`]'s `h`.
+pub fn step_rows(
+    p: &Params,
+    responses: &[Response],
+    n_steps: usize,
+    step_s: f64,
+) -> Result<Vec<Vec<f64>>> {
+    let n = p.mode_count;
+    for r in responses {
+        if let Response::Mode(i) = *r {
+            if i >= n {
+                return Err(CablersError::invalid("response", i + 1, "no such mode"));
+            }
+        }
+    }
+    let width = 2 * n + 5;
+    let n_t = n_steps + 1;
+    let bytes = 8.0 * (responses.len() * width) as f64 * n_t as f64;
+    if bytes > crate::crossings::MAX_ROW_BYTES as f64 {
+        return Err(CablersError::invalid(
+            "crossings",
+            format!("{bytes:.3e} bytes of rows"),
+            format!(
+                "at most {:e} bytes are allowed (use a larger step_s)",
+                crate::crossings::MAX_ROW_BYTES
+            ),
+        ));
+    }
+    let blocks: Vec<Vec<Vec<f64>>> = (0..n_t.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let steps = b * BLOCK..((b + 1) * BLOCK).min(n_t);
+            step_rows_block(p, responses, steps, step_s)
+        })
+        .collect::<Result<_>>()?;
+    let mut out: Vec<Vec<f64>> = responses
+        .iter()
+        .map(|_| Vec::with_capacity(n_t * width))
+        .collect();
+    for block in blocks {
+        for (o, rows) in out.iter_mut().zip(block) {
+            o.extend_from_slice(&rows);
+        }
+    }
+    Ok(out)
+}
+
+/// [`step_rows`] on the steps `steps`: the h part of [`rows_block`] for every response, its
+/// roots (the same warm starts) shared.
+fn step_rows_block(
+    p: &Params,
+    responses: &[Response],
+    steps: std::ops::Range<usize>,
+    step_s: f64,
+) -> Result<Vec<Vec<f64>>> {
+    let n = p.mode_count;
+    let width = 2 * n + 5;
+    let (z_d, v0) = (2 * n, 2 * n + 4);
+    let u_m = 2 * n + 2;
+    let mut out: Vec<Vec<f64>> = responses
+        .iter()
+        .map(|_| vec![0.0; steps.len() * width])
+        .collect();
+    let modal = responses.iter().any(Response::modal);
+    let travel = p.travel_profile();
+    let z0 = p.building_height_m;
+    let mut guess: Vec<Option<f64>> = vec![None; n];
+    // (λ_n, sin λ_n L) of each mode at the current time.
+    let mut roots = vec![(0.0, 0.0); n];
+    for (j, k) in steps.enumerate() {
+        let t = k as f64 * step_s;
+        let (mut l, mut w_l) = (f64::NAN, f64::NAN);
+        if modal {
+            let kin = travel.at(t);
+            l = kin.length_m;
+            check_length(p, l)?;
+            for r in responses {
+                if let Response::Rope { depth_m } = *r {
+                    if depth_m > l {
+                        return Err(CablersError::invalid(
+                            "depth_m",
+                            depth_m,
+                            format!("must lie in (0, L(t)], but L({t}) = {l} m"),
+                        ));
+                    }
+                }
+            }
+            let tension = root_tension(p, kin);
+            w_l = bending((z0 - l) / z0);
+            for i in 0..n {
+                let root = root_near_with_tension(p, l, p.mode + i, guess[i], tension)?;
+                let lam = root.eigenvalue_per_m;
+                guess[i] = Some(lam * l);
+                roots[i] = (lam, root.sin_z);
+            }
+        }
+        for (r, rows) in responses.iter().zip(out.iter_mut()) {
+            let row = &mut rows[j * width..(j + 1) * width];
+            match *r {
+                Response::Mode(i) => row[i] = 1.0,
+                Response::UM => row[u_m] = 1.0,
+                Response::VBarM | Response::CarLateral => {
+                    for i in 0..n {
+                        row[i] = roots[i].1;
+                    }
+                    if *r == Response::CarLateral {
+                        row[v0] = w_l;
+                    }
+                }
+                Response::TmdStroke => {
+                    for i in 0..n {
+                        row[i] = -roots[i].1;
+                    }
+                    row[v0] = -w_l;
+                    row[z_d] = 1.0;
+                }
+                Response::Rope { depth_m: x } => {
+                    for i in 0..n {
+                        row[i] = (roots[i].0 * x).sin();
+                    }
+                    let w = (w_l - 1.0) / l;
+                    row[v0] = 1.0 + w * x - bending((z0 - x) / z0);
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// dλ_n/dL [1/m²] at length L \[m\] for the tension T_Md = (M + m_d)(g − a) of the scalar
 /// fields (the roots of [`crate::modes::eigenvalue`]), by implicit differentiation of eq. 9
 /// ([`eigenvalue_derivatives`]).
@@ -330,6 +466,83 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The shared-root step rows are bitwise the h of `response_rows` (each response solved on
+    /// its own), placed over the mechanical states: more than one block of times, N = 1 and 3,
+    /// a tension that moves with a(t) and one that does not, and a travel profile.
+    #[test]
+    fn step_rows_are_bitwise_the_response_rows() {
+        let cubic = Travel::new(
+            vec![0.0, 30.0],
+            vec![[60.0, 2.0, 0.0, 1e-3], [147.0, 4.7, 0.09, -1e-3]],
+        )
+        .unwrap();
+        for n in [1, 3] {
+            for formulation in [Formulation::Paper, Formulation::Consistent] {
+                for travel in [None, Some(cubic.clone())] {
+                    let p = Params {
+                        mode_count: n,
+                        formulation,
+                        travel: travel.clone(),
+                        ..Params::paper()
+                    };
+                    let mut list = vec![
+                        Response::TmdStroke,
+                        Response::VBarM,
+                        Response::Mode(n - 1),
+                        Response::CarLateral,
+                        Response::UM,
+                        Response::Rope { depth_m: 50.0 },
+                    ];
+                    let (n_steps, h) = (1100, 0.04);
+                    let all = step_rows(&p, &list, n_steps, h).unwrap();
+                    // Alone, and with the non-modal responses only.
+                    list.truncate(1);
+                    assert_eq!(step_rows(&p, &list, n_steps, h).unwrap()[0], all[0]);
+                    let fixed = step_rows(&p, &[Response::UM], n_steps, h).unwrap();
+                    assert_eq!(fixed[0], all[4]);
+                    let t: Vec<f64> = (0..=n_steps).map(|k| k as f64 * h).collect();
+                    let l = crate::layout::Layout::deterministic(n);
+                    let width = 2 * n + 5;
+                    for (r, got) in [
+                        Response::TmdStroke,
+                        Response::VBarM,
+                        Response::Mode(n - 1),
+                        Response::CarLateral,
+                        Response::UM,
+                        Response::Rope { depth_m: 50.0 },
+                    ]
+                    .into_iter()
+                    .zip(&all)
+                    {
+                        let want = rows(&p, r, &t);
+                        assert_eq!(got.len(), t.len() * width);
+                        for (k, row) in want.h.chunks_exact(n + 3).enumerate() {
+                            let mut mech = vec![0.0; width];
+                            for i in 0..n {
+                                mech[l.q(i)] = row[i];
+                            }
+                            mech[l.z_d()] = row[n];
+                            mech[l.u_m()] = row[n + 1];
+                            mech[l.mechanical_dim()] = row[n + 2];
+                            let g = &got[k * width..(k + 1) * width];
+                            // Bitwise (the sign of zero too).
+                            let bits =
+                                |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                            assert_eq!(
+                                bits(g),
+                                bits(&mech),
+                                "N = {n} {formulation:?} {r:?} step {k}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        let p = Params::paper();
+        assert!(step_rows(&p, &[Response::Rope { depth_m: 70.0 }], 10, 4.0).is_err());
+        assert!(step_rows(&p, &[Response::Mode(1)], 10, 1.0).is_err());
     }
 
     #[test]

@@ -147,10 +147,9 @@ def monte_carlo(
 
         requests = mc_counts.crossing_requests(params, crossings)
         n_steps_run = round(float(unique[-1]) / h)
-        for req in requests:
-            rows, depth = mc_counts.crossing_rows(params, req, n_steps_run, h)
+        all_rows, depths = mc_counts.crossing_rows(params, requests, n_steps_run, h)
+        for req, rows in zip(requests, all_rows, strict=True):
             specs.append((rows, req.levels_m, req.two_sided))
-            depths.append(depth)
     raw = _core.monte_carlo(
         params, n, s, unique, h, _threads(threads), specs, bool(store_crossing_paths)
     )

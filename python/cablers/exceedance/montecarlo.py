@@ -4,8 +4,9 @@ what it counted (docs/model §13).
 
 The core counts on every RK4 step t_k = k h of every path, on the SIMD lanes, with the rule of
 :meth:`CrossingCounts.from_paths`; y = h(t_k)ᵀ [mechanical states, v₀] with v₀ the sway filter's
-output (so any filter works), the rows h from :func:`linear_response` on the step grid (computed
-in the core, rust/src/responses.rs: a few ms for the 16 001 steps of the paper's trip).
+output (so any filter works), the rows h those of :func:`linear_response` on the step grid
+(computed in the core, rust/src/responses.rs, the mode roots once per step for all the
+responses: a few ms for the 16 001 steps of the paper's trip).
 """
 
 from __future__ import annotations
@@ -19,9 +20,10 @@ import numpy as np
 
 from cablers.exceedance._common import _check_levels
 from cablers.exceedance.counts import CrossingCounts, _clopper_pearson
-from cablers.exceedance.responses import _check_response, linear_response
+from cablers import _core
+from cablers.exceedance.responses import _check_depth, _check_response, _kinematics
 from cablers.params import Params
-from cablers.results import FloatArray, state_labels
+from cablers.results import FloatArray
 
 #: The keys a mapping value of ``crossings`` may hold.
 CROSSING_OPTIONS: tuple[str, ...] = ("levels_m", "response", "depth_m", "two_sided")
@@ -89,23 +91,30 @@ def crossing_requests(params: Params, crossings: Any) -> list[CrossingRequest]:
     return out
 
 
-def crossing_rows(params: Params, request: CrossingRequest, n_steps: int, step_s: float) -> Any:
-    """The rows h(t_k) over [mechanical states, v₀] at the steps k = 0..n_steps,
-    (n_steps + 1, 2N + 5), and the checked depth."""
-    n = params.mode_count
-    mech = list(state_labels(n)[: 2 * n + 4])
+def crossing_rows(
+    params: Params, requests: Sequence[CrossingRequest], n_steps: int, step_s: float
+) -> tuple[list[FloatArray], list[float | None]]:
+    """The rows h(t_k) of every request over [mechanical states, v₀] at the steps
+    k = 0..n_steps, (n_steps + 1, 2N + 5) each (the h of :func:`linear_response` there,
+    computed in the core with the mode roots solved once per step for all the requests), and
+    the checked depths."""
     t = np.arange(n_steps + 1, dtype=np.float64) * step_s
-    try:
-        lin = linear_response(
-            params,
-            request.response,
-            t,
-            depth_m=request.depth_m,
-            labels=[*mech, "v0", "v0_dot"],
-        )
-    except ValueError as exc:
-        raise _prefixed(request.key, exc) from None
-    return np.ascontiguousarray(lin.h[:, : 2 * n + 5]), lin.depth_m
+    length: FloatArray | None = None
+    depths: list[float | None] = []
+    for req in requests:
+        if req.depth_m is not None or req.response == "rope":
+            if length is None:
+                length, _ = _kinematics(params, t)
+            try:
+                depths.append(_check_depth(req.response, req.depth_m, t, length))
+            except ValueError as exc:
+                raise _prefixed(req.key, exc) from None
+        else:
+            depths.append(None)
+    rows = _core.crossing_rows(
+        params, [(req.response, d) for req, d in zip(requests, depths, strict=True)], n_steps, step_s
+    )
+    return rows, depths
 
 
 def crossing_counts(

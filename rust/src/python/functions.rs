@@ -239,6 +239,28 @@ fn response_rows<'py>(
     ))
 }
 
+/// The rows h(t_k) of the responses `responses` ((name, depth_m) each) over
+/// `[mechanical states…, v₀]` at the Monte Carlo steps t_k = k `step_s`, k = 0..=`n_steps`,
+/// ((n_steps + 1) × (2N + 5) each; docs/model §13): the `crossings` rows of `monte_carlo`, the
+/// mode roots solved once per time for all of them.
+#[pyfunction]
+fn crossing_rows<'py>(
+    py: Python<'py>,
+    params_: PyParams<'_>,
+    responses: Vec<(String, Option<f64>)>,
+    n_steps: usize,
+    step_s: f64,
+) -> PyResult<Vec<Bound<'py, numpy::PyArray2<f64>>>> {
+    let p = params(params_)?;
+    let list = responses
+        .iter()
+        .map(|(name, depth)| responses::Response::parse(name, *depth, p.mode_count))
+        .collect::<Result<Vec<_>, _>>()?;
+    let rows = detached(py, || responses::step_rows(&p, &list, n_steps, step_s))?;
+    let width = 2 * p.mode_count + 5;
+    rows.into_iter().map(|r| array2(py, r, width)).collect()
+}
+
 /// dλ_n/dL [1/m²] at one length (docs/model §3, §13).
 #[pyfunction]
 fn eigenvalue_derivative(params_: PyParams<'_>, length_m: f64, n: usize) -> PyResult<f64> {
@@ -1151,6 +1173,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(modal_matrices, m)?)?;
     m.add_function(wrap_pyfunction!(mode_end_values, m)?)?;
     m.add_function(wrap_pyfunction!(response_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(crossing_rows, m)?)?;
     m.add_function(wrap_pyfunction!(eigenvalue_derivative, m)?)?;
     m.add_function(wrap_pyfunction!(exceedance_curves, m)?)?;
     m.add("RICE_Z_FORM_MIN_DZ", rice::Z_FORM_MIN_DZ)?;
