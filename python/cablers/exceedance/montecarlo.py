@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from cablers import _core
 from cablers.exceedance._common import _check_levels
 from cablers.exceedance.counts import CrossingCounts, _clopper_pearson
-from cablers import _core
 from cablers.exceedance.responses import _check_depth, _check_response, _kinematics
 from cablers.params import Params
 from cablers.results import FloatArray
@@ -112,7 +112,10 @@ def crossing_rows(
         else:
             depths.append(None)
     rows = _core.crossing_rows(
-        params, [(req.response, d) for req, d in zip(requests, depths, strict=True)], n_steps, step_s
+        params,
+        [(req.response, d) for req, d in zip(requests, depths, strict=True)],
+        n_steps,
+        step_s,
     )
     return rows, depths
 
