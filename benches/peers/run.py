@@ -26,8 +26,11 @@ note.
 
 Usage::
 
-    python benches/peers/run.py [--quick] [--repeats N] [--mc-paths N] [--skip batches,mc,modes]
-                                [--out PATH] [--json PATH] [--plot PATH]
+    python benches/peers/run.py [--quick] [--repeats N] [--mc-paths N]
+                                [--skip wp,batches,mc,modes] [--out PATH] [--json PATH] [--plot PATH]
+
+(``--skip wp`` leaves out the work–precision runs, and with them the ``--json`` points and the
+plot: ``--skip wp,batches,modes`` times Monte Carlo alone.)
 
 (``make bench-peers PEERS_ARGS=--quick`` passes the arguments through.)
 
@@ -551,7 +554,7 @@ def write_markdown(path: Path, argv: list[str], res: dict[str, Any], notes: list
         lines.append(f"- Note: {note}")
     if notes:
         lines.append("")
-    for kind in ("deterministic", "moments"):
+    for kind in res["wp"]:
         wp = res["wp"][kind]
         pts = wp["points"]
         names = list(pts)
@@ -665,7 +668,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--plot", type=Path, default=ROOT / "docs" / "generated" / "peers_work_precision.png"
     )
-    parser.add_argument("--skip", default="", help="comma list of: batches,mc,modes")
+    parser.add_argument("--skip", default="", help="comma list of: wp,batches,mc,modes")
     args = parser.parse_args(argv)
     raw_argv = sys.argv[1:] if argv is None else argv
     duration = 20.0 if args.quick else 80.0
@@ -683,8 +686,9 @@ def main(argv: list[str] | None = None) -> int:
         "ladder": ladder,
         "wp": {},
     }
-    for kind in ("deterministic", "moments"):
-        res["wp"][kind] = work_precision(mods, kind, params, grid, ladder, args.repeats)
+    if "wp" not in skip:
+        for kind in ("deterministic", "moments"):
+            res["wp"][kind] = work_precision(mods, kind, params, grid, ladder, args.repeats)
     for name, fn in (
         ("batches", lambda: batches(mods, duration, grid, max(1, min(args.repeats, 3)))),
         ("mc", lambda: monte_carlo(mods, duration, mc_paths, max(1, min(args.repeats, 3)))),
@@ -700,6 +704,8 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_markdown(args.out, raw_argv, res, notes)
     print(f"wrote {args.out}")
+    if not res["wp"]:
+        return 0
     saved = {
         "duration_s": duration,
         "repeats": args.repeats,

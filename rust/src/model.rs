@@ -480,11 +480,19 @@ pub fn mechanical_rhs<T: Real, const N: usize>(
     dx[..n].copy_from_slice(&x[n..2 * n]);
     dx[2 * n] = x[2 * n + 1];
     dx[2 * n + 2] = x[2 * n + 3];
-    accelerations::<T, N>(c, x, sway, modal, axial, |i, v| {
-        // q̈_r → n + r, z̈_d → 2n + 1, ü_M → 2n + 3.
-        let k = if i < n { n + i } else { 2 * i + 1 };
-        dx[k] = v;
-    });
+    accelerations::<T, N>(
+        c,
+        x,
+        sway,
+        modal,
+        axial,
+        #[inline(always)]
+        |i, v| {
+            // q̈_r → n + r, z̈_d → 2n + 1, ü_M → 2n + 3.
+            let k = if i < n { n + i } else { 2 * i + 1 };
+            dx[k] = v;
+        },
+    );
 }
 
 /// The mechanical right-hand side with the stretching forces of the state itself.
@@ -502,6 +510,7 @@ pub fn mechanical_rhs_nonlinear<T: Real, const N: usize>(
         c,
         x,
         sway,
+        #[inline(always)]
         |r| axial * c.strain_projection::<T, N>(q, sway.v0, r),
         axial,
         dx,

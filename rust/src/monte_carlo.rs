@@ -35,6 +35,15 @@ pub const CANCEL_CHECK_STEPS: usize = 256;
 pub const LANES: usize = 8;
 /// The largest mechanical state 2N + 4 (N ≤ `Layout::MAX_MODES`).
 const MAX_MECHANICAL: usize = 2 * Layout::MAX_MODES + 4;
+/// The stage buffer length of the kernel for a compile-time mode count `n` (0: read at run
+/// time, the largest).
+const fn stage_len(n: usize) -> usize {
+    if n > 0 {
+        2 * n + 4
+    } else {
+        MAX_MECHANICAL
+    }
+}
 /// Consecutive half steps whose coefficients one thread computes with warm-started roots.
 const COEFFICIENT_BLOCK: usize = 512;
 /// Largest memory of the coefficient table (all half steps) \[bytes\].
@@ -93,7 +102,7 @@ impl Moments {
     }
 
     /// Adds a batch of `count` paths, `ys` row-major (count × d), at output k after `before`
-    /// paths (Chan et al.); `scratch` holds at least d + d² values.
+    /// paths (Chan et al.); `scratch` holds at least 2d + d² values.
     fn add_batch(
         &mut self,
         k: usize,
@@ -104,7 +113,8 @@ impl Moments {
     ) {
         let d = self.mean[k].len();
         let nb = count as f64;
-        let (mean_b, m2_b) = scratch.split_at_mut(d);
+        let (mean_b, rest) = scratch.split_at_mut(d);
+        let (centred, m2_b) = rest.split_at_mut(d);
         let m2_b = &mut m2_b[..d * d];
         mean_b.fill(0.0);
         m2_b.fill(0.0);
@@ -116,12 +126,21 @@ impl Moments {
         for m in mean_b.iter_mut() {
             *m /= nb;
         }
+        // M2 is symmetric (dᵢdⱼ = dⱼdᵢ exactly): the upper triangle is summed, then mirrored.
         for y in ys.chunks_exact(d).take(count) {
-            for i in 0..d {
-                let di = y[i] - mean_b[i];
-                for j in 0..d {
-                    m2_b[i * d + j] += di * (y[j] - mean_b[j]);
+            for j in 0..d {
+                centred[j] = y[j] - mean_b[j];
+            }
+            for (i, row) in m2_b.chunks_exact_mut(d).enumerate() {
+                let di = centred[i];
+                for j in i..d {
+                    row[j] += di * centred[j];
                 }
+            }
+        }
+        for i in 0..d {
+            for j in 0..i {
+                m2_b[i * d + j] = m2_b[j * d + i];
             }
         }
         if before == 0 {
@@ -397,7 +416,7 @@ impl Plan {
 
     /// Simulates paths first..last into `stats`.
     #[inline(always)]
-    fn simulate_chunk_generic<const N: usize, const F: usize>(
+    fn simulate_chunk_generic<const N: usize, const F: usize, const M: usize>(
         &self,
         first: usize,
         last: usize,
@@ -433,7 +452,7 @@ impl Plan {
             .collect();
         let d = mech + fdim;
         let mut rows = vec![0.0; LANES * d];
-        let mut scratch = vec![0.0; d + d * d];
+        let mut scratch = vec![0.0; 2 * d + d * d];
         // The counted responses: y of every batch at the last step, (n_batches × responses).
         let counters = &self.counters;
         let n_resp = counters.len();
@@ -489,26 +508,20 @@ impl Plan {
             record(stats, next_out, &xs, &fs, &ys, &lane_counts);
             next_out += 1;
         }
-        let (phi, lq) = (&self.transition, &self.noise_factor);
-        // One exact filter step over h/2: Φ f + L ξ.
-        let filter_step = |f: &[Lanes<LANES>], xi: &[[f64; LANES]], out: &mut [Lanes<LANES>]| {
-            for i in 0..fdim {
-                let mut acc = f[0] * phi[i * fdim];
-                for j in 1..fdim {
-                    acc += f[j] * phi[i * fdim + j];
-                }
-                for j in 0..fdim {
-                    acc += Lanes(xi[j]) * lq[i * fdim + j];
-                }
-                out[i] = acc;
-            }
-        };
+        // Sliced to their exact lengths once, so that with a compile-time F the kernel's
+        // indexing needs no bounds checks.
+        let (phi, lq) = (
+            &self.transition[..fdim * fdim],
+            &self.noise_factor[..fdim * fdim],
+        );
         let mut normals = vec![[0.0; LANES]; 2 * fdim];
+        let normals = &mut normals[..2 * fdim];
         let mut normal_scratch = NormalScratch::<LANES>::new(2 * fdim);
         let (mut f_half, mut f_next) = (vec![zero; fdim], vec![zero; fdim]);
-        // The stage buffers as local arrays (distinct from every heap buffer, so that the stages
-        // stay in registers), sliced to the mechanical dimension.
-        let mut stages = [[zero; MAX_MECHANICAL]; 5];
+        let (f_half, f_next) = (&mut f_half[..fdim], &mut f_next[..fdim]);
+        // The stage buffers as local arrays of M = 2N + 4 (distinct from every heap buffer, and
+        // small, so that the stages stay in registers), sliced to the mechanical dimension.
+        let mut stages = [[zero; M]; 5];
         let [k1, k2, k3, k4, tmp] = &mut stages;
         let (k1, k2, k3, k4, tmp) = (
             &mut k1[..mech],
@@ -517,34 +530,28 @@ impl Plan {
             &mut k4[..mech],
             &mut tmp[..mech],
         );
-        let axpy = |out: &mut [Lanes<LANES>], x: &[Lanes<LANES>], a: f64, k: &[Lanes<LANES>]| {
-            let (out, x, k) = (&mut out[..mech], &x[..mech], &k[..mech]);
-            for i in 0..mech {
-                out[i] = x[i] + k[i] * a;
-            }
-        };
         for step in 0..self.n_steps {
             if step % CANCEL_CHECK_STEPS == 0 && cancel.is_cancelled() {
                 return Err(CablersError::Cancelled);
             }
-            let n_modes = l.n_modes;
-            let block = |k: usize| {
-                Packed::new(
-                    n_modes,
-                    &self.coefficients[k * self.stride..(k + 1) * self.stride],
-                )
-            };
-            let (c0, c_half, c1) = (block(2 * step), block(2 * step + 1), block(2 * step + 2));
+            // The step's three coefficient blocks (t, t + h/2, t + h), shared by all batches.
+            let stride = self.stride;
+            let blocks = &self.coefficients[2 * step * stride..(2 * step + 3) * stride];
+            let (c0, c_half, c1) = (
+                Packed::new(l.n_modes, &blocks[..stride]),
+                Packed::new(l.n_modes, &blocks[stride..2 * stride]),
+                Packed::new(l.n_modes, &blocks[2 * stride..]),
+            );
             for b in 0..n_batches {
                 // The step's 2F normals of every lane: the first F for the first half step.
-                rngs[b].fill_normal_rows(&mut normals, &mut normal_scratch);
+                rngs[b].fill_normal_rows(normals, &mut normal_scratch);
                 let f = &mut fs[b * fdim..(b + 1) * fdim];
-                filter_step(f, &normals[..fdim], &mut f_half);
-                filter_step(&f_half, &normals[fdim..], &mut f_next);
+                filter_step(phi, lq, f, &normals[..fdim], f_half);
+                filter_step(phi, lq, f_half, &normals[fdim..], f_next);
                 let (s0, s_half, s1) = (
                     filter.outputs(f),
-                    filter.outputs(&f_half),
-                    filter.outputs(&f_next),
+                    filter.outputs(f_half),
+                    filter.outputs(f_next),
                 );
                 let x = &mut xs[b * mech..(b + 1) * mech];
                 mechanical_rhs_nonlinear::<Lanes<LANES>, N>(c0, x, s0, k1);
@@ -557,7 +564,7 @@ impl Plan {
                 for i in 0..mech {
                     x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
                 }
-                f.copy_from_slice(&f_next);
+                f.copy_from_slice(f_next);
                 // x·0 is 0 for finite x and NaN otherwise: one vectorised probe per batch.
                 let mut probe = zero;
                 for &v in x.iter().take(mech) {
@@ -593,6 +600,10 @@ impl Plan {
         Ok(())
     }
 
+    /// Inlined into each instruction set's entry ([`Plan::simulate_chunk_avx2`], …): target
+    /// features apply only to code compiled inside the function that enables them, so a
+    /// separately compiled kernel would run the baseline instructions whatever the `Isa`.
+    #[inline(always)]
     fn simulate_chunk_dispatch(
         &self,
         first: usize,
@@ -603,9 +614,9 @@ impl Plan {
         let three_states = self.layout.filter_dim == 3;
         crate::with_mode_count!(self.layout.n_modes, |N| {
             if three_states {
-                self.simulate_chunk_generic::<N, 3>(first, last, stats, cancel)
+                self.simulate_chunk_generic::<N, 3, { stage_len(N) }>(first, last, stats, cancel)
             } else {
-                self.simulate_chunk_generic::<N, 0>(first, last, stats, cancel)
+                self.simulate_chunk_generic::<N, 0, { stage_len(N) }>(first, last, stats, cancel)
             }
         })
     }
@@ -741,6 +752,49 @@ impl Plan {
             n_paths: m.count,
             crossings: m.crossings,
         }
+    }
+}
+
+/// One exact filter step over h/2 (docs/model §8): `out` = Φ f + L ξ, Φ and L row-major F × F
+/// (F = `out.len()`).
+#[inline(always)]
+fn filter_step(
+    phi: &[f64],
+    lq: &[f64],
+    f: &[Lanes<LANES>],
+    xi: &[[f64; LANES]],
+    out: &mut [Lanes<LANES>],
+) {
+    let fdim = out.len();
+    let (phi, lq, f, xi) = (
+        &phi[..fdim * fdim],
+        &lq[..fdim * fdim],
+        &f[..fdim],
+        &xi[..fdim],
+    );
+    for i in 0..fdim {
+        let (phi_row, lq_row) = (
+            &phi[i * fdim..(i + 1) * fdim],
+            &lq[i * fdim..(i + 1) * fdim],
+        );
+        let mut acc = f[0] * phi_row[0];
+        for j in 1..fdim {
+            acc += f[j] * phi_row[j];
+        }
+        for j in 0..fdim {
+            acc += Lanes(xi[j]) * lq_row[j];
+        }
+        out[i] = acc;
+    }
+}
+
+/// An RK4 stage state: `out` = x + a k (length `out.len()`).
+#[inline(always)]
+fn axpy(out: &mut [Lanes<LANES>], x: &[Lanes<LANES>], a: f64, k: &[Lanes<LANES>]) {
+    let d = out.len();
+    let (x, k) = (&x[..d], &k[..d]);
+    for i in 0..d {
+        out[i] = x[i] + k[i] * a;
     }
 }
 

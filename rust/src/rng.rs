@@ -242,6 +242,7 @@ impl<const N: usize> LaneRngs<N> {
         let zig = self.zig;
         let rows = out.len();
         let NormalScratch { u, layer, slow } = scratch;
+        let (u, layer, slow) = (&mut u[..rows], &mut layer[..rows], &mut slow[..rows]);
         let mut any_slow = false;
         for r in 0..rows {
             let bits = self.next_u64();
