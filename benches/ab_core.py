@@ -1,7 +1,9 @@
 """A/B timing of two builds of the Rust core through their raw ``_core`` functions.
 
 Each build is a directory holding ``cablers/_core.abi3.so`` (and an empty ``__init__.py``), e.g.
-the wheel of an earlier commit unpacked next to today's. The cases run in one process per build,
+the wheel of an earlier commit unpacked next to today's; a build of today's core needs the whole
+package there (its core reads the travel and sway models off a ``cablers.Params``), e.g. a copy of
+the installed ``site-packages/cablers``. The cases run in one process per build,
 interleaved build by build and repeated; the best of the repeats is reported (the machine is
 shared and noisy), with the ratio B / A:
 
@@ -42,6 +44,11 @@ CASES = textwrap.dedent(
         d.update(kw)
         if d["formulation"] == "frozen" and not new:
             d["formulation"] = "consistent"
+        if hasattr(_core, "crossing_rows"):
+            # Today's core reads the travel and sway models off a real Params (the build's
+            # directory must then hold the whole package, e.g. a copy of site-packages/cablers).
+            import cablers
+            return cablers.Params(**d)
         return types.SimpleNamespace(**d)
 
     def moments(p):

@@ -1087,7 +1087,7 @@ mod tests {
             let bits = |isa: Isa, fixed_dim: bool| -> Vec<u64> {
                 let mut dy = y.clone();
                 crate::with_mode_count!(n, |N, K| {
-                    if fixed_dim && N > 0 {
+                    if fixed_dim && n <= crate::model::MAX_FIXED_MODES {
                         let system = MomentSystem::<N, K, K>::new(&model, floor.clone());
                         let system = system.with_isa(isa);
                         system.rhs(&mut system.workspace(), 3.7, &y, &mut dy);
