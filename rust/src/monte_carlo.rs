@@ -334,7 +334,7 @@ impl Plan {
             output_steps,
             n_paths,
             seed,
-            isa: Isa::detect(),
+            isa: Isa::detected(),
             counters: Vec::new(),
             store_paths: false,
         })
