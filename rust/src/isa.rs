@@ -52,3 +52,28 @@ impl Isa {
         }
     }
 }
+
+/// Runs one of three expressions by the instruction set `$isa`: `baseline` on
+/// [`Isa::Baseline`] (and on every target but x86-64), `avx2` / `avx512` — calls of
+/// `#[target_feature]` copies of the same inlined body — on the others.
+///
+/// `$isa` must come from [`Isa::detected`] or have passed [`Isa::is_supported`]: that is the
+/// safety precondition of calling a `#[target_feature]` function, which is what the two wide
+/// arms do.
+macro_rules! dispatch {
+    ($isa:expr, baseline: $baseline:expr, avx2: $avx2:expr, avx512: $avx512:expr $(,)?) => {
+        match $isa {
+            // SAFETY: the macro's precondition — this machine supports `$isa`, so every feature
+            // the called function enables.
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unsafe_code)]
+            $crate::isa::Isa::Avx2 => unsafe { $avx2 },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unsafe_code)]
+            $crate::isa::Isa::Avx512 => unsafe { $avx512 },
+            _ => $baseline,
+        }
+    };
+}
+pub(crate) use dispatch;

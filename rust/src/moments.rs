@@ -636,7 +636,8 @@ impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, 
         self
     }
 
-    /// The instruction set the kernel runs with.
+    /// The instruction set chosen for the kernel (only the constant-dimension kernels have a
+    /// wide copy, AVX2, which AVX-512 machines run too: see `rhs`).
     pub fn isa(&self) -> Isa {
         self.isa
     }
@@ -674,18 +675,6 @@ impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, 
     ) {
         self.rhs_inline(ws, t, y, dy);
     }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-    fn rhs_avx512(
-        &self,
-        ws: &mut (CoefficientHistory, Scratch),
-        t: f64,
-        y: &DVector<f64>,
-        dy: &mut DVector<f64>,
-    ) {
-        self.rhs_inline(ws, t, y, dy);
-    }
 }
 
 impl<const N: usize, const K: usize, const D: usize> OdeSystem for MomentSystem<'_, N, K, D> {
@@ -701,20 +690,17 @@ impl<const N: usize, const K: usize, const D: usize> OdeSystem for MomentSystem<
 
     #[inline]
     fn rhs(&self, ws: &mut Self::Workspace, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
-        match self.isa {
-            Isa::Baseline => self.rhs_inline(ws, t, y, dy),
-            // SAFETY (both): `isa` is `Avx2`/`Avx512` only when `is_x86_feature_detected!` has
-            // reported every feature the function enables (`Isa::detect`, `with_isa`), the
-            // precondition of calling it.
-            #[cfg(target_arch = "x86_64")]
-            #[allow(unsafe_code)]
-            Isa::Avx2 => unsafe { self.rhs_avx2(ws, t, y, dy) },
-            #[cfg(target_arch = "x86_64")]
-            #[allow(unsafe_code)]
-            Isa::Avx512 => unsafe { self.rhs_avx512(ws, t, y, dy) },
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => self.rhs_inline(ws, t, y, dy),
+        // The wide copy only for the constant-dimension kernels (the 3-state filter, N ≤ 8),
+        // and AVX2 also on AVX-512 machines: a state of at most 21 entries gains little from
+        // eight lanes over four, and each copy is a whole kernel more to compile.
+        if const { D == 0 } {
+            return self.rhs_inline(ws, t, y, dy);
         }
+        crate::isa::dispatch!(self.isa,
+            baseline: self.rhs_inline(ws, t, y, dy),
+            avx2: self.rhs_avx2(ws, t, y, dy),
+            avx512: self.rhs_avx2(ws, t, y, dy),
+        )
     }
 
     fn check(&self, _t: f64, y: &DVector<f64>) -> Result<(), FailureKind> {
@@ -851,7 +837,8 @@ pub fn solve(
     // (N = 0, a run-time mode count, has no constant dimension.)
     let three_states = l.filter_dim == 3 && l.n_modes <= crate::model::MAX_FIXED_MODES;
     crate::with_mode_count!(l.n_modes, |N, K| {
-        if three_states {
+        // (`const`: no constant-dimension kernel is compiled for N = 0.)
+        if three_states && const { N > 0 } {
             integrate(
                 &MomentSystem::<N, K, K>::new(&model, floor).with_rtol(options.rtol),
                 y0,
@@ -1087,7 +1074,7 @@ mod tests {
             let bits = |isa: Isa, fixed_dim: bool| -> Vec<u64> {
                 let mut dy = y.clone();
                 crate::with_mode_count!(n, |N, K| {
-                    if fixed_dim && n <= crate::model::MAX_FIXED_MODES {
+                    if fixed_dim && n <= crate::model::MAX_FIXED_MODES && const { N > 0 } {
                         let system = MomentSystem::<N, K, K>::new(&model, floor.clone());
                         let system = system.with_isa(isa);
                         system.rhs(&mut system.workspace(), 3.7, &y, &mut dy);

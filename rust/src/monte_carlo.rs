@@ -601,11 +601,20 @@ impl Plan {
         Ok(())
     }
 
+    /// Whether the chunks run on the instruction set of [`Plan::isa`]: only the kernels of the
+    /// 3-state filter with a constant mode count (N ≤ [`crate::model::MAX_FIXED_MODES`]) have
+    /// wide copies, since every copy is a whole kernel more to compile; harmonic sway and
+    /// larger N run the baseline.
+    fn has_wide_kernel(&self) -> bool {
+        self.layout.filter_dim == 3 && self.layout.n_modes <= crate::model::MAX_FIXED_MODES
+    }
+
     /// Inlined into each instruction set's entry ([`Plan::simulate_chunk_avx2`], …): target
     /// features apply only to code compiled inside the function that enables them, so a
     /// separately compiled kernel would run the baseline instructions whatever the `Isa`.
+    /// `WIDE`: only the kernels of [`Plan::has_wide_kernel`] (the others are not compiled).
     #[inline(always)]
-    fn simulate_chunk_dispatch(
+    fn simulate_chunk_dispatch<const WIDE: bool>(
         &self,
         first: usize,
         last: usize,
@@ -615,8 +624,14 @@ impl Plan {
         let three_states = self.layout.filter_dim == 3;
         crate::with_mode_count!(self.layout.n_modes, |N| {
             if three_states {
+                if const { WIDE && N == 0 } {
+                    unreachable!("no wide kernel for a run-time mode count (has_wide_kernel)");
+                }
                 self.simulate_chunk_generic::<N, 3, { stage_len(N) }>(first, last, stats, cancel)
             } else {
+                if const { WIDE } {
+                    unreachable!("no wide kernel for harmonic sway (has_wide_kernel)");
+                }
                 self.simulate_chunk_generic::<N, 0, { stage_len(N) }>(first, last, stats, cancel)
             }
         })
@@ -631,7 +646,7 @@ impl Plan {
         stats: &mut Moments,
         cancel: &Cancel,
     ) -> Result<()> {
-        self.simulate_chunk_dispatch(first, last, stats, cancel)
+        self.simulate_chunk_dispatch::<true>(first, last, stats, cancel)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -643,7 +658,7 @@ impl Plan {
         stats: &mut Moments,
         cancel: &Cancel,
     ) -> Result<()> {
-        self.simulate_chunk_dispatch(first, last, stats, cancel)
+        self.simulate_chunk_dispatch::<true>(first, last, stats, cancel)
     }
 
     fn simulate_chunk(
@@ -653,21 +668,18 @@ impl Plan {
         stats: &mut Moments,
         cancel: &Cancel,
     ) -> Result<()> {
-        match self.isa {
-            Isa::Baseline => self.simulate_chunk_dispatch(first, last, stats, cancel),
-            // SAFETY (both): `isa` is `Avx2`/`Avx512` only when `is_x86_feature_detected!` has
-            // reported every feature the function enables (`Isa::detect`, `Plan::with_isa`),
-            // the precondition of calling it.
-            #[cfg(target_arch = "x86_64")]
-            #[allow(unsafe_code)]
-            Isa::Avx2 => unsafe { self.simulate_chunk_avx2(first, last, stats, cancel) },
-            #[cfg(target_arch = "x86_64")]
-            #[allow(unsafe_code)]
-            Isa::Avx512 => unsafe { self.simulate_chunk_avx512(first, last, stats, cancel) },
+        if !self.has_wide_kernel() {
+            return self.simulate_chunk_dispatch::<false>(first, last, stats, cancel);
         }
+        crate::isa::dispatch!(self.isa,
+            baseline: self.simulate_chunk_dispatch::<false>(first, last, stats, cancel),
+            avx2: self.simulate_chunk_avx2(first, last, stats, cancel),
+            avx512: self.simulate_chunk_avx512(first, last, stats, cancel),
+        )
     }
 
-    /// The instruction set the chunks run with.
+    /// The instruction set chosen for the chunks (kernels without a wide copy run the
+    /// baseline whatever it is: see `has_wide_kernel`).
     pub fn isa(&self) -> Isa {
         self.isa
     }

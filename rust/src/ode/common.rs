@@ -296,19 +296,11 @@ fn pass_on<const M: usize>(
     fn avx512<const M: usize>(out: &mut [f64], base: Option<&[f64]>, (w, k): Terms<'_, '_>) {
         pass::<M>(out, base, w, k);
     }
-    match isa {
-        Isa::Baseline => pass::<M>(out, base, w, k),
-        // SAFETY (both): `Isa::detected` reports `Avx2`/`Avx512` only when
-        // `is_x86_feature_detected!` has reported every feature the function enables.
-        #[cfg(target_arch = "x86_64")]
-        #[allow(unsafe_code)]
-        Isa::Avx2 => unsafe { avx2::<M>(out, base, (w, k)) },
-        #[cfg(target_arch = "x86_64")]
-        #[allow(unsafe_code)]
-        Isa::Avx512 => unsafe { avx512::<M>(out, base, (w, k)) },
-        #[cfg(not(target_arch = "x86_64"))]
-        _ => pass::<M>(out, base, w, k),
-    }
+    crate::isa::dispatch!(isa,
+        baseline: pass::<M>(out, base, w, k),
+        avx2: avx2::<M>(out, base, (w, k)),
+        avx512: avx512::<M>(out, base, (w, k)),
+    )
 }
 
 /// The next representable f64 above t.
