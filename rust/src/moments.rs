@@ -838,7 +838,7 @@ pub fn solve(
     let three_states = l.filter_dim == 3 && l.n_modes <= crate::model::MAX_FIXED_MODES;
     crate::with_mode_count!(l.n_modes, |N, K| {
         // (`const`: no constant-dimension kernel is compiled for N = 0.)
-        if three_states && const { N > 0 } {
+        if three_states && const { N != 0 } {
             integrate(
                 &MomentSystem::<N, K, K>::new(&model, floor).with_rtol(options.rtol),
                 y0,
@@ -1074,7 +1074,7 @@ mod tests {
             let bits = |isa: Isa, fixed_dim: bool| -> Vec<u64> {
                 let mut dy = y.clone();
                 crate::with_mode_count!(n, |N, K| {
-                    if fixed_dim && n <= crate::model::MAX_FIXED_MODES && const { N > 0 } {
+                    if fixed_dim && n <= crate::model::MAX_FIXED_MODES && const { N != 0 } {
                         let system = MomentSystem::<N, K, K>::new(&model, floor.clone());
                         let system = system.with_isa(isa);
                         system.rhs(&mut system.workspace(), 3.7, &y, &mut dy);
