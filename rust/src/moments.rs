@@ -192,7 +192,7 @@ impl Stochastic {
         let mut s = Scratch::for_layout(l);
         s.sigma.copy_from_slice(cov);
         crate::with_mode_count!(l.n_modes, |N, K| self
-            .linearized::<N, K, 0>(&c, mean, &mut s));
+            .linearized_once::<N, K>(&c, mean, &mut s));
         let mut b = vec![0.0; d * d];
         self.structural_rows(&mut b);
         let n = l.n_modes;
@@ -220,8 +220,33 @@ impl Stochastic {
         let mut dy = vec![0.0; y.len()];
         let mut s = Scratch::for_layout(l);
         crate::with_mode_count!(l.n_modes, |N, K| self
-            .moment_derivative::<N, K, 0>(&c, &y, &mut dy, &mut s));
+            .moment_derivative_once::<N, K>(&c, &y, &mut dy, &mut s));
         Ok(unpack(l, &dy))
+    }
+
+    // The kernels of `linearize` and `moment_rhs` (which are always inlined, for the solvers'
+    // instruction-set copies), one function per mode count: inlined into their callers all nine
+    // made two functions of 200 kB each, slow to compile.
+
+    #[inline(never)]
+    fn linearized_once<const N: usize, const K: usize>(
+        &self,
+        c: &Coefficients,
+        mean: &[f64],
+        s: &mut Scratch,
+    ) {
+        self.linearized::<N, K, 0>(c, mean, s);
+    }
+
+    #[inline(never)]
+    fn moment_derivative_once<const N: usize, const K: usize>(
+        &self,
+        c: &Coefficients,
+        y: &[f64],
+        dy: &mut [f64],
+        s: &mut Scratch,
+    ) {
+        self.moment_derivative::<N, K, 0>(c, y, dy, s);
     }
 
     /// The rows of B that do not depend on the state: dq/dt = q̇ etc. and the filter's A.
@@ -1055,6 +1080,18 @@ mod tests {
         assert!(psd_check_slice(&cov(1e-2), d, &[1e-13, 1e-13], 1e-4, &mut work).is_err());
     }
 
+    /// The bits of the moment right-hand side at t = 3.7 s with the kernel `MomentSystem<N, K, D>`.
+    #[inline(never)]
+    fn rhs_bits<const N: usize, const K: usize, const D: usize>(
+        (model, floor, isa, y): (&Stochastic, &Vec<f64>, Isa, &DVector<f64>),
+    ) -> Vec<u64> {
+        let system = MomentSystem::<N, K, D>::new(model, floor.clone()).with_isa(isa);
+        let mut dy = y.clone();
+        system.rhs(&mut system.workspace(), 3.7, y, &mut dy);
+        assert!(dy.iter().all(|v| v.is_finite()));
+        dy.iter().map(|v| v.to_bits()).collect()
+    }
+
     #[test]
     fn the_moment_kernel_is_bitwise_the_same_on_every_instruction_set() {
         // Baseline, AVX2 and AVX-512 copies of the right-hand side (with a constant state
@@ -1071,21 +1108,19 @@ mod tests {
             let (mean, cov) = random_gaussian(l.dim(), 11 + n as u64);
             let y = DVector::from_vec(pack(l, &mean, &cov));
             let floor = vec![DEFAULT_ATOL; l.dim()];
+            // (The mode counts tested only, each in a function of its own: a `with_mode_count`
+            // over all nine made the test a 360 kB function, slow to compile.)
             let bits = |isa: Isa, fixed_dim: bool| -> Vec<u64> {
-                let mut dy = y.clone();
-                crate::with_mode_count!(n, |N, K| {
-                    if fixed_dim && n <= crate::model::MAX_FIXED_MODES && const { N != 0 } {
-                        let system = MomentSystem::<N, K, K>::new(&model, floor.clone());
-                        let system = system.with_isa(isa);
-                        system.rhs(&mut system.workspace(), 3.7, &y, &mut dy);
-                    } else {
-                        let system = MomentSystem::<N, K, 0>::new(&model, floor.clone());
-                        let system = system.with_isa(isa);
-                        system.rhs(&mut system.workspace(), 3.7, &y, &mut dy);
-                    }
-                });
-                assert!(dy.iter().all(|v| v.is_finite()));
-                dy.iter().map(|v| v.to_bits()).collect()
+                let f = (&model, &floor, isa, &y);
+                match (n, fixed_dim) {
+                    (1, true) => rhs_bits::<1, 9, 9>(f),
+                    (1, false) => rhs_bits::<1, 9, 0>(f),
+                    (2, true) => rhs_bits::<2, 11, 11>(f),
+                    (2, false) => rhs_bits::<2, 11, 0>(f),
+                    (3, true) => rhs_bits::<3, 13, 13>(f),
+                    (3, false) => rhs_bits::<3, 13, 0>(f),
+                    _ => rhs_bits::<0, { 2 * Layout::MAX_MODES + 7 }, 0>(f),
+                }
             };
             let reference = bits(Isa::Baseline, false);
             for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512] {

@@ -609,58 +609,51 @@ impl Plan {
         self.layout.filter_dim == 3 && self.layout.n_modes <= crate::model::MAX_FIXED_MODES
     }
 
-    /// Inlined into each instruction set's entry ([`Plan::simulate_chunk_avx2`], …): target
-    /// features apply only to code compiled inside the function that enables them, so a
-    /// separately compiled kernel would run the baseline instructions whatever the `Isa`.
-    /// `WIDE`: only the kernels of [`Plan::has_wide_kernel`] (the others are not compiled).
-    #[inline(always)]
-    fn simulate_chunk_dispatch<const WIDE: bool>(
+    // One function per kernel and instruction set, each with the kernel inlined into it: target
+    // features apply only to code compiled inside the function that enables them (a separately
+    // compiled kernel would run the baseline instructions whatever the `Isa`), and one function
+    // per kernel keeps each small enough for the compiler (all of them inlined into one
+    // dispatching function made a single 1.3 MB function that took minutes to optimise).
+
+    #[inline(never)]
+    fn simulate_chunk_baseline<const N: usize, const F: usize, const M: usize>(
         &self,
         first: usize,
         last: usize,
         stats: &mut Moments,
         cancel: &Cancel,
     ) -> Result<()> {
-        let three_states = self.layout.filter_dim == 3;
-        crate::with_mode_count!(self.layout.n_modes, |N| {
-            if three_states {
-                if const { WIDE && N == 0 } {
-                    unreachable!("no wide kernel for a run-time mode count (has_wide_kernel)");
-                }
-                self.simulate_chunk_generic::<N, 3, { stage_len(N) }>(first, last, stats, cancel)
-            } else {
-                if const { WIDE } {
-                    unreachable!("no wide kernel for harmonic sway (has_wide_kernel)");
-                }
-                self.simulate_chunk_generic::<N, 0, { stage_len(N) }>(first, last, stats, cancel)
-            }
-        })
+        self.simulate_chunk_generic::<N, F, M>(first, last, stats, cancel)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn simulate_chunk_avx2(
+    #[inline(never)]
+    fn simulate_chunk_avx2<const N: usize, const F: usize, const M: usize>(
         &self,
         first: usize,
         last: usize,
         stats: &mut Moments,
         cancel: &Cancel,
     ) -> Result<()> {
-        self.simulate_chunk_dispatch::<true>(first, last, stats, cancel)
+        self.simulate_chunk_generic::<N, F, M>(first, last, stats, cancel)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-    fn simulate_chunk_avx512(
+    #[inline(never)]
+    fn simulate_chunk_avx512<const N: usize, const F: usize, const M: usize>(
         &self,
         first: usize,
         last: usize,
         stats: &mut Moments,
         cancel: &Cancel,
     ) -> Result<()> {
-        self.simulate_chunk_dispatch::<true>(first, last, stats, cancel)
+        self.simulate_chunk_generic::<N, F, M>(first, last, stats, cancel)
     }
 
+    /// Simulates paths first..last into `stats` with the kernel of this plan's mode count and
+    /// filter, on [`Plan::isa`] where it has a wide copy ([`Plan::has_wide_kernel`]).
     fn simulate_chunk(
         &self,
         first: usize,
@@ -668,14 +661,22 @@ impl Plan {
         stats: &mut Moments,
         cancel: &Cancel,
     ) -> Result<()> {
-        if !self.has_wide_kernel() {
-            return self.simulate_chunk_dispatch::<false>(first, last, stats, cancel);
-        }
-        crate::isa::dispatch!(self.isa,
-            baseline: self.simulate_chunk_dispatch::<false>(first, last, stats, cancel),
-            avx2: self.simulate_chunk_avx2(first, last, stats, cancel),
-            avx512: self.simulate_chunk_avx512(first, last, stats, cancel),
-        )
+        let three_states = self.layout.filter_dim == 3;
+        let wide = self.has_wide_kernel();
+        crate::with_mode_count!(self.layout.n_modes, |N| {
+            const M: usize = stage_len(N);
+            if !three_states {
+                self.simulate_chunk_baseline::<N, 0, M>(first, last, stats, cancel)
+            } else if wide && const { N != 0 } {
+                crate::isa::dispatch!(self.isa,
+                    baseline: self.simulate_chunk_baseline::<N, 3, M>(first, last, stats, cancel),
+                    avx2: self.simulate_chunk_avx2::<N, 3, M>(first, last, stats, cancel),
+                    avx512: self.simulate_chunk_avx512::<N, 3, M>(first, last, stats, cancel),
+                )
+            } else {
+                self.simulate_chunk_baseline::<N, 3, M>(first, last, stats, cancel)
+            }
+        })
     }
 
     /// The instruction set chosen for the chunks (kernels without a wide copy run the

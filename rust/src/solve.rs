@@ -39,6 +39,9 @@ impl Cancel {
 /// Integrates `system` from (0, y0) to t_end with the pair `options.method` names, landing on every time of `stops`, checking
 /// `cancel` every [`STEPS_PER_CANCEL_CHECK`] step attempts. The solution carries its own
 /// failure (if any); cancelling returns [`CablersError::Cancelled`].
+// (Never inlined: the solvers call it in a `match` over the mode counts, and nine inlined
+// steppers made one function of 270 kB, slow to compile.)
+#[inline(never)]
 pub fn integrate<S: OdeSystem>(
     system: &S,
     y0: S::State,
