@@ -145,19 +145,39 @@ pub(super) fn scaled_sum_of_squares(
     let y = &y[..n];
     let y_new = &y_new[..n];
     match atol {
-        Atol::Scalar(a) => (0..n)
-            .map(|i| {
-                let r = h * err[i] / (a + rtol * y[i].abs().max(y_new[i].abs()));
-                r * r
+        Atol::Scalar(a) => ordered_sum_of_squares(n, |i| {
+            h * err[i] / (a + rtol * y[i].abs().max(y_new[i].abs()))
+        }),
+        Atol::PerComponent(a) => {
+            let a = &a[..n];
+            ordered_sum_of_squares(n, |i| {
+                h * err[i] / (a[i] + rtol * y[i].abs().max(y_new[i].abs()))
             })
-            .sum(),
-        Atol::PerComponent(a) => (0..n)
-            .map(|i| {
-                let r = h * err[i] / (a[i] + rtol * y[i].abs().max(y_new[i].abs()));
-                r * r
-            })
-            .sum(),
+        }
     }
+}
+
+/// Σ_{i < n} r(i)², the squares added in the order of i (as `Iterator::sum` does, so the same
+/// bits), with the terms computed eight at a time so that the compiler can vectorise them.
+#[inline(always)]
+fn ordered_sum_of_squares(n: usize, r: impl Fn(usize) -> f64) -> f64 {
+    const W: usize = 8;
+    let mut sum = -0.0;
+    let full = n - n % W;
+    for start in (0..full).step_by(W) {
+        let block: [f64; W] = std::array::from_fn(|j| {
+            let v = r(start + j);
+            v * v
+        });
+        for v in block {
+            sum += v;
+        }
+    }
+    for i in full..n {
+        let v = r(i);
+        sum += v * v;
+    }
+    sum
 }
 
 /// Room for one more step in an output of every step, within `max_output_values` and
