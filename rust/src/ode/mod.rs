@@ -465,3 +465,79 @@ pub fn integrate<S: OdeSystem>(
     while let Progress::Paused = solver.advance(usize::MAX) {}
     Ok(solver.into_solution())
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use nalgebra::SMatrix;
+    use proptest::prelude::*;
+
+    /// y′ = A y for a 3 × 3 A.
+    struct Linear(SMatrix<f64, 3, 3>);
+    impl OdeSystem for Linear {
+        type State = SVector<f64, 3>;
+        type Workspace = ();
+        fn workspace(&self) {}
+        fn rhs(&self, _: &mut (), _t: f64, y: &Self::State, dy: &mut Self::State) {
+            *dy = self.0 * y;
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(400)
+        ))]
+
+        /// For both pairs: step control always terminates (success or a reported failure, never
+        /// a panic or a hang) and, when it succeeds on a stable system, meets its tolerance
+        /// loosely at the end and in the dense output, against the exact e^{At} y₀.
+        #[test]
+        fn step_control_terminates(
+            entries in proptest::array::uniform9(-50.0f64..50.0),
+            y0 in proptest::array::uniform3(-10.0f64..10.0),
+            log_rtol in -12.0f64..-2.0,
+            log_atol in -14.0f64..-2.0,
+            t_end in 0.0f64..20.0,
+        ) {
+            let a = SMatrix::<f64, 3, 3>::from_row_slice(&entries);
+            let y0 = SVector::<f64, 3>::from(y0);
+            let stable = a.complex_eigenvalues().iter().all(|l| l.re < 0.0);
+            for method in [Method::Rk45, Method::Dop853] {
+                let opts = Options {
+                    method,
+                    rtol: 10f64.powf(log_rtol),
+                    atol: Atol::Scalar(10f64.powf(log_atol)),
+                    max_steps: 20_000,
+                    ..Options::default()
+                };
+                let sol = integrate(&Linear(a), 0.0, y0, t_end, Output::Steps, &opts).unwrap();
+                prop_assert!(sol.stats.n_accepted + sol.stats.n_rejected <= 20_000);
+                prop_assert_eq!(sol.t.len(), sol.stats.n_accepted + 1);
+                prop_assert!(sol.t.windows(2).all(|w| w[1] > w[0]));
+                if sol.failure.is_some() {
+                    continue;
+                }
+                prop_assert_eq!(*sol.t.last().unwrap(), t_end);
+                if !stable {
+                    continue;
+                }
+                let tol = |t: f64, y: &SVector<f64, 3>| {
+                    let exact = (a * t).exp() * y0;
+                    let size = exact.norm() + y0.norm();
+                    (size.is_finite(), (y - exact).norm(),
+                     1e4 * (opts.rtol * size + 10f64.powf(log_atol)) + 1e-12 * size)
+                };
+                let (ok, err, bound) = tol(t_end, sol.y.last().unwrap());
+                prop_assert!(!ok || err <= bound, "{:?}: err {} bound {}", method, err, bound);
+                let ts: Vec<f64> =
+                    (0..=7).map(|i| (t_end * f64::from(i) / 7.0).min(t_end)).collect();
+                let dense =
+                    integrate(&Linear(a), 0.0, y0, t_end, Output::Times(ts), &opts).unwrap();
+                for (t, y) in dense.t.iter().zip(&dense.y) {
+                    let (ok, err, bound) = tol(*t, y);
+                    prop_assert!(!ok || err <= bound, "{:?}: t {} err {} bound {}", method, t, err, bound);
+                }
+            }
+        }
+    }
+}
