@@ -103,20 +103,25 @@ impl Moments {
     }
 
     /// Adds a batch of `count` paths, `ys` row-major (count × d), at output k after `before`
-    /// paths (Chan et al.); `scratch` holds at least 2d + d² values.
+    /// paths (Chan et al.); `scratch` holds at least 2d + d² values. `d` is the state dimension
+    /// (given, so that the kernel's compile-time dimension sizes every loop: this is inlined
+    /// into the chunk kernel and compiled with its instruction set).
+    #[inline(always)]
     fn add_batch(
         &mut self,
         k: usize,
+        d: usize,
         ys: &[f64],
         count: usize,
         before: usize,
         scratch: &mut [f64],
     ) {
-        let d = self.mean[k].len();
+        debug_assert_eq!(d, self.mean[k].len());
         let nb = count as f64;
         let (mean_b, rest) = scratch.split_at_mut(d);
         let (centred, m2_b) = rest.split_at_mut(d);
         let m2_b = &mut m2_b[..d * d];
+        let (mean, m2) = (&mut self.mean[k][..d], &mut self.m2[k][..d * d]);
         mean_b.fill(0.0);
         m2_b.fill(0.0);
         for y in ys.chunks_exact(d).take(count) {
@@ -145,23 +150,23 @@ impl Moments {
             }
         }
         if before == 0 {
-            self.mean[k].copy_from_slice(mean_b);
-            self.m2[k].copy_from_slice(m2_b);
+            mean.copy_from_slice(mean_b);
+            m2.copy_from_slice(m2_b);
             return;
         }
         let na = before as f64;
         let n = na + nb;
         // δ = mean_b − mean, into mean_b (its own values are no longer needed after this).
         for i in 0..d {
-            mean_b[i] -= self.mean[k][i];
+            mean_b[i] -= mean[i];
         }
         let delta = &*mean_b;
         for i in 0..d {
-            self.mean[k][i] += delta[i] * (nb / n);
+            mean[i] += delta[i] * (nb / n);
         }
         for i in 0..d {
             for j in 0..d {
-                self.m2[k][i * d + j] += m2_b[i * d + j] + delta[i] * delta[j] * (na * nb / n);
+                m2[i * d + j] += m2_b[i * d + j] + delta[i] * delta[j] * (na * nb / n);
             }
         }
     }
@@ -415,6 +420,66 @@ impl Plan {
         self.n_paths.div_ceil(CHUNK_PATHS)
     }
 
+    /// The mechanical and filter dimensions of the kernel for a compile-time mode count
+    /// (N > 0) and filter dimension (F > 0), or the layout's.
+    #[inline(always)]
+    fn dims<const N: usize, const F: usize>(&self) -> (usize, usize) {
+        let l = self.layout;
+        (
+            if N > 0 { 2 * N + 4 } else { l.mechanical_dim() },
+            if F > 0 { F } else { l.filter_dim },
+        )
+    }
+
+    /// Records the `count` paths of a chunk at output k: the counted responses (`ys`) and
+    /// the crossing totals, then the states (`xs`, `fs`) batch by batch into the statistics.
+    /// A function, not a closure, and inlined, so that it is compiled with the kernel's
+    /// instruction set and sizes. The last argument: a row buffer of `LANES × d` values and the
+    /// [`Moments::add_batch`] scratch.
+    #[inline(always)]
+    fn record<const N: usize, const F: usize>(
+        &self,
+        stats: &mut Moments,
+        k: usize,
+        count: usize,
+        (xs, fs, ys): (&[Lanes<LANES>], &[Lanes<LANES>], &[Lanes<LANES>]),
+        lane_counts: &[LaneCounts<LANES>],
+        (rows, scratch): (&mut [f64], &mut [f64]),
+    ) {
+        let (mech, fdim) = self.dims::<N, F>();
+        let d = mech + fdim;
+        let n_out = self.output_times.len();
+        let n_batches = count.div_ceil(LANES);
+        let valid = |b: usize| (count - b * LANES).min(LANES);
+        let n_resp = self.counters.len();
+        for (r, tally) in stats.crossings.iter_mut().enumerate() {
+            if self.store_paths {
+                for b in 0..n_batches {
+                    for lane in 0..valid(b) {
+                        tally.paths[(b * LANES + lane) * n_out + k] = ys[b * n_resp + r].0[lane];
+                    }
+                }
+            }
+            let m = tally.n_levels;
+            lane_counts[r].add_totals(&mut tally.cumulative[k * m..(k + 1) * m]);
+        }
+        let rows = &mut rows[..LANES * d];
+        for b in 0..n_batches {
+            let x = &xs[b * mech..(b + 1) * mech];
+            let f = &fs[b * fdim..(b + 1) * fdim];
+            for lane in 0..valid(b) {
+                let row = &mut rows[lane * d..(lane + 1) * d];
+                for i in 0..mech {
+                    row[i] = x[i].0[lane];
+                }
+                for j in 0..fdim {
+                    row[mech + j] = f[j].0[lane];
+                }
+            }
+            stats.add_batch(k, d, rows, valid(b), b * LANES, scratch);
+        }
+    }
+
     /// Simulates paths first..last into `stats`.
     #[inline(always)]
     fn simulate_chunk_generic<const N: usize, const F: usize, const M: usize>(
@@ -426,8 +491,7 @@ impl Plan {
     ) -> Result<()> {
         let l = self.layout;
         // Compile-time sizes where the mode count (N > 0) and the filter (F > 0) allow.
-        let mech = if N > 0 { 2 * N + 4 } else { l.mechanical_dim() };
-        let fdim = if F > 0 { F } else { l.filter_dim };
+        let (mech, fdim) = self.dims::<N, F>();
         let filter = &self.problem.filter;
         let n_out = self.output_times.len();
         let count = last - first;
@@ -457,9 +521,8 @@ impl Plan {
         // The counted responses: y of every batch at the last step, (n_batches × responses).
         let counters = &self.counters;
         let n_resp = counters.len();
-        let store = self.store_paths;
         for t in stats.crossings.iter_mut() {
-            t.reset(count, n_out, store);
+            t.reset(count, n_out, self.store_paths);
         }
         let mut ys = vec![zero; n_batches * n_resp];
         let mut lane_counts: Vec<LaneCounts<LANES>> = counters
@@ -474,39 +537,16 @@ impl Plan {
                 ys[b * n_resp + r] = y;
             }
         }
-        let mut record = |stats: &mut Moments,
-                          k: usize,
-                          xs: &[Lanes<LANES>],
-                          fs: &[Lanes<LANES>],
-                          ys: &[Lanes<LANES>],
-                          lane_counts: &[LaneCounts<LANES>]| {
-            for (r, tally) in stats.crossings.iter_mut().enumerate() {
-                if store {
-                    for b in 0..n_batches {
-                        for lane in 0..valid(b) {
-                            tally.paths[(b * LANES + lane) * n_out + k] =
-                                ys[b * n_resp + r].0[lane];
-                        }
-                    }
-                }
-                let m = tally.n_levels;
-                lane_counts[r].add_totals(&mut tally.cumulative[k * m..(k + 1) * m]);
-            }
-            for b in 0..n_batches {
-                let x = &xs[b * mech..(b + 1) * mech];
-                let f = &fs[b * fdim..(b + 1) * fdim];
-                for lane in 0..valid(b) {
-                    let row = &mut rows[lane * d..(lane + 1) * d];
-                    for (r, v) in row.iter_mut().zip(x.iter().chain(f)) {
-                        *r = v.0[lane];
-                    }
-                }
-                stats.add_batch(k, &rows, valid(b), b * LANES, &mut scratch);
-            }
-        };
         let mut next_out = 0;
         while next_out < n_out && self.output_steps[next_out] == 0 {
-            record(stats, next_out, &xs, &fs, &ys, &lane_counts);
+            self.record::<N, F>(
+                stats,
+                next_out,
+                count,
+                (&xs, &fs, &ys),
+                &lane_counts,
+                (&mut rows, &mut scratch),
+            );
             next_out += 1;
         }
         // Sliced to their exact lengths once, so that with a compile-time F the kernel's
@@ -591,7 +631,14 @@ impl Plan {
                 }
             }
             while next_out < n_out && self.output_steps[next_out] == step + 1 {
-                record(stats, next_out, &xs, &fs, &ys, &lane_counts);
+                self.record::<N, F>(
+                    stats,
+                    next_out,
+                    count,
+                    (&xs, &fs, &ys),
+                    &lane_counts,
+                    (&mut rows, &mut scratch),
+                );
                 next_out += 1;
             }
         }

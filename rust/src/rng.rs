@@ -145,21 +145,21 @@ impl Xoshiro256pp {
     }
 }
 
-/// The ziggurat candidates of [`LaneRngs::fill_normal_rows`], kept between calls.
+/// What [`LaneRngs::fill_normal_rows`] keeps of each row for the rare slow path: the random
+/// bits (its candidates are recomputed from them) and the mask of the lanes that take it.
 #[derive(Debug, Clone)]
 pub struct NormalScratch<const N: usize> {
-    u: Vec<[f64; N]>,
-    layer: Vec<[usize; N]>,
-    slow: Vec<[bool; N]>,
+    bits: Vec<[u64; N]>,
+    slow: Vec<u64>,
 }
 
 impl<const N: usize> NormalScratch<N> {
     /// Scratch for up to `rows` rows.
     pub fn new(rows: usize) -> Self {
+        const { assert!(N <= 64, "the slow-path mask holds at most 64 lanes") };
         NormalScratch {
-            u: vec![[0.0; N]; rows],
-            layer: vec![[0; N]; rows],
-            slow: vec![[false; N]; rows],
+            bits: vec![[0; N]; rows],
+            slow: vec![0; rows],
         }
     }
 }
@@ -206,20 +206,9 @@ impl<const N: usize> LaneRngs<N> {
     /// The next 64-bit output of every lane.
     #[inline(always)]
     pub fn next_u64(&mut self) -> [u64; N] {
-        let [s0, s1, s2, s3] = &mut self.s;
-        let mut out = [0u64; N];
-        for l in 0..N {
-            out[l] = (s0[l].wrapping_add(s3[l]))
-                .rotate_left(23)
-                .wrapping_add(s0[l]);
-            let t = s1[l] << 17;
-            s2[l] ^= s0[l];
-            s3[l] ^= s1[l];
-            s1[l] ^= s2[l];
-            s0[l] ^= s3[l];
-            s2[l] ^= t;
-            s3[l] = s3[l].rotate_left(45);
-        }
+        let mut s = self.s;
+        let out = xoshiro_step(&mut s);
+        self.s = s;
         out
     }
 
@@ -241,40 +230,77 @@ impl<const N: usize> LaneRngs<N> {
     pub fn fill_normal_rows(&mut self, out: &mut [[f64; N]], scratch: &mut NormalScratch<N>) {
         let zig = self.zig;
         let rows = out.len();
-        let NormalScratch { u, layer, slow } = scratch;
-        let (u, layer, slow) = (&mut u[..rows], &mut layer[..rows], &mut slow[..rows]);
-        let mut any_slow = false;
+        let (kept, slow) = (&mut scratch.bits[..rows], &mut scratch.slow[..rows]);
+        let mut any_slow = 0;
+        // The streams' state in locals over the rows (in registers), stored before the slow
+        // path continues them.
+        let mut state = self.s;
         for r in 0..rows {
-            let bits = self.next_u64();
+            let bits = xoshiro_step(&mut state);
+            kept[r] = bits;
+            let mut mask = 0u64;
             for l in 0..N {
                 let (ur, i) = candidate(bits[l]);
-                u[r][l] = ur;
-                layer[r][l] = i;
                 out[r][l] = ur * zig.x[i];
-                slow[r][l] = ur.abs() >= zig.ratio[i];
-                any_slow |= slow[r][l];
+                mask |= u64::from(ur.abs() >= zig.ratio[i]) << l;
             }
+            slow[r] = mask;
+            any_slow |= mask;
         }
-        if any_slow {
+        self.s = state;
+        if any_slow != 0 {
+            // The failed candidates, in the order r = 0..rows, l = 0..N.
             for r in 0..rows {
-                for l in 0..N {
-                    if slow[r][l] {
-                        let mut rng = self.lane(l);
-                        out[r][l] = rng.normal_slow(u[r][l], layer[r][l]);
-                        self.set_lane(l, &rng);
-                    }
+                let mut mask = slow[r];
+                while mask != 0 {
+                    let l = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let (ur, i) = candidate(kept[r][l]);
+                    let mut rng = self.lane(l);
+                    out[r][l] = rng.normal_slow(ur, i);
+                    self.set_lane(l, &rng);
                 }
             }
         }
     }
 }
 
+/// One xoshiro256++ step of every lane (`s` = the state words, lane by lane): each operation
+/// on whole arrays of lanes, so that it is one vector instruction (or a few) per operation.
+#[inline(always)]
+fn xoshiro_step<const N: usize>(s: &mut [[u64; N]; 4]) -> [u64; N] {
+    let [s0, s1, s2, s3] = *s;
+    let out: [u64; N] = std::array::from_fn(|l| {
+        (s0[l].wrapping_add(s3[l]))
+            .rotate_left(23)
+            .wrapping_add(s0[l])
+    });
+    let t: [u64; N] = std::array::from_fn(|l| s1[l] << 17);
+    let s2: [u64; N] = std::array::from_fn(|l| s2[l] ^ s0[l]);
+    let s3: [u64; N] = std::array::from_fn(|l| s3[l] ^ s1[l]);
+    let s1: [u64; N] = std::array::from_fn(|l| s1[l] ^ s2[l]);
+    let s0: [u64; N] = std::array::from_fn(|l| s0[l] ^ s3[l]);
+    let s2: [u64; N] = std::array::from_fn(|l| s2[l] ^ t[l]);
+    let s3: [u64; N] = std::array::from_fn(|l| s3[l].rotate_left(45));
+    *s = [s0, s1, s2, s3];
+    out
+}
+
+/// x < 2⁵³ as f64, exactly, in two halves: (2⁸⁴ + 2³²x_hi − (2⁸⁴ + 2⁵²)) + (2⁵² + x_lo), both
+/// sums exact, so the value is that of `x as f64` (tested). Vector instructions on every
+/// instruction set (AVX2 has no 64-bit integer conversion, which would run lane by lane).
+#[inline(always)]
+fn exact_f64(x: u64) -> f64 {
+    let high = f64::from_bits(0x4530_0000_0000_0000 | (x >> 32));
+    let low = f64::from_bits(0x4330_0000_0000_0000 | (x & 0xFFFF_FFFF));
+    (high - f64::from_bits(0x4530_0000_0010_0000)) + low
+}
+
 /// The ziggurat's candidate from 64 random bits: u uniform in (−1, 1) from the top 53 bits and
-/// the layer from the low 8. (bits >> 11) < 2⁵³ converts exactly through i64 (one instruction
-/// on x86-64, vectorisable with AVX-512).
+/// the layer from the low 8.
 #[inline(always)]
 fn candidate(bits: u64) -> (f64, usize) {
-    let u = 2.0 * (((bits >> 11) as i64) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64) - 1.0;
+    let u = 2.0 * (exact_f64(bits >> 11) + 0.5) * (1.0 / (1u64 << 53) as f64) - 1.0;
     (u, (bits & (ZIG_LAYERS as u64 - 1)) as usize)
 }
 
@@ -386,6 +412,27 @@ mod tests {
         let p = 2.1563e-4;
         assert!((tail - p).abs() < 5.0 * (p / n).sqrt());
         assert!(lag.abs() < 5.0 * se);
+    }
+
+    #[test]
+    fn the_two_half_conversion_is_exact() {
+        // x < 2⁵³: the ends, every power of two and its neighbours, and random values.
+        let mut r = Xoshiro256pp::seed_from(11, 0);
+        let mut xs: Vec<u64> = vec![
+            0,
+            1,
+            2,
+            (1 << 32) - 1,
+            1 << 32,
+            (1 << 32) + 1,
+            (1 << 53) - 1,
+        ];
+        xs.extend((0..53).flat_map(|k| [(1u64 << k) - 1, 1 << k, (1 << k) + 1]));
+        xs.extend((0..100_000).map(|_| r.next_u64() >> 11));
+        for x in xs.into_iter().filter(|&x| x < 1 << 53) {
+            assert_eq!(exact_f64(x).to_bits(), (x as f64).to_bits(), "{x}");
+            assert_eq!(exact_f64(x), (x as i64) as f64, "{x}");
+        }
     }
 
     #[test]
