@@ -538,17 +538,6 @@ impl Plan {
             }
         }
         let mut next_out = 0;
-        while next_out < n_out && self.output_steps[next_out] == 0 {
-            self.record::<N, F>(
-                stats,
-                next_out,
-                count,
-                (&xs, &fs, &ys),
-                &lane_counts,
-                (&mut rows, &mut scratch),
-            );
-            next_out += 1;
-        }
         // Sliced to their exact lengths once, so that with a compile-time F the kernel's
         // indexing needs no bounds checks.
         let (phi, lq) = (
@@ -571,7 +560,22 @@ impl Plan {
             &mut k4[..mech],
             &mut tmp[..mech],
         );
-        for step in 0..self.n_steps {
+        // Step `step` records the outputs due at its start (so the last, n_steps, only those).
+        for step in 0..=self.n_steps {
+            while next_out < n_out && self.output_steps[next_out] == step {
+                self.record::<N, F>(
+                    stats,
+                    next_out,
+                    count,
+                    (&xs, &fs, &ys),
+                    &lane_counts,
+                    (&mut rows, &mut scratch),
+                );
+                next_out += 1;
+            }
+            if step == self.n_steps {
+                break;
+            }
             if step % CANCEL_CHECK_STEPS == 0 && cancel.is_cancelled() {
                 return Err(CablersError::Cancelled);
             }
@@ -629,17 +633,6 @@ impl Plan {
                         c.step(&mut lane_counts[r], b, valid(b), y0, y1, t0, t1);
                     }
                 }
-            }
-            while next_out < n_out && self.output_steps[next_out] == step + 1 {
-                self.record::<N, F>(
-                    stats,
-                    next_out,
-                    count,
-                    (&xs, &fs, &ys),
-                    &lane_counts,
-                    (&mut rows, &mut scratch),
-                );
-                next_out += 1;
             }
         }
         for (r, tally) in stats.crossings.iter_mut().enumerate() {
