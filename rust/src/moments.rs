@@ -1094,8 +1094,9 @@ mod tests {
 
     #[test]
     fn the_moment_kernel_is_bitwise_the_same_on_every_instruction_set() {
-        // Baseline, AVX2 and AVX-512 copies of the right-hand side (with a constant state
-        // dimension and without) give the same bits; 10 modes run with a run-time N.
+        // Every instruction set the right-hand side can be asked for gives the baseline's bits
+        // (the constant-dimension kernels have an AVX2 copy, which AVX-512 also runs; the
+        // run-time-dimension ones run the baseline); 10 modes run with a run-time N.
         for (n, formulation) in [
             (1, Formulation::Paper),
             (2, Formulation::Consistent),
