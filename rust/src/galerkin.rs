@@ -11,7 +11,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::error::Result;
-use crate::modes::{modal_closed_forms, root_near_with_tension, sinc, Root};
+use crate::modes::{modal_closed_forms, root_near_with_tension, sinc, ModalProperties, Root};
 use crate::params::{Formulation, Params};
 use crate::travel::Kinematics;
 
@@ -26,16 +26,10 @@ pub struct ModeSet {
     pub roots: Vec<Root>,
     /// Mode numbers.
     pub modes: Vec<usize>,
-    /// λ_n [1/m].
-    pub eigenvalues_per_m: Vec<f64>,
-    /// U_n(L) [–].
-    pub end_values: Vec<f64>,
-    /// U_n′(L) [1/m].
-    pub end_slopes_per_m: Vec<f64>,
-    /// I₁ = ∫U_n dx \[m\].
-    pub i1_m: Vec<f64>,
-    /// I₂ = ∫x U_n dx \[m²\].
-    pub i2_m2: Vec<f64>,
+    /// The single-mode closed forms of each mode (docs/model §3): λ_n, U_n(L), U_n′(L), I₁, I₂,
+    /// m_n, ω_n, k_n, ω̃_n, c̃_n, (e⁰_n, e¹_n, e²_n) and s_n of the formulation, mode i at index i
+    /// (one record per mode, written in one store).
+    pub modal: Vec<ModalProperties>,
     /// S_rn = ∫U_r U_n \[m\].
     pub s: Vec<f64>,
     /// κ_rn = ∫U_r′ U_n′ [1/m].
@@ -54,20 +48,6 @@ pub struct ModeSet {
     pub c: Vec<f64>,
     /// K_rn = m[g W_rn + (g − a)(H_rn − L Γ_rn)] [N/m].
     pub geometric_stiffness: Vec<f64>,
-    /// m_r = m S_rr + M U_r(L)² \[kg\].
-    pub modal_mass_kg: Vec<f64>,
-    /// ω_r = λ_r √(T/m) [rad/s].
-    pub omega_rad_per_s: Vec<f64>,
-    /// k_r = m_r ω_r² [N/m].
-    pub modal_stiffness_n_per_m: Vec<f64>,
-    /// ω̃_r = √((k_r + K_rr)/m_r) [rad/s].
-    pub omega_tilde_rad_per_s: Vec<f64>,
-    /// c̃_r = 2 m_r ζ_r ω̃_r [N s/m].
-    pub modal_damping_n_s_per_m: Vec<f64>,
-    /// (e⁰_r, e¹_r, e²_r) of the formulation (docs/model §9.4).
-    pub excitation: [Vec<f64>; 3],
-    /// Strain coefficients s_r of the q_r v₀ term (docs/model §9.5).
-    pub strain_qv: Vec<f64>,
     /// W_L [–].
     pub bending_at_car: f64,
     /// w = (W_L − 1)/L [1/m].
@@ -222,117 +202,128 @@ impl ModeSet {
     /// The N = `p.mode_count` modes at the kinematics `kin`, the roots searched cold.
     pub fn new(p: &Params, kin: Kinematics) -> Result<Self> {
         let mut set = ModeSet::default();
-        set.update(p, kin, |_| None)?;
+        set.update::<0>(p, kin, |_| None)?;
         Ok(set)
     }
 
     /// Recomputes everything for `kin`, the root search of mode i started from `guess(i)` = λL
-    /// when given (e.g. extrapolated from the last lengths of a run).
-    pub fn update(
+    /// when given (e.g. extrapolated from the last lengths of a run). `N` is the mode count
+    /// `p.mode_count` as a constant (so that the loops over the modes have fixed lengths), or 0
+    /// to read it from `p`.
+    #[inline(always)]
+    pub fn update<const N: usize>(
         &mut self,
         p: &Params,
         kin: Kinematics,
         guess: impl Fn(usize) -> Option<f64>,
     ) -> Result<()> {
-        let n = p.mode_count;
-        if self.n != n {
-            *self = ModeSet {
-                n,
-                ..ModeSet::default()
-            };
-            for v in [
-                &mut self.eigenvalues_per_m,
-                &mut self.end_values,
-                &mut self.end_slopes_per_m,
-                &mut self.i1_m,
-                &mut self.i2_m2,
-                &mut self.modal_mass_kg,
-                &mut self.omega_rad_per_s,
-                &mut self.modal_stiffness_n_per_m,
-                &mut self.omega_tilde_rad_per_s,
-                &mut self.modal_damping_n_s_per_m,
-                &mut self.strain_qv,
-            ] {
-                v.resize(n, 0.0);
-            }
-            for e in &mut self.excitation {
-                e.resize(n, 0.0);
-            }
-            for v in [
-                &mut self.s,
-                &mut self.kappa,
-                &mut self.w,
-                &mut self.x,
-                &mut self.h,
-                &mut self.gamma,
-                &mut self.j,
-                &mut self.c,
-                &mut self.geometric_stiffness,
-            ] {
-                v.resize(n * n, 0.0);
-            }
-            self.roots = vec![
-                Root {
-                    eigenvalue_per_m: f64::NAN,
-                    sin_z: f64::NAN,
-                    cos_z: f64::NAN
-                };
-                n
-            ];
-            self.modes = (p.mode..p.mode + n).collect();
+        let n = if N > 0 { N } else { p.mode_count };
+        debug_assert!(
+            N == 0 || N == p.mode_count,
+            "N = {N}, mode_count = {}",
+            p.mode_count
+        );
+        if self.n != n || self.modes.first() != Some(&p.mode) {
+            self.resize(p, n);
         }
         let l = kin.length_m;
         let tension = root_tension(p, kin);
+        let (roots, modal) = (&mut self.roots[..n], &mut self.modal[..n]);
         for i in 0..n {
-            let root = root_near_with_tension(p, l, self.modes[i], guess(i), tension)?;
-            self.set_root(p, kin, i, root);
+            let mode = p.mode + i;
+            let root = root_near_with_tension(p, l, mode, guess(i), tension)?;
+            roots[i] = root;
+            modal[i] = modal_closed_forms(
+                p,
+                l,
+                mode,
+                root,
+                kin.speed_m_per_s,
+                kin.acceleration_m_per_s2,
+            );
         }
+        // (W_L and w depend on L alone: every mode's record holds the same.)
+        self.bending_at_car = modal[0].bending_at_car;
+        self.w_per_m = modal[0].w_per_m;
         self.kinematics = kin;
-        self.fill_off_diagonal(p);
+        self.fill_diagonal::<N>(l);
+        if n > 1 {
+            self.fill_off_diagonal(p);
+        }
         if p.formulation == Formulation::Consistent {
             self.fill_moving(p, tension);
         }
         Ok(())
     }
 
-    /// Sets mode i from its root: every single-mode closed form (the diagonal entries).
-    pub(crate) fn set_root(&mut self, p: &Params, kin: Kinematics, i: usize, root: Root) {
-        let n = self.n;
-        let m = modal_closed_forms(
-            p,
-            kin.length_m,
-            self.modes[i],
-            root,
-            kin.speed_m_per_s,
-            kin.acceleration_m_per_s2,
-        );
-        self.roots[i] = root;
-        self.eigenvalues_per_m[i] = m.eigenvalue_per_m;
-        self.end_values[i] = m.end_value;
-        self.end_slopes_per_m[i] = m.end_slope_per_m;
-        self.i1_m[i] = m.i1_m;
-        self.i2_m2[i] = m.i2_m2;
-        let d = i * n + i;
-        self.s[d] = m.shape_integral_m;
-        self.kappa[d] = m.kappa_per_m;
-        self.w[d] = m.w_integral;
-        self.h[d] = m.h_integral;
-        self.gamma[d] = m.gamma_per_m;
-        self.x[d] = -m.h_integral / (m.eigenvalue_per_m * m.eigenvalue_per_m);
-        self.j[d] = m.w_integral + m.h_integral - kin.length_m * m.gamma_per_m;
-        self.c[d] = m.c_per_m;
-        self.geometric_stiffness[d] = m.geometric_stiffness_n_per_m;
-        self.modal_mass_kg[i] = m.modal_mass_kg;
-        self.omega_rad_per_s[i] = m.omega_rad_per_s;
-        self.modal_stiffness_n_per_m[i] = m.modal_stiffness_n_per_m;
-        self.omega_tilde_rad_per_s[i] = m.omega_tilde_rad_per_s;
-        self.modal_damping_n_s_per_m[i] = m.modal_damping_n_s_per_m;
-        for k in 0..3 {
-            self.excitation[k][i] = m.excitation[k];
+    /// Sizes every array for `n` modes `p.mode ..` (the values are set by [`ModeSet::update`]).
+    #[cold]
+    fn resize(&mut self, p: &Params, n: usize) {
+        *self = ModeSet {
+            n,
+            roots: vec![
+                Root {
+                    eigenvalue_per_m: f64::NAN,
+                    sin_z: f64::NAN,
+                    cos_z: f64::NAN
+                };
+                n
+            ],
+            modes: (p.mode..p.mode + n).collect(),
+            modal: vec![ModalProperties::default(); n],
+            ..ModeSet::default()
+        };
+        for v in [
+            &mut self.s,
+            &mut self.kappa,
+            &mut self.w,
+            &mut self.x,
+            &mut self.h,
+            &mut self.gamma,
+            &mut self.j,
+            &mut self.c,
+            &mut self.geometric_stiffness,
+        ] {
+            v.resize(n * n, 0.0);
         }
-        self.strain_qv[i] = m.strain_qv;
-        self.bending_at_car = m.bending_at_car;
-        self.w_per_m = m.w_per_m;
+    }
+
+    /// One column of the per-mode records, e.g. `per_mode(|m| m.end_value)` = U_n(L).
+    pub fn per_mode(&self, f: impl Fn(&ModalProperties) -> f64) -> Vec<f64> {
+        self.modal.iter().map(f).collect()
+    }
+
+    /// The diagonal entries of the matrices: the single-mode closed forms (docs/model §3).
+    #[inline(always)]
+    fn fill_diagonal<const N: usize>(&mut self, l: f64) {
+        let n = if N > 0 { N } else { self.n };
+        let nn = n * n;
+        let modal = &self.modal[..n];
+        let (s, kappa, w, x, h) = (
+            &mut self.s[..nn],
+            &mut self.kappa[..nn],
+            &mut self.w[..nn],
+            &mut self.x[..nn],
+            &mut self.h[..nn],
+        );
+        let (gamma, j, c, k) = (
+            &mut self.gamma[..nn],
+            &mut self.j[..nn],
+            &mut self.c[..nn],
+            &mut self.geometric_stiffness[..nn],
+        );
+        for i in 0..n {
+            let (m, d) = (&modal[i], i * n + i);
+            s[d] = m.shape_integral_m;
+            kappa[d] = m.kappa_per_m;
+            w[d] = m.w_integral;
+            h[d] = m.h_integral;
+            gamma[d] = m.gamma_per_m;
+            x[d] = -m.h_integral / (m.eigenvalue_per_m * m.eigenvalue_per_m);
+            j[d] = m.w_integral + m.h_integral - l * m.gamma_per_m;
+            c[d] = m.c_per_m;
+            k[d] = m.geometric_stiffness_n_per_m;
+        }
     }
 
     /// The r ≠ n entries from the roots (docs/model §9.3).
@@ -368,7 +359,7 @@ impl ModeSet {
                 self.gamma[k] = -ln * ln * self.s[k];
                 self.h[k] = -ln * ln * self.x[k];
                 self.j[k] = self.w[k] + self.h[k] - l * self.gamma[k];
-                self.c[k] = self.gamma[k] - self.end_slopes_per_m[c] * self.end_values[r];
+                self.c[k] = self.gamma[k] - self.modal[c].end_slope_per_m * self.modal[r].end_value;
                 self.geometric_stiffness[k] =
                     m * (g * self.w[k] + (g - a) * (self.h[k] - l * self.gamma[k]));
             }
@@ -440,7 +431,7 @@ impl ModeSet {
             .map(|k| {
                 let (r, c) = (k / n, k % n);
                 p.mass_per_length_kg_per_m() * self.s[k]
-                    + p.car_mass_kg * self.end_values[r] * self.end_values[c]
+                    + p.car_mass_kg * self.modal[r].end_value * self.modal[c].end_value
             })
             .collect()
     }
@@ -454,7 +445,7 @@ impl ModeSet {
             .map(|k| {
                 let (r, c) = (k / n, k % n);
                 tension * self.kappa[k]
-                    + p.guide_stiffness_n_per_m * self.end_values[r] * self.end_values[c]
+                    + p.guide_stiffness_n_per_m * self.modal[r].end_value * self.modal[c].end_value
             })
             .collect()
     }
@@ -512,7 +503,7 @@ mod tests {
     fn closed_forms_against_quadrature_docs_model_9_7() {
         for &l in &[20.0, 58.66, 161.0, 258.66] {
             let ms = ModeSet::new(&p_n(5), kin(l)).unwrap();
-            let lam = &ms.eigenvalues_per_m;
+            let lam = ms.per_mode(|m| m.eigenvalue_per_m);
             for r in 0..5 {
                 for c in 0..5 {
                     let k = r * 5 + c;
@@ -571,8 +562,8 @@ mod tests {
                 let stiff = ms.string_stiffness_matrix(&p);
                 for r in 0..6 {
                     let d = r * 6 + r;
-                    assert!(close(mass[d], ms.modal_mass_kg[r], 1e-13));
-                    assert!(close(stiff[d], ms.modal_stiffness_n_per_m[r], 1e-12));
+                    assert!(close(mass[d], ms.modal[r].modal_mass_kg, 1e-13));
+                    assert!(close(stiff[d], ms.modal[r].modal_stiffness_n_per_m, 1e-12));
                     for n in 0..6 {
                         let k = r * 6 + n;
                         let kt = n * 6 + r;
@@ -584,7 +575,7 @@ mod tests {
                         }
                         let kap = ms.kappa[k].abs().max(ms.kappa[d].abs());
                         assert!((ms.c[k] + ms.kappa[k]).abs() <= 1e-12 * kap);
-                        let uu = ms.end_values[r] * ms.end_values[n];
+                        let uu = ms.modal[r].end_value * ms.modal[n].end_value;
                         assert!((ms.w[k] + ms.w[kt] - uu).abs() <= 1e-12);
                         let jscale = ms.j[d].abs().max(ms.j[n * 6 + n].abs());
                         assert!((ms.j[k] - ms.j[kt]).abs() <= 1e-11 * jscale);
@@ -631,15 +622,18 @@ mod tests {
             let ms = ModeSet::new(&p, kin(l)).unwrap();
             for r in 0..4 {
                 assert!(
-                    (ms.eigenvalues_per_m[r] * l - z[r]).abs() < 1e-6,
+                    (ms.modal[r].eigenvalue_per_m * l - z[r]).abs() < 1e-6,
                     "{l} z{r}"
                 );
-                assert!((ms.modal_mass_kg[r] - mass[r]).abs() <= 5.01e-4, "{l} m{r}");
                 assert!(
-                    (ms.omega_tilde_rad_per_s[r] - omega[r]).abs() < 1e-5,
+                    (ms.modal[r].modal_mass_kg - mass[r]).abs() <= 5.01e-4,
+                    "{l} m{r}"
+                );
+                assert!(
+                    (ms.modal[r].omega_tilde_rad_per_s - omega[r]).abs() < 1e-5,
                     "{l} w{r}"
                 );
-                assert!((ms.end_values[r] - u[r]).abs() < 1e-6, "{l} u{r}");
+                assert!((ms.modal[r].end_value - u[r]).abs() < 1e-6, "{l} u{r}");
             }
         }
         let ms = ModeSet::new(&p, kin(161.0)).unwrap();
@@ -676,9 +670,9 @@ mod tests {
         for (k, row) in e.iter().enumerate() {
             for r in 0..4 {
                 assert!(
-                    close(mc.excitation[k][r], row[r], 2e-4),
+                    close(mc.modal[r].excitation[k], row[r], 2e-4),
                     "e{k}_{r} {}",
-                    mc.excitation[k][r]
+                    mc.modal[r].excitation[k]
                 );
             }
         }
@@ -694,7 +688,9 @@ mod tests {
 
     /// The roots λ_n of the modes at rest at length L (cold).
     fn roots_at(p: &Params, l: f64) -> Vec<f64> {
-        ModeSet::new(p, kin(l)).unwrap().eigenvalues_per_m
+        ModeSet::new(p, kin(l))
+            .unwrap()
+            .per_mode(|m| m.eigenvalue_per_m)
     }
 
     /// d/dL and d²/dL² of f at L by an 8th-order central difference with step h.
@@ -770,7 +766,7 @@ mod tests {
     fn moving_integrals_against_quadrature_docs_model_10_2() {
         for &l in &[20.0, 58.66, 161.0, 258.66] {
             let ms = ModeSet::new(&consistent(5), kin(l)).unwrap();
-            let lam = &ms.eigenvalues_per_m;
+            let lam = ms.per_mode(|m| m.eigenvalue_per_m);
             let mv = &ms.moving;
             for r in 0..5 {
                 for c in 0..5 {
@@ -817,7 +813,7 @@ mod tests {
             let scale = g.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
             for r in 0..4 {
                 let (dm, _) = derivatives(
-                    |x| ModeSet::new(&p, kin(x)).unwrap().modal_mass_kg[r],
+                    |x| ModeSet::new(&p, kin(x)).unwrap().modal[r].modal_mass_kg,
                     l,
                     0.5,
                 );
@@ -849,7 +845,7 @@ mod tests {
         };
         let c = ModeSet::new(&consistent(2), accel).unwrap();
         let rest = ModeSet::new(&consistent(2), kin(120.0)).unwrap();
-        assert_eq!(c.eigenvalues_per_m, rest.eigenvalues_per_m);
+        assert_eq!(c.roots, rest.roots);
         let f = ModeSet::new(
             &Params {
                 formulation: Formulation::Frozen,
@@ -859,7 +855,8 @@ mod tests {
         )
         .unwrap();
         assert!(
-            (f.eigenvalues_per_m[0] - c.eigenvalues_per_m[0]).abs() > 1e-6 * c.eigenvalues_per_m[0]
+            (f.modal[0].eigenvalue_per_m - c.modal[0].eigenvalue_per_m).abs()
+                > 1e-6 * c.modal[0].eigenvalue_per_m
         );
     }
 }

@@ -207,19 +207,21 @@ impl Coefficients {
     /// The coefficients at the kinematics `kin`, roots searched cold.
     pub fn at(p: &Params, kin: Kinematics) -> Result<Self> {
         let mut c = Coefficients::default();
-        c.update(p, kin, |_| None)?;
+        c.update::<0>(p, kin, |_| None)?;
         Ok(c)
     }
 
-    /// Recomputes the coefficients for `kin` in place (`guess(i)`: a start for root i, λL).
-    pub fn update(
+    /// Recomputes the coefficients for `kin` in place (`guess(i)`: a start for root i, λL;
+    /// `N`: `p.mode_count` as a constant, or 0 to read it from `p`).
+    #[inline(always)]
+    pub fn update<const N: usize>(
         &mut self,
         p: &Params,
         kin: Kinematics,
         guess: impl Fn(usize) -> Option<f64>,
     ) -> Result<()> {
-        self.modes.update(p, kin, guess)?;
-        let n = self.modes.n;
+        self.modes.update::<N>(p, kin, guess)?;
+        let n = if N > 0 { N } else { self.modes.n };
         if self.n != n || self.packed.len() != Packed::len(n) {
             self.n = n;
             self.packed = vec![0.0; Packed::len(n)];
@@ -232,24 +234,26 @@ impl Coefficients {
             vectors: [end_values, strain_qv, inv_modal_mass, e0, e1, e2, tmd_moving_q],
             scalars,
         } = PackedMut::split(n, &mut self.packed);
-        for k in 0..n * n {
-            stiffness[k] = ms.geometric_stiffness[k];
-            kappa_over_l[k] = ms.kappa[k] / l;
+        let nn = n * n;
+        let (geometric, kappa, c) = (&ms.geometric_stiffness[..nn], &ms.kappa[..nn], &ms.c[..nn]);
+        let inv_l = 1.0 / l;
+        for k in 0..nn {
+            stiffness[k] = geometric[k];
+            kappa_over_l[k] = kappa[k] / l;
             damping[k] = 0.0;
         }
-        c_matrix.copy_from_slice(&ms.c[..n * n]);
+        c_matrix.copy_from_slice(c);
         // One loop over the modes (not five copies of N numbers: for small N those are calls).
-        for r in 0..n {
+        for (r, m) in ms.modal[..n].iter().enumerate() {
             // k_r + K_rr, as in the single-mode model.
-            stiffness[r * n + r] =
-                ms.modal_stiffness_n_per_m[r] + ms.geometric_stiffness[r * n + r];
-            damping[r * n + r] = ms.modal_damping_n_s_per_m[r];
-            inv_modal_mass[r] = 1.0 / ms.modal_mass_kg[r];
-            end_values[r] = ms.end_values[r];
-            strain_qv[r] = ms.strain_qv[r];
-            e0[r] = ms.excitation[0][r];
-            e1[r] = ms.excitation[1][r];
-            e2[r] = ms.excitation[2][r];
+            stiffness[r * n + r] = m.modal_stiffness_n_per_m + geometric[r * n + r];
+            damping[r * n + r] = m.modal_damping_n_s_per_m;
+            inv_modal_mass[r] = 1.0 / m.modal_mass_kg;
+            end_values[r] = m.end_value;
+            strain_qv[r] = m.strain_qv;
+            e0[r] = m.excitation[0];
+            e1[r] = m.excitation[1];
+            e2[r] = m.excitation[2];
         }
         tmd_moving_q.fill(0.0);
         let mut tmd_moving_v0 = 0.0;
@@ -273,7 +277,7 @@ impl Coefficients {
             .expect("the block ends in N_SCALARS scalars");
         let mut set = |s: Scalar, value: f64| scalars[s as usize] = value;
         set(Scalar::WSquared, ms.w_per_m * ms.w_per_m);
-        set(Scalar::InverseLength, 1.0 / l);
+        set(Scalar::InverseLength, inv_l);
         set(Scalar::Axial, p.axial_stiffness_n());
         set(Scalar::TmdStiffness, p.tmd_stiffness_n_per_m);
         set(Scalar::TmdDamping, p.tmd_damping_n_s_per_m);
@@ -334,7 +338,7 @@ fn add_moving_terms(p: &Params, kin: Kinematics, ms: &ModeSet, t: MovingTargets<
     let (v, a) = (kin.speed_m_per_s, kin.acceleration_m_per_s2);
     let coupling = a / p.gravity_m_per_s2 * p.guide_stiffness_n_per_m; // (1 − s) k
     for r in 0..n {
-        let ar = ms.end_values[r];
+        let (ar, i1, i2) = (ms.modal[r].end_value, ms.modal[r].i1_m, ms.modal[r].i2_m2);
         for c in 0..n {
             let k = r * n + c;
             t.damping[k] +=
@@ -342,12 +346,12 @@ fn add_moving_terms(p: &Params, kin: Kinematics, ms: &ModeSet, t: MovingTargets<
             t.stiffness[k] += m * v * v * (ms.gamma[k] + 2.0 * mv.d[k] + mv.b[k])
                 + m * a * mv.a[k]
                 + car * ar * (v * v * mv.dd_end_values[c] + a * mv.d_end_values[c])
-                + coupling * ar * ms.end_values[c];
+                + coupling * ar * ms.modal[c].end_value;
         }
-        let q_v0 = m * ms.i2_m2[r] * (v * v * mv.ddw + a * mv.dw)
-            + 2.0 * m * v * v * mv.dw * ms.i1_m[r]
+        let q_v0 = m * i2 * (v * v * mv.ddw + a * mv.dw)
+            + 2.0 * m * v * v * mv.dw * i1
             + car * ar * (v * v * mv.dd_bending + a * mv.d_bending);
-        let q_v0_dot = 2.0 * m * v * mv.dw * ms.i2_m2[r] + 2.0 * car * v * ar * mv.d_bending;
+        let q_v0_dot = 2.0 * m * v * mv.dw * i2 + 2.0 * car * v * ar * mv.d_bending;
         t.e0[r] -= q_v0;
         t.e1[r] -= q_v0_dot;
         t.tmd_moving_q[r] = p.tmd_damping_n_s_per_m * v * mv.d_end_values[r];
@@ -539,30 +543,32 @@ pub struct CoefficientHistory {
 }
 
 impl CoefficientHistory {
-    /// `f` applied to the coefficients at `kin`, without copying them out.
+    /// `f` applied to the coefficients at `kin`, without copying them out (`N`: the mode count
+    /// as a constant, or 0, as in [`Coefficients::update`]).
     #[inline]
-    pub fn with<R>(
+    pub fn with<const N: usize, R>(
         &mut self,
         p: &Params,
         kin: Kinematics,
         f: impl FnOnce(&Coefficients) -> R,
     ) -> Result<R> {
         if self.count == 0 || self.last.kinematics() != kin {
-            self.evaluate(p, kin)?;
+            self.evaluate::<N>(p, kin)?;
         }
         Ok(f(&self.last))
     }
 
-    /// The coefficients at `kin`.
+    /// The coefficients at `kin` (`N` as for [`CoefficientHistory::with`]).
     #[inline]
-    pub fn at(&mut self, p: &Params, kin: Kinematics) -> Result<&Coefficients> {
+    pub fn at<const N: usize>(&mut self, p: &Params, kin: Kinematics) -> Result<&Coefficients> {
         if self.count == 0 || self.last.kinematics() != kin {
-            self.evaluate(p, kin)?;
+            self.evaluate::<N>(p, kin)?;
         }
         Ok(&self.last)
     }
 
-    fn evaluate(&mut self, p: &Params, kin: Kinematics) -> Result<()> {
+    #[inline(never)]
+    fn evaluate<const N: usize>(&mut self, p: &Params, kin: Kinematics) -> Result<()> {
         let l = kin.length_m;
         let (lengths, roots, count) = (self.lengths, &self.roots, self.count);
         let guess = |i: usize| -> Option<f64> {
@@ -582,28 +588,29 @@ impl CoefficientHistory {
                 }
             }
         };
-        self.last.update(p, kin, guess)?;
-        self.record();
+        self.last.update::<N>(p, kin, guess)?;
+        self.record::<N>();
         Ok(())
     }
 
     /// Adds the roots of `last` to the history (lengths kept distinct: the divided differences
     /// divide by their differences).
-    fn record(&mut self) {
+    #[inline(always)]
+    fn record<const N: usize>(&mut self) {
         let l = self.last.kinematics().length_m;
         if self.lengths[3 - self.count..].contains(&l) {
             return;
         }
-        let n = self.last.n;
+        let n = if N > 0 { N } else { self.last.n };
         if self.roots.len() != n {
             self.roots = vec![[0.0; 3]; n];
             self.count = 0;
         }
-        self.lengths.rotate_left(1);
-        self.lengths[2] = l;
-        for (i, r) in self.roots.iter_mut().enumerate() {
-            r.rotate_left(1);
-            r[2] = self.last.modes.roots[i].eigenvalue_per_m * l;
+        let [_, l1, l2] = self.lengths;
+        self.lengths = [l1, l2, l];
+        for (r, root) in self.roots[..n].iter_mut().zip(&self.last.modes.roots[..n]) {
+            let [_, z1, z2] = *r;
+            *r = [z1, z2, root.eigenvalue_per_m * l];
         }
         self.count = (self.count + 1).min(3);
     }
@@ -648,7 +655,7 @@ mod tests {
             }
             lengths.extend([150.0, 120.0, 120.0, 180.0]);
             for &l in &lengths {
-                let warm = history.at(&p, kin(l)).unwrap().clone();
+                let warm = history.at::<0>(&p, kin(l)).unwrap().clone();
                 let cold = Coefficients::at(&p, kin(l)).unwrap();
                 for i in 0..n {
                     let (zw, zc) = (
@@ -660,13 +667,22 @@ mod tests {
                 }
                 // U_r(L) = sin z_r is O(1) but may be near a zero of sin (z_r ≈ rπ), where
                 // an ulp of z is many ulps of U: compared absolutely.
-                let (uw, uc) = (warm.modes.end_values[n - 1], cold.modes.end_values[n - 1]);
+                let (uw, uc) = (
+                    warm.modes.modal[n - 1].end_value,
+                    cold.modes.modal[n - 1].end_value,
+                );
                 assert!((uw - uc).abs() <= 2e-14, "L = {l}: U {uw} vs {uc}");
                 for (w, c) in [
-                    (warm.modes.modal_mass_kg[0], cold.modes.modal_mass_kg[0]),
+                    (
+                        warm.modes.modal[0].modal_mass_kg,
+                        cold.modes.modal[0].modal_mass_kg,
+                    ),
                     (warm.packed().stiffness()[0], cold.packed().stiffness()[0]),
                     (warm.modes.c[0], cold.modes.c[0]),
-                    (warm.modes.excitation[2][0], cold.modes.excitation[2][0]),
+                    (
+                        warm.modes.modal[0].excitation[2],
+                        cold.modes.modal[0].excitation[2],
+                    ),
                     (
                         warm.packed().kappa_over_l()[n * n - 1],
                         cold.packed().kappa_over_l()[n * n - 1],

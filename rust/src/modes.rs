@@ -194,7 +194,7 @@ pub fn root_near_with_tension(
 }
 
 /// Everything the single-mode model needs about mode r at one length (docs/model §3, §5).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ModalProperties {
     /// Cable length L \[m\].
     pub length_m: f64,

@@ -344,8 +344,8 @@ impl Stochastic {
         let sz = |i: usize, j: usize| -> f64 {
             match (i < n, j < n) {
                 (true, true) => kappa_over_l[i * n + j],
-                (true, false) => ms.strain_qv[i],
-                (false, true) => ms.strain_qv[j],
+                (true, false) => ms.modal[i].strain_qv,
+                (false, true) => ms.modal[j].strain_qv,
                 (false, false) => w_squared,
             }
         };
@@ -353,7 +353,7 @@ impl Stochastic {
             if j < n {
                 ms.c[r * n + j]
             } else {
-                -ms.w_per_m * ms.end_values[r]
+                -ms.w_per_m * ms.modal[r].end_value
             }
         };
         let mut quad = 0.0;
@@ -681,7 +681,7 @@ impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, 
         let (history, scratch) = ws;
         let kin = model.problem.problem.kinematics(t);
         // (No closure here: it would be compiled on its own, for the baseline.)
-        match history.at(model.params(), kin) {
+        match history.at::<N>(model.params(), kin) {
             Ok(c) => {
                 model.moment_derivative::<N, K, D>(c, y.as_slice(), dy.as_mut_slice(), scratch)
             }

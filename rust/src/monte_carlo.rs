@@ -318,7 +318,7 @@ impl Plan {
                 let range = b * COEFFICIENT_BLOCK..((b + 1) * COEFFICIENT_BLOCK).min(n_half);
                 let mut out = Vec::with_capacity(range.len() * stride);
                 for k in range {
-                    let c = history.at(p, travel.at(0.5 * step_s * k as f64))?;
+                    let c = history.at::<0>(p, travel.at(0.5 * step_s * k as f64))?;
                     out.extend_from_slice(c.packed_values());
                 }
                 Ok(out)

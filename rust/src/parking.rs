@@ -100,7 +100,7 @@ fn rest_system(p: &Params, length_m: f64) -> Result<RestSystem> {
     let labels_full = full.labels(filter.labels());
     let units_full = full.units(filter.units());
     let n = full.n_modes;
-    let end_values = c.modes.end_values.clone();
+    let end_values = c.modes.per_mode(|m| m.end_value);
     let bending = c.modes.bending_at_car;
     let mut v_bar_full = vec![0.0; d];
     for r in 0..n {

@@ -48,8 +48,8 @@ impl Problem {
         let mut last: Option<Vec<f64>> = None;
         for &t in t_s {
             let kin = self.kinematics(t);
-            set.update(&self.params, kin, |i| last.as_ref().map(|z| z[i]))?;
-            out.extend_from_slice(&set.end_values);
+            set.update::<0>(&self.params, kin, |i| last.as_ref().map(|z| z[i]))?;
+            out.extend(set.modal.iter().map(|m| m.end_value));
             last = Some(
                 set.roots
                     .iter()

@@ -257,29 +257,39 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     }
 
     /// Stages 2..7 of a step of size h from (t, y); k[0] must hold f(t, y). Stage 7 is
-    /// evaluated at y_new, which stage 6's combination writes directly.
+    /// evaluated at y_new, which stage 6's combination writes directly. One call per stage, so
+    /// that each stage's row of the tableau is a constant (its zeros drop out when compiled).
     fn rk_stages(&mut self, h: f64, t_new: f64) {
-        for s in 1..7 {
-            let (done, rest) = self.k.split_at_mut(s);
-            let out = if s == 6 {
-                &mut self.y_new
-            } else {
-                &mut self.stage
-            };
-            combine_on(
-                self.isa,
-                out.as_mut_slice(),
-                Some(self.y.as_slice()),
-                A[s][..s]
-                    .iter()
-                    .zip(done.iter())
-                    .filter(|(a, _)| **a != 0.0)
-                    .map(|(a, k)| (h * a, k.as_slice())),
-            );
-            let t_stage = if s == 6 { t_new } else { self.t + C[s] * h };
-            self.system
-                .rhs(&mut self.workspace, t_stage, out, &mut rest[0]);
-        }
+        self.rk_stage::<1>(h, t_new);
+        self.rk_stage::<2>(h, t_new);
+        self.rk_stage::<3>(h, t_new);
+        self.rk_stage::<4>(h, t_new);
+        self.rk_stage::<5>(h, t_new);
+        self.rk_stage::<6>(h, t_new);
+    }
+
+    /// Stage I + 1 (I = 1..=6) of [`Dopri5::rk_stages`].
+    #[inline(always)]
+    fn rk_stage<const I: usize>(&mut self, h: f64, t_new: f64) {
+        let (done, rest) = self.k.split_at_mut(I);
+        let out = if I == 6 {
+            &mut self.y_new
+        } else {
+            &mut self.stage
+        };
+        combine_on(
+            self.isa,
+            out.as_mut_slice(),
+            Some(self.y.as_slice()),
+            A[I][..I]
+                .iter()
+                .zip(done.iter())
+                .filter(|(a, _)| **a != 0.0)
+                .map(|(a, k)| (h * a, k.as_slice())),
+        );
+        let t_stage = if I == 6 { t_new } else { self.t + C[I] * h };
+        self.system
+            .rhs(&mut self.workspace, t_stage, out, &mut rest[0]);
     }
 
     /// RMS norm of the embedded error estimate h Σ_j E_j k_j scaled by

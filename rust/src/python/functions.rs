@@ -644,11 +644,17 @@ fn coefficients<'py>(
     let c = crate::model::Coefficients::at(&p, kin)?;
     let d = PyDict::new(py);
     let ms = &c.modes;
-    d.set_item("modal_mass_kg", ms.modal_mass_kg.clone())?;
-    d.set_item("damping_n_s_per_m", ms.modal_damping_n_s_per_m.clone())?;
+    d.set_item("modal_mass_kg", ms.per_mode(|m| m.modal_mass_kg))?;
+    d.set_item(
+        "damping_n_s_per_m",
+        ms.per_mode(|m| m.modal_damping_n_s_per_m),
+    )?;
     d.set_item("stiffness_n_per_m", c.packed().stiffness().to_vec())?;
-    d.set_item("strain_qv", ms.strain_qv.clone())?;
-    d.set_item("excitation", ms.excitation.to_vec())?;
+    d.set_item("strain_qv", ms.per_mode(|m| m.strain_qv))?;
+    d.set_item(
+        "excitation",
+        [0, 1, 2].map(|k| ms.per_mode(|m| m.excitation[k])).to_vec(),
+    )?;
     Ok(d)
 }
 
@@ -721,7 +727,7 @@ fn modal_matrices<'py>(
     let n = ms.n;
     let d = PyDict::new(py);
     let mat = |m: &[f64]| array2(py, m.to_vec(), n);
-    let vec = |v: &[f64]| array1(py, v.to_vec());
+    let column = |f: fn(&crate::modes::ModalProperties) -> f64| array1(py, ms.per_mode(f));
     d.set_item("modes", PyTuple::new(py, ms.modes.iter().copied())?)?;
     d.set_item("S", mat(&ms.s)?)?;
     d.set_item("kappa", mat(&ms.kappa)?)?;
@@ -737,20 +743,26 @@ fn modal_matrices<'py>(
         "string_stiffness_matrix",
         mat(&ms.string_stiffness_matrix(&p))?,
     )?;
-    d.set_item("eigenvalue_per_m", vec(&ms.eigenvalues_per_m))?;
-    d.set_item("end_value", vec(&ms.end_values))?;
-    d.set_item("end_slope_per_m", vec(&ms.end_slopes_per_m))?;
-    d.set_item("i1_m", vec(&ms.i1_m))?;
-    d.set_item("i2_m2", vec(&ms.i2_m2))?;
-    d.set_item("modal_mass_kg", vec(&ms.modal_mass_kg))?;
-    d.set_item("modal_stiffness_n_per_m", vec(&ms.modal_stiffness_n_per_m))?;
-    d.set_item("omega_rad_per_s", vec(&ms.omega_rad_per_s))?;
-    d.set_item("omega_tilde_rad_per_s", vec(&ms.omega_tilde_rad_per_s))?;
-    d.set_item("modal_damping_n_s_per_m", vec(&ms.modal_damping_n_s_per_m))?;
-    d.set_item("e0", vec(&ms.excitation[0]))?;
-    d.set_item("e1", vec(&ms.excitation[1]))?;
-    d.set_item("e2", vec(&ms.excitation[2]))?;
-    d.set_item("strain_qv", vec(&ms.strain_qv))?;
+    d.set_item("eigenvalue_per_m", column(|m| m.eigenvalue_per_m))?;
+    d.set_item("end_value", column(|m| m.end_value))?;
+    d.set_item("end_slope_per_m", column(|m| m.end_slope_per_m))?;
+    d.set_item("i1_m", column(|m| m.i1_m))?;
+    d.set_item("i2_m2", column(|m| m.i2_m2))?;
+    d.set_item("modal_mass_kg", column(|m| m.modal_mass_kg))?;
+    d.set_item(
+        "modal_stiffness_n_per_m",
+        column(|m| m.modal_stiffness_n_per_m),
+    )?;
+    d.set_item("omega_rad_per_s", column(|m| m.omega_rad_per_s))?;
+    d.set_item("omega_tilde_rad_per_s", column(|m| m.omega_tilde_rad_per_s))?;
+    d.set_item(
+        "modal_damping_n_s_per_m",
+        column(|m| m.modal_damping_n_s_per_m),
+    )?;
+    d.set_item("e0", column(|m| m.excitation[0]))?;
+    d.set_item("e1", column(|m| m.excitation[1]))?;
+    d.set_item("e2", column(|m| m.excitation[2]))?;
+    d.set_item("strain_qv", column(|m| m.strain_qv))?;
     d.set_item("bending_at_car", ms.bending_at_car)?;
     d.set_item("w_per_m", ms.w_per_m)?;
     Ok(d)
