@@ -69,7 +69,7 @@ fn bench_deterministic_rhs(c: &mut Criterion) {
         &Cancel::default(),
     )
     .unwrap();
-    let y = sol.y[0].clone();
+    let y = nalgebra::DVector::from_column_slice(sol.row(0));
     let mut dy = y.clone();
     let mut workspace = system.workspace();
     let times = stage_times();

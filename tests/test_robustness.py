@@ -273,11 +273,13 @@ LONG_BATCH = textwrap.dedent(
 )
 
 
-# N > 1 Monte Carlo (the same core, on the SIMD lanes), one thread, chunks of several seconds: the
-# token is checked inside the chunks, not only between them.
+# N > 1 Monte Carlo (the same core, on the SIMD lanes), one thread, chunks of 64 paths that take
+# about 2 s each at this step (4.3 s for the two): the token is checked inside the chunks, not
+# only between them.
 LONG_MONTE_CARLO_MODES = LONG_MONTE_CARLO.replace(
     "cablers.monte_carlo(cablers.Params.paper(), 10_000_000, 1)",
-    "cablers.monte_carlo(cablers.Params(mode_count=3), 256, 1, step_s=1e-3, threads=1)",
+    "cablers.monte_carlo(cablers.Params(mode_count=3, duration_s=40.0), 128, 1, step_s=1e-4, "
+    "threads=1)",
 )
 
 

@@ -4,47 +4,49 @@
 
 use crate::error::Result;
 use crate::model::{mechanical_rhs_nonlinear, CoefficientHistory};
-use crate::ode::{OdeSystem, Options, Output, Solution};
+use crate::ode::OdeState;
+use crate::ode::{OdeSystem, Options, Output, RowSolution};
 use crate::params::Params;
 use crate::problem::Problem;
 use crate::solve::{integrate, Cancel};
-use nalgebra::DVector;
+use nalgebra::{DVector, SVector};
+use std::marker::PhantomData;
 
-/// The deterministic N-mode system (N a constant, or 0 for a run-time count).
-pub struct Deterministic<'a, const N: usize> {
+/// The deterministic N-mode system (N a constant, or 0 for a run-time count), its state held
+/// in an `S` (a fixed-size vector of 2N + 4 components for a constant N, so that the stepper's
+/// loops over the components have fixed lengths; a `DVector` otherwise).
+pub struct Deterministic<'a, const N: usize, S = DVector<f64>> {
     problem: &'a Problem,
+    state: PhantomData<S>,
 }
 
-impl<'a, const N: usize> Deterministic<'a, N> {
+impl<'a, const N: usize, S> Deterministic<'a, N, S> {
     /// The system of a validated problem.
     pub fn new(problem: &'a Problem) -> Self {
-        Deterministic { problem }
+        Deterministic {
+            problem,
+            state: PhantomData,
+        }
     }
 }
 
-impl<const N: usize> OdeSystem for Deterministic<'_, N> {
-    type State = DVector<f64>;
+impl<const N: usize, S: OdeState> OdeSystem for Deterministic<'_, N, S> {
+    type State = S;
     type Workspace = CoefficientHistory;
     fn workspace(&self) -> CoefficientHistory {
         CoefficientHistory::default()
     }
     #[inline]
-    fn rhs(
-        &self,
-        history: &mut CoefficientHistory,
-        t: f64,
-        y: &DVector<f64>,
-        dy: &mut DVector<f64>,
-    ) {
+    fn rhs(&self, history: &mut CoefficientHistory, t: f64, y: &S, dy: &mut S) {
         let pr = self.problem;
         let sway = pr.sway.at(t);
-        let done = history.with(&pr.params, pr.kinematics(t), |c| {
+        let done = history.with::<N, _>(&pr.params, pr.kinematics(t), |c| {
             mechanical_rhs_nonlinear::<f64, N>(c.packed(), y.as_slice(), sway, dy.as_mut_slice())
         });
         if done.is_err() {
             // Only reachable for validated parameters if the root finder fails; a NaN
             // derivative makes the integrator stop with a non-finite-state failure.
-            dy.fill(f64::NAN);
+            dy.as_mut_slice().fill(f64::NAN);
         }
     }
 }
@@ -67,20 +69,35 @@ pub fn solve(
     output: Output,
     options: &Options,
     cancel: &Cancel,
-) -> Result<Solution<DVector<f64>>> {
+) -> Result<RowSolution> {
     let problem = Problem::new(p)?;
     let dim = problem.layout().dim();
     let stops = problem.breakpoints_in(0.0, p.duration_s);
     crate::with_mode_count!(p.mode_count, |N| {
-        integrate(
-            &Deterministic::<N>::new(&problem),
-            DVector::zeros(dim),
-            p.duration_s,
-            output,
-            options,
-            &stops,
-            cancel,
-        )
+        if N > 0 {
+            const DIM: usize = 2 * N + 4;
+            integrate(
+                &Deterministic::<N, SVector<f64, DIM>>::new(&problem),
+                SVector::zeros(),
+                p.duration_s,
+                output,
+                options,
+                &stops,
+                cancel,
+            )
+            .map(RowSolution::from)
+        } else {
+            integrate(
+                &Deterministic::<0>::new(&problem),
+                DVector::zeros(dim),
+                p.duration_s,
+                output,
+                options,
+                &stops,
+                cancel,
+            )
+            .map(RowSolution::from)
+        }
     })
 }
 
@@ -99,8 +116,7 @@ mod tests {
         let sol = solve(&Params::paper(), Output::Steps, &opts, &Cancel::default()).unwrap();
         assert!(sol.failure.is_none());
         let ext = |i: usize| {
-            sol.y
-                .iter()
+            sol.rows()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
                     (lo.min(y[i]), hi.max(y[i]))
                 })
@@ -156,6 +172,27 @@ mod tests {
         )
         .unwrap();
         assert_eq!(a.y, b.y);
+        // And with the fixed-size state `solve` runs compiled counts with: the same bits.
+        let c = integrate(
+            &Deterministic::<3, SVector<f64, 10>>::new(&problem),
+            SVector::zeros(),
+            20.0,
+            Output::Times(vec![5.0, 20.0]),
+            &opts,
+            &[],
+            &Cancel::default(),
+        )
+        .unwrap();
+        let rows = |y: &[DVector<f64>]| -> Vec<Vec<f64>> {
+            y.iter().map(|v| v.as_slice().to_vec()).collect()
+        };
+        let fixed: Vec<Vec<f64>> = c.y.iter().map(|v| v.as_slice().to_vec()).collect();
+        assert_eq!(fixed, rows(&a.y));
+        assert_eq!(c.stats, a.stats);
+        // `solve`'s rows are those states.
+        let sol = solve(&p, Output::Times(vec![5.0, 20.0]), &opts, &Cancel::default()).unwrap();
+        assert_eq!(sol.dim, 10);
+        assert_eq!(sol.rows().map(<[f64]>::to_vec).collect::<Vec<_>>(), fixed);
     }
 
     #[test]

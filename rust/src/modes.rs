@@ -302,6 +302,7 @@ pub fn modal_properties_from_root(
 
 /// The closed forms of docs/model §3 for mode r at length L \[m\] given its root, with the
 /// speed V [m/s] and acceleration a [m/s²] at that instant (the tension is (M + m_d)(g − a)).
+#[inline(always)]
 pub fn modal_closed_forms(
     p: &Params,
     length_m: f64,

@@ -917,7 +917,7 @@ mod tests {
                 deterministic::solve(&p, Output::Times(ts.clone()), &opts, &Cancel::default())
                     .unwrap();
             let l = Layout::deterministic(n);
-            for (k, y) in det.y.iter().enumerate() {
+            for (k, y) in det.rows().enumerate() {
                 for (i, scale) in [(l.q(0), 0.06), (l.z_d(), 0.2), (l.u_m(), 3.6e-3)] {
                     let err = (mc.mean[k][i] - y[i]).abs();
                     assert!(

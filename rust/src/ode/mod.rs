@@ -364,6 +364,51 @@ pub struct Solution<S> {
     pub failure: Option<Failure>,
 }
 
+/// A [`Solution`] with its states in one row-major array (output times × components), whatever
+/// the state type the stepper ran with.
+#[derive(Debug, Clone)]
+pub struct RowSolution {
+    /// Output times.
+    pub t: Vec<f64>,
+    /// The states at the output times, row k at `t[k]` (`t.len() × dim` values).
+    pub y: Vec<f64>,
+    /// Components per state.
+    pub dim: usize,
+    /// Counters.
+    pub stats: Stats,
+    /// `None` if the integration reached its end.
+    pub failure: Option<Failure>,
+}
+
+impl RowSolution {
+    /// The state at `t[k]`.
+    pub fn row(&self, k: usize) -> &[f64] {
+        &self.y[k * self.dim..(k + 1) * self.dim]
+    }
+
+    /// The states in time order.
+    pub fn rows(&self) -> impl ExactSizeIterator<Item = &[f64]> {
+        (0..self.t.len()).map(|k| self.row(k))
+    }
+}
+
+impl<S: OdeState> From<Solution<S>> for RowSolution {
+    fn from(sol: Solution<S>) -> Self {
+        let dim = sol.y.first().map_or(0, |y| y.as_slice().len());
+        let mut y = Vec::with_capacity(sol.y.len() * dim);
+        for state in &sol.y {
+            y.extend_from_slice(state.as_slice());
+        }
+        RowSolution {
+            t: sol.t,
+            y,
+            dim,
+            stats: sol.stats,
+            failure: sol.failure,
+        }
+    }
+}
+
 /// Where the solution is reported.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Output {

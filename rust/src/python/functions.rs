@@ -8,7 +8,7 @@ use crate::layout::Layout;
 use crate::modes::{self, TuningFrequency};
 use crate::moments::Stochastic;
 use crate::monte_carlo as mc;
-use crate::ode::{Atol, Method, OdeState, Options, Output, Solution};
+use crate::ode::{Atol, Method, OdeState, Options, Output, RowSolution, Solution};
 use crate::problem::{Problem, StochasticProblem};
 use crate::solve::Cancel;
 use crate::{deterministic, filter, galerkin, moments, responses, rice};
@@ -521,17 +521,13 @@ fn kinematics_items(d: &Bound<'_, PyDict>, kinematics: [Vec<f64>; 3]) -> PyResul
 }
 
 impl DeterministicArrays {
-    fn new<S: OdeState>(p: &crate::Params, sol: Solution<S>) -> Result<Self, CablersError> {
+    fn new(p: &crate::Params, sol: RowSolution) -> Result<Self, CablersError> {
         let problem = Problem::new(p)?;
         let dim = problem.layout().dim();
-        let mut state = Vec::with_capacity(sol.t.len() * dim);
-        for y in &sol.y {
-            state.extend_from_slice(&y.as_slice()[..dim]);
-        }
         Ok(DeterministicArrays {
             labels: problem.layout().labels(&[]),
             units: problem.layout().units(&[]),
-            state: Array2::from_shape_vec((sol.t.len(), dim), state).expect("n·dim values"),
+            state: Array2::from_shape_vec((sol.t.len(), dim), sol.y).expect("n·dim values"),
             v0: sol.t.iter().map(|&t| problem.sway.at(t).v0).collect(),
             kinematics: problem.travel.sample(&sol.t),
             t: sol.t,
