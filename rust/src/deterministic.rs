@@ -74,7 +74,8 @@ pub fn solve(
     let dim = problem.layout().dim();
     let stops = problem.breakpoints_in(0.0, p.duration_s);
     crate::with_mode_count!(p.mode_count, |N| {
-        if N > 0 {
+        // A fixed-size state for the compiled counts (the stepper's loops unroll).
+        if N != 0 {
             const DIM: usize = 2 * N + 4;
             integrate(
                 &Deterministic::<N, SVector<f64, DIM>>::new(&problem),
@@ -190,7 +191,13 @@ mod tests {
         assert_eq!(fixed, rows(&a.y));
         assert_eq!(c.stats, a.stats);
         // `solve`'s rows are those states.
-        let sol = solve(&p, Output::Times(vec![5.0, 20.0]), &opts, &Cancel::default()).unwrap();
+        let sol = solve(
+            &p,
+            Output::Times(vec![5.0, 20.0]),
+            &opts,
+            &Cancel::default(),
+        )
+        .unwrap();
         assert_eq!(sol.dim, 10);
         assert_eq!(sol.rows().map(<[f64]>::to_vec).collect::<Vec<_>>(), fixed);
     }
