@@ -243,8 +243,9 @@ impl ModeSet {
             );
         }
         // (W_L and w depend on L alone: every mode's record holds the same.)
-        self.bending_at_car = modal[0].bending_at_car;
-        self.w_per_m = modal[0].w_per_m;
+        if let Some(first) = modal.first() {
+            (self.bending_at_car, self.w_per_m) = (first.bending_at_car, first.w_per_m);
+        }
         self.kinematics = kin;
         self.fill_diagonal::<N>(l);
         if n > 1 {

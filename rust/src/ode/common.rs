@@ -299,7 +299,7 @@ type Terms<'a, 'k> = (&'a [f64; MAX_TERMS], &'a [&'k [f64]; MAX_TERMS]);
 /// One pass of [`combine_on`] with M terms, compiled for `isa` (the same additions in the same
 /// order for each component on every instruction set: only more components at once).
 #[inline(always)]
-fn pass_on<const M: usize>(
+pub(super) fn pass_on<const M: usize>(
     isa: Isa,
     out: &mut [f64],
     base: Option<&[f64]>,

@@ -1,8 +1,9 @@
 //! The Dormand–Prince 5(4) stepper: FSAL, embedded error estimate, free 4th-order dense output.
 
 use super::common::{
-    accept_factor, check_underflow, combine_on, min_step, reject_factor, reserve_step_output,
-    scaled_sum_of_squares, stage_isa, start, step_end, usable_stops, Start,
+    accept_factor, check_underflow, combine_on, min_step, pass_on, reject_factor,
+    reserve_step_output, scaled_sum_of_squares, stage_isa, start, step_end, usable_stops, Start,
+    MAX_TERMS,
 };
 use super::{
     Failure, FailureKind, Method, OdeState, OdeSystem, Options, Output, Progress, Solution, Stats,
@@ -257,35 +258,45 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     }
 
     /// Stages 2..7 of a step of size h from (t, y); k[0] must hold f(t, y). Stage 7 is
-    /// evaluated at y_new, which stage 6's combination writes directly. One call per stage, so
-    /// that each stage's row of the tableau is a constant (its zeros drop out when compiled).
+    /// evaluated at y_new, which stage 6's combination writes directly. One call per stage with
+    /// its count M of nonzero tableau weights as a constant (row 7 has a zero), so that each
+    /// stage sum is one fixed-length pass.
     fn rk_stages(&mut self, h: f64, t_new: f64) {
-        self.rk_stage::<1>(h, t_new);
-        self.rk_stage::<2>(h, t_new);
-        self.rk_stage::<3>(h, t_new);
-        self.rk_stage::<4>(h, t_new);
-        self.rk_stage::<5>(h, t_new);
-        self.rk_stage::<6>(h, t_new);
+        self.rk_stage::<1, 1>(h, t_new);
+        self.rk_stage::<2, 2>(h, t_new);
+        self.rk_stage::<3, 3>(h, t_new);
+        self.rk_stage::<4, 4>(h, t_new);
+        self.rk_stage::<5, 5>(h, t_new);
+        self.rk_stage::<6, 5>(h, t_new);
     }
 
-    /// Stage I + 1 (I = 1..=6) of [`Dopri5::rk_stages`].
+    /// Stage I + 1 of [`Dopri5::rk_stages`]: y + h Σ_j A[I][j] k_j over the M nonzero weights,
+    /// in order (the same sum [`combine_on`] forms), then f there.
     #[inline(always)]
-    fn rk_stage<const I: usize>(&mut self, h: f64, t_new: f64) {
+    fn rk_stage<const I: usize, const M: usize>(&mut self, h: f64, t_new: f64) {
         let (done, rest) = self.k.split_at_mut(I);
         let out = if I == 6 {
             &mut self.y_new
         } else {
             &mut self.stage
         };
-        combine_on(
+        let mut weights = [0.0; MAX_TERMS];
+        let mut ks: [&[f64]; MAX_TERMS] = [&[]; MAX_TERMS];
+        let mut m = 0;
+        for (a, k) in A[I][..I].iter().zip(done.iter()) {
+            if *a != 0.0 {
+                weights[m] = h * a;
+                ks[m] = k.as_slice();
+                m += 1;
+            }
+        }
+        debug_assert_eq!(m, M, "stage {I}: the nonzero weights of the tableau row");
+        pass_on::<M>(
             self.isa,
             out.as_mut_slice(),
             Some(self.y.as_slice()),
-            A[I][..I]
-                .iter()
-                .zip(done.iter())
-                .filter(|(a, _)| **a != 0.0)
-                .map(|(a, k)| (h * a, k.as_slice())),
+            &weights,
+            &ks,
         );
         let t_stage = if I == 6 { t_new } else { self.t + C[I] * h };
         self.system
