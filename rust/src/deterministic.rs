@@ -73,33 +73,35 @@ pub fn solve(
     let problem = Problem::new(p)?;
     let dim = problem.layout().dim();
     let stops = problem.breakpoints_in(0.0, p.duration_s);
+    // A fixed-size state for the compiled counts (the stepper's loops unroll).
     crate::with_mode_count!(p.mode_count, |N| {
-        // A fixed-size state for the compiled counts (the stepper's loops unroll).
         if N != 0 {
             const DIM: usize = 2 * N + 4;
-            integrate(
+            integrate_rows(
                 &Deterministic::<N, SVector<f64, DIM>>::new(&problem),
                 SVector::zeros(),
                 p.duration_s,
-                output,
-                options,
-                &stops,
-                cancel,
+                (output, options, &stops, cancel),
             )
-            .map(RowSolution::from)
         } else {
-            integrate(
+            integrate_rows(
                 &Deterministic::<0>::new(&problem),
                 DVector::zeros(dim),
                 p.duration_s,
-                output,
-                options,
-                &stops,
-                cancel,
+                (output, options, &stops, cancel),
             )
-            .map(RowSolution::from)
         }
     })
+}
+
+/// [`integrate`] from 0 to `t_end` [s], the states as rows.
+fn integrate_rows<S: OdeSystem>(
+    system: &S,
+    y0: S::State,
+    t_end: f64,
+    (output, options, stops, cancel): (Output, &Options, &[f64], &Cancel),
+) -> Result<RowSolution> {
+    integrate(system, y0, t_end, output, options, stops, cancel).map(RowSolution::from)
 }
 
 #[cfg(test)]
@@ -144,62 +146,45 @@ mod tests {
 
     #[test]
     fn fixed_and_run_time_mode_counts_agree() {
-        // The same N through the compiled kernel and the run-time one.
+        // The same N through the compiled kernel (with the fixed-size state `solve` runs it
+        // with, and with a `DVector`) and through the run-time one: the same bits.
         let p = Params {
             mode_count: 3,
             duration_s: 20.0,
             ..Params::paper()
         };
         let problem = Problem::new(&p).unwrap();
-        let opts = Options::default();
-        let a = integrate(
-            &Deterministic::<3>::new(&problem),
-            DVector::zeros(10),
-            20.0,
-            Output::Times(vec![5.0, 20.0]),
-            &opts,
-            &[],
-            &Cancel::default(),
-        )
-        .unwrap();
-        let b = integrate(
-            &Deterministic::<0>::new(&problem),
-            DVector::zeros(10),
-            20.0,
-            Output::Times(vec![5.0, 20.0]),
-            &opts,
-            &[],
-            &Cancel::default(),
-        )
-        .unwrap();
-        assert_eq!(a.y, b.y);
-        // And with the fixed-size state `solve` runs compiled counts with: the same bits.
-        let c = integrate(
+        let (opts, cancel) = (Options::default(), Cancel::default());
+        let args = || (Output::Times(vec![5.0, 20.0]), &opts, &[][..], &cancel);
+        let fixed = integrate_rows(
             &Deterministic::<3, SVector<f64, 10>>::new(&problem),
             SVector::zeros(),
             20.0,
-            Output::Times(vec![5.0, 20.0]),
-            &opts,
-            &[],
-            &Cancel::default(),
+            args(),
         )
         .unwrap();
-        let rows = |y: &[DVector<f64>]| -> Vec<Vec<f64>> {
-            y.iter().map(|v| v.as_slice().to_vec()).collect()
-        };
-        let fixed: Vec<Vec<f64>> = c.y.iter().map(|v| v.as_slice().to_vec()).collect();
-        assert_eq!(fixed, rows(&a.y));
-        assert_eq!(c.stats, a.stats);
-        // `solve`'s rows are those states.
-        let sol = solve(
-            &p,
-            Output::Times(vec![5.0, 20.0]),
-            &opts,
-            &Cancel::default(),
+        let compiled = integrate_rows(
+            &Deterministic::<3>::new(&problem),
+            DVector::zeros(10),
+            20.0,
+            args(),
         )
         .unwrap();
-        assert_eq!(sol.dim, 10);
-        assert_eq!(sol.rows().map(<[f64]>::to_vec).collect::<Vec<_>>(), fixed);
+        let run_time = integrate_rows(
+            &Deterministic::<0>::new(&problem),
+            DVector::zeros(10),
+            20.0,
+            args(),
+        )
+        .unwrap();
+        assert_eq!((fixed.dim, fixed.t.len()), (10, 2));
+        for other in [&compiled, &run_time] {
+            assert_eq!(fixed.y, other.y);
+            assert_eq!(fixed.stats, other.stats);
+        }
+        // `solve` (no breakpoints in these 20 s) gives those rows.
+        let sol = solve(&p, Output::Times(vec![5.0, 20.0]), &opts, &cancel).unwrap();
+        assert_eq!(sol.y, fixed.y);
     }
 
     #[test]
