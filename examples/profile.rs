@@ -9,13 +9,15 @@
 //! Cases: `deterministic`, `moments` (the Python API's default tolerances, every accepted step
 //! reported, as `cablers.solve_deterministic`/`solve_moments` do), `monte-carlo` (paths per repeat
 //! as the third argument, default 128; threads as the fourth, default 1), `monte-carlo-crossings`
-//! (the same, counting 4 responses × 50 levels). Prints the wall time per repeat.
+//! (the same, counting 4 responses × 50 levels). Prints the wall time per repeat. The
+//! environment variables `CABLERS_MODES` (default 1) and `CABLERS_METHOD` (`RK45`, the default,
+//! or `DOP853`) choose the mode count and the stepper of the two solves.
 
 use cablers::crossings::Crossing;
 use cablers::deterministic;
 use cablers::moments;
 use cablers::monte_carlo;
-use cablers::ode::{Atol, Options, Output};
+use cablers::ode::{Atol, Method, Options, Output};
 use cablers::responses::{step_rows, Response};
 use cablers::solve::Cancel;
 use cablers::Params;
@@ -30,6 +32,10 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(1);
+    let method = match std::env::var("CABLERS_METHOD").as_deref() {
+        Ok("DOP853") => Method::Dop853,
+        _ => Method::Rk45,
+    };
     let p = Params {
         mode_count: modes,
         ..Params::paper()
@@ -39,6 +45,7 @@ fn main() {
         match case {
             "deterministic" => {
                 let options = Options {
+                    method,
                     rtol: 1e-8,
                     atol: Atol::Scalar(1e-10),
                     ..Options::default()
@@ -49,6 +56,7 @@ fn main() {
             }
             "moments" => {
                 let options = Options {
+                    method,
                     rtol: 1e-8,
                     atol: Atol::Scalar(moments::DEFAULT_ATOL),
                     ..Options::default()

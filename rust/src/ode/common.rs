@@ -239,24 +239,66 @@ pub(super) fn combine_on<'k>(
             Some(y) => out.copy_from_slice(&y[..n]),
             None => out.fill(0.0),
         },
-        1 => pass_on::<1>(isa, out, base, &weights, &ks),
-        2 => pass_on::<2>(isa, out, base, &weights, &ks),
-        3 => pass_on::<3>(isa, out, base, &weights, &ks),
-        4 => pass_on::<4>(isa, out, base, &weights, &ks),
-        5 => pass_on::<5>(isa, out, base, &weights, &ks),
-        6 => pass_on::<6>(isa, out, base, &weights, &ks),
-        7 => pass_on::<7>(isa, out, base, &weights, &ks),
-        8 => pass_on::<8>(isa, out, base, &weights, &ks),
-        9 => pass_on::<9>(isa, out, base, &weights, &ks),
-        10 => pass_on::<10>(isa, out, base, &weights, &ks),
-        11 => pass_on::<11>(isa, out, base, &weights, &ks),
-        12 => pass_on::<12>(isa, out, base, &weights, &ks),
-        13 => pass_on::<13>(isa, out, base, &weights, &ks),
-        14 => pass_on::<14>(isa, out, base, &weights, &ks),
-        15 => pass_on::<15>(isa, out, base, &weights, &ks),
+        1 => pass_on::<1>(isa, out, base, head(&weights), head(&ks)),
+        2 => pass_on::<2>(isa, out, base, head(&weights), head(&ks)),
+        3 => pass_on::<3>(isa, out, base, head(&weights), head(&ks)),
+        4 => pass_on::<4>(isa, out, base, head(&weights), head(&ks)),
+        5 => pass_on::<5>(isa, out, base, head(&weights), head(&ks)),
+        6 => pass_on::<6>(isa, out, base, head(&weights), head(&ks)),
+        7 => pass_on::<7>(isa, out, base, head(&weights), head(&ks)),
+        8 => pass_on::<8>(isa, out, base, head(&weights), head(&ks)),
+        9 => pass_on::<9>(isa, out, base, head(&weights), head(&ks)),
+        10 => pass_on::<10>(isa, out, base, head(&weights), head(&ks)),
+        11 => pass_on::<11>(isa, out, base, head(&weights), head(&ks)),
+        12 => pass_on::<12>(isa, out, base, head(&weights), head(&ks)),
+        13 => pass_on::<13>(isa, out, base, head(&weights), head(&ks)),
+        14 => pass_on::<14>(isa, out, base, head(&weights), head(&ks)),
+        15 => pass_on::<15>(isa, out, base, head(&weights), head(&ks)),
         // (More than MAX_TERMS terms stopped at `weights[m]` above.)
         _ => pass_on::<MAX_TERMS>(isa, out, base, &weights, &ks),
     }
+}
+
+/// The first M entries of `a`.
+fn head<T, const M: usize>(a: &[T; MAX_TERMS]) -> &[T; M] {
+    a.first_chunk::<M>()
+        .expect("a term count of at most MAX_TERMS")
+}
+
+/// The number of nonzero entries of `row` (a tableau row's terms; for constant term counts).
+pub(super) const fn nonzero_count(row: &[f64]) -> usize {
+    let mut count = 0;
+    let mut j = 0;
+    while j < row.len() {
+        if row[j] != 0.0 {
+            count += 1;
+        }
+        j += 1;
+    }
+    count
+}
+
+/// The terms of a stage sum Σ_j h·row_j k_j over the nonzero entries of `row` (paired with `k`
+/// in order; M of them, a constant, so that with a constant row the gathering folds away), as
+/// [`pass_on`] takes them.
+#[inline(always)]
+pub(super) fn nonzero_terms<'k, St: OdeState, const M: usize>(
+    row: &[f64],
+    k: &'k [St],
+    h: f64,
+) -> ([f64; M], [&'k [f64]; M]) {
+    let mut weights = [0.0; M];
+    let mut ks: [&[f64]; M] = [&[]; M];
+    let mut m = 0;
+    for (a, k) in row.iter().zip(k) {
+        if *a != 0.0 && m < M {
+            weights[m] = h * a;
+            ks[m] = k.as_slice();
+            m += 1;
+        }
+    }
+    debug_assert_eq!(m, M, "the nonzero weights of the row");
+    (weights, ks)
 }
 
 /// One pass of [`combine_on`] with the term count known at compile time, so the inner sum unrolls
@@ -265,8 +307,8 @@ pub(super) fn combine_on<'k>(
 fn pass<const M: usize>(
     out: &mut [f64],
     base: Option<&[f64]>,
-    w: &[f64; MAX_TERMS],
-    k: &[&[f64]; MAX_TERMS],
+    w: &[f64; M],
+    k: &[&[f64]; M],
 ) {
     let n = out.len();
     let k: [&[f64]; M] = std::array::from_fn(|j| &k[j][..n]);
@@ -294,7 +336,7 @@ fn pass<const M: usize>(
 }
 
 /// Terms of a [`combine_on`] pass: the weights and the vectors.
-type Terms<'a, 'k> = (&'a [f64; MAX_TERMS], &'a [&'k [f64]; MAX_TERMS]);
+type Terms<'a, 'k, const M: usize> = (&'a [f64; M], &'a [&'k [f64]; M]);
 
 /// One pass of [`combine_on`] with M terms, compiled for `isa` (the same additions in the same
 /// order for each component on every instruction set: only more components at once).
@@ -303,17 +345,17 @@ pub(super) fn pass_on<const M: usize>(
     isa: Isa,
     out: &mut [f64],
     base: Option<&[f64]>,
-    w: &[f64; MAX_TERMS],
-    k: &[&[f64]; MAX_TERMS],
+    w: &[f64; M],
+    k: &[&[f64]; M],
 ) {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn avx2<const M: usize>(out: &mut [f64], base: Option<&[f64]>, (w, k): Terms<'_, '_>) {
+    fn avx2<const M: usize>(out: &mut [f64], base: Option<&[f64]>, (w, k): Terms<'_, '_, M>) {
         pass::<M>(out, base, w, k);
     }
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-    fn avx512<const M: usize>(out: &mut [f64], base: Option<&[f64]>, (w, k): Terms<'_, '_>) {
+    fn avx512<const M: usize>(out: &mut [f64], base: Option<&[f64]>, (w, k): Terms<'_, '_, M>) {
         pass::<M>(out, base, w, k);
     }
     crate::isa::dispatch!(isa,

@@ -15,8 +15,9 @@
 #![allow(clippy::excessive_precision)]
 
 use super::common::{
-    accept_factor, check_underflow, combine_on, min_step, reject_factor, reserve_step_output,
-    scaled_sum_of_squares, stage_isa, start, step_end, usable_stops, Start,
+    accept_factor, check_underflow, combine_on, min_step, nonzero_count, nonzero_terms, pass_on,
+    reject_factor, reserve_step_output, scaled_sum_of_squares, stage_isa, start, step_end,
+    usable_stops, Start,
 };
 use super::{
     Failure, FailureKind, Method, OdeState, OdeSystem, Options, Output, Progress, Solution, Stats,
@@ -325,6 +326,17 @@ const A: [[f64; 16]; 16] = [
         0.0,
     ],
 ];
+/// The number of nonzero weights of each row of [`A`] (stage s sums over them).
+const NONZERO: [usize; STAGES_EXTENDED] = {
+    let mut counts = [0; STAGES_EXTENDED];
+    let mut s = 0;
+    while s < STAGES_EXTENDED {
+        counts[s] = nonzero_count(&A[s]);
+        s += 1;
+    }
+    counts
+};
+
 /// The 5th-order error weights (on k_0..k_12).
 const E5: [f64; 13] = [
     0.1312004499419488073250102996e-1,
@@ -610,36 +622,61 @@ impl<'a, S: OdeSystem> Dop853<'a, S> {
         }
     }
 
-    /// Stage `s` of the step of size h from (t, y): the combination y + h Σ_j a_sj k_j into
-    /// `out`, then k_s = f(t_s, out).
-    fn stage(&mut self, s: usize, h: f64, t_stage: f64, into_y_new: bool) {
-        let (done, rest) = self.k.split_at_mut(s);
-        let out = if into_y_new {
+    /// Stages 1..11 and k_12 = f(t_new, y_new) (y_new = y + h Σ B_j k_j is row 12 of A);
+    /// k[0] must hold f(t, y). One call per stage with its row's count of nonzero weights as a
+    /// constant, so that each stage sum is one fixed-length pass with no branch on the tableau.
+    fn rk_stages(&mut self, h: f64, t_new: f64) {
+        self.stage::<1, { NONZERO[1] }>(h, t_new);
+        self.stage::<2, { NONZERO[2] }>(h, t_new);
+        self.stage::<3, { NONZERO[3] }>(h, t_new);
+        self.stage::<4, { NONZERO[4] }>(h, t_new);
+        self.stage::<5, { NONZERO[5] }>(h, t_new);
+        self.stage::<6, { NONZERO[6] }>(h, t_new);
+        self.stage::<7, { NONZERO[7] }>(h, t_new);
+        self.stage::<8, { NONZERO[8] }>(h, t_new);
+        self.stage::<9, { NONZERO[9] }>(h, t_new);
+        self.stage::<10, { NONZERO[10] }>(h, t_new);
+        self.stage::<11, { NONZERO[11] }>(h, t_new);
+        self.stage::<STAGES, { NONZERO[STAGES] }>(h, t_new);
+    }
+
+    /// Stage I of the step of size h from (t, y): the combination y + h Σ_j a_Ij k_j over the
+    /// M nonzero weights, in order (the sum [`combine_on`] forms), into the stage buffer (into
+    /// y_new for I = 12), then k_I = f(t_I, ·).
+    #[inline(always)]
+    fn stage<const I: usize, const M: usize>(&mut self, h: f64, t_new: f64) {
+        let out = if I == STAGES {
             &mut self.y_new
         } else {
             &mut self.stage
         };
-        combine_on(
+        let (weights, ks) = nonzero_terms::<_, M>(&A[I][..I], &self.k[..I], h);
+        pass_on::<M>(
             self.isa,
             out.as_mut_slice(),
             Some(self.y.as_slice()),
-            A[s][..s]
-                .iter()
-                .zip(done.iter())
-                .filter(|(a, _)| **a != 0.0)
-                .map(|(a, k)| (h * a, k.as_slice())),
+            &weights,
+            &ks,
         );
-        self.system
-            .rhs(&mut self.workspace, t_stage, out, &mut rest[0]);
+        let t_stage = if I == STAGES {
+            t_new
+        } else {
+            self.t + C[I] * h
+        };
+        self.derivative(I, t_stage);
     }
 
-    /// Stages 1..11 and k_12 = f(t_new, y_new) (y_new = y + h Σ B_j k_j is row 12 of A);
-    /// k[0] must hold f(t, y).
-    fn rk_stages(&mut self, h: f64, t_new: f64) {
-        for (s, c) in C.iter().enumerate().take(STAGES).skip(1) {
-            self.stage(s, h, self.t + c * h, false);
-        }
-        self.stage(STAGES, h, t_new, true);
+    /// k_s = f(t_s, ·) of the state the stage sum just wrote (y_new for s = 12). One call for
+    /// all stages (the right-hand side is compiled once into the stepper, not twelve times).
+    #[inline(never)]
+    fn derivative(&mut self, s: usize, t_stage: f64) {
+        let y = if s == STAGES {
+            &self.y_new
+        } else {
+            &self.stage
+        };
+        self.system
+            .rhs(&mut self.workspace, t_stage, y, &mut self.k[s]);
     }
 
     /// SciPy's DOP853 error norm (dop853.f): with e₅ = Σ E5_j k_j and e₃ = Σ E3_j k_j scaled
@@ -650,21 +687,11 @@ impl<'a, S: OdeSystem> Dop853<'a, S> {
         if n == 0 {
             return 0.0;
         }
-        let isa = self.isa;
-        let weighted =
-            |e: &'static [f64; 13], k: &'_ [S::State; STAGES_EXTENDED], out: &mut [f64]| {
-                combine_on(
-                    isa,
-                    out,
-                    None,
-                    e.iter()
-                        .zip(k.iter())
-                        .filter(|(w, _)| **w != 0.0)
-                        .map(|(w, k)| (*w, k.as_slice())),
-                );
-            };
-        weighted(&E5, &self.k, self.stage.as_mut_slice());
-        weighted(&E3, &self.k, self.scratch.as_mut_slice());
+        // e₅ into the stage buffer, e₃ into the scratch vector (both free until the next step).
+        let (e5, ks) = nonzero_terms::<_, { nonzero_count(&E5) }>(&E5, &self.k[..13], 1.0);
+        pass_on::<{ nonzero_count(&E5) }>(self.isa, self.stage.as_mut_slice(), None, &e5, &ks);
+        let (e3, ks) = nonzero_terms::<_, { nonzero_count(&E3) }>(&E3, &self.k[..13], 1.0);
+        pass_on::<{ nonzero_count(&E3) }>(self.isa, self.scratch.as_mut_slice(), None, &e3, &ks);
         let (y, y_new) = (self.y.as_slice(), self.y_new.as_slice());
         let (rtol, atol) = (self.options.rtol, &self.options.atol);
         let e5 = scaled_sum_of_squares(1.0, &self.stage.as_slice()[..n], y, y_new, rtol, atol);

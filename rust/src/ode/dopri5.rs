@@ -1,9 +1,8 @@
 //! The Dormand–Prince 5(4) stepper: FSAL, embedded error estimate, free 4th-order dense output.
 
 use super::common::{
-    accept_factor, check_underflow, combine_on, min_step, pass_on, reject_factor,
+    accept_factor, check_underflow, combine_on, min_step, nonzero_terms, pass_on, reject_factor,
     reserve_step_output, scaled_sum_of_squares, stage_isa, start, step_end, usable_stops, Start,
-    MAX_TERMS,
 };
 use super::{
     Failure, FailureKind, Method, OdeState, OdeSystem, Options, Output, Progress, Solution, Stats,
@@ -280,17 +279,7 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
         } else {
             &mut self.stage
         };
-        let mut weights = [0.0; MAX_TERMS];
-        let mut ks: [&[f64]; MAX_TERMS] = [&[]; MAX_TERMS];
-        let mut m = 0;
-        for (a, k) in A[I][..I].iter().zip(done.iter()) {
-            if *a != 0.0 {
-                weights[m] = h * a;
-                ks[m] = k.as_slice();
-                m += 1;
-            }
-        }
-        debug_assert_eq!(m, M, "stage {I}: the nonzero weights of the tableau row");
+        let (weights, ks) = nonzero_terms::<_, M>(&A[I][..I], done, h);
         pass_on::<M>(
             self.isa,
             out.as_mut_slice(),
