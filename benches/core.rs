@@ -96,10 +96,14 @@ fn bench_moment_rhs(c: &mut Criterion) {
         &Cancel::default(),
     )
     .unwrap();
-    let y = sol.y[0].clone();
+    // (The state type of the solve: 9 + 45 packed moments.)
+    let y = nalgebra::SVector::<f64, 54>::from_column_slice(sol.row(0));
     let model = Stochastic::new(&p).unwrap();
-    let system = MomentSystem::<1, 9, 9>::new(&model, vec![moments::DEFAULT_ATOL; 9]);
-    let mut dy = y.clone();
+    let system = MomentSystem::<1, 9, 9, nalgebra::SVector<f64, 54>>::new(
+        &model,
+        vec![moments::DEFAULT_ATOL; 9],
+    );
+    let mut dy = y;
     let mut workspace = system.workspace();
     let times = stage_times();
     let mut k = 0;

@@ -11,7 +11,8 @@
 //! as the third argument, default 128; threads as the fourth, default 1), `monte-carlo-crossings`
 //! (the same, counting 4 responses × 50 levels). Prints the wall time per repeat. The
 //! environment variables `CABLERS_MODES` (default 1) and `CABLERS_METHOD` (`RK45`, the default,
-//! or `DOP853`) choose the mode count and the stepper of the two solves.
+//! or `DOP853`) choose the mode count and the stepper of the two solves; `CABLERS_OUTPUT` (any
+//! value) makes the moment solve report 81 times (0, 1, …, 80 s) instead of every step.
 
 use cablers::crossings::Crossing;
 use cablers::deterministic;
@@ -61,9 +62,14 @@ fn main() {
                     atol: Atol::Scalar(moments::DEFAULT_ATOL),
                     ..Options::default()
                 };
+                // (`CABLERS_OUTPUT` set: the states at 0, 1, …, 80 s only.)
+                let output = if std::env::var("CABLERS_OUTPUT").is_ok() {
+                    Output::Times((0..=80).map(f64::from).collect())
+                } else {
+                    Output::Steps
+                };
                 black_box(
-                    moments::solve(&p, None, None, Output::Steps, &options, &Cancel::default())
-                        .unwrap(),
+                    moments::solve(&p, None, None, output, &options, &Cancel::default()).unwrap(),
                 );
             }
             "monte-carlo" => {

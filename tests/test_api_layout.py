@@ -31,6 +31,7 @@ NAMES = {
     "solve_moments_batch",
     "stationary_v0_variance",
     "tune_tmd",
+    "instruction_set",
 }
 
 

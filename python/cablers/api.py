@@ -62,6 +62,7 @@ __all__ = [
     "drift",
     "eigenvalue",
     "filter_alpha",
+    "instruction_set",
     "linearize",
     "modal_matrices",
     "modal_properties",
@@ -338,3 +339,30 @@ def resonance_length(params: Params, frequency: Frequency = "omega_tilde") -> fl
     """
     _check_params(params)
     return float(_core.resonance_length(params, frequency))
+
+
+def instruction_set() -> str:
+    """The instruction set cablers' wide kernels run on in this process: ``"avx512"``,
+    ``"avx2"`` or ``"baseline"`` (SSE2 on x86-64; the only one elsewhere).
+
+    Monte Carlo, the moment right-hand side and the steppers' stage sums are compiled for each
+    and the widest this machine supports is chosen once per process, unless the environment
+    variable ``CABLERS_ISA`` names another one it supports (set it before the first solve; an
+    unknown or unsupported name keeps the detected one). Every instruction set gives bitwise
+    the same results: the wider ones do the same operations in the same order on more entries
+    at once. For benchmarks and for reports of performance.
+
+    Parameters
+    ----------
+    None
+
+    Returns
+    -------
+    str
+        ``"avx512"``, ``"avx2"`` or ``"baseline"``.
+
+    Raises
+    ------
+    Nothing: the choice is made, once, when this is first called or the first kernel runs.
+    """
+    return str(_core.instruction_set())

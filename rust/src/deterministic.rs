@@ -8,7 +8,7 @@ use crate::ode::OdeState;
 use crate::ode::{OdeSystem, Options, Output, RowSolution};
 use crate::params::Params;
 use crate::problem::Problem;
-use crate::solve::{integrate, Cancel};
+use crate::solve::{integrate_rows, Cancel};
 use nalgebra::{DVector, SVector};
 use std::marker::PhantomData;
 
@@ -92,16 +92,6 @@ pub fn solve(
             )
         }
     })
-}
-
-/// [`integrate`] from 0 to `t_end` [s], the states as rows.
-fn integrate_rows<S: OdeSystem>(
-    system: &S,
-    y0: S::State,
-    t_end: f64,
-    (output, options, stops, cancel): (Output, &Options, &[f64], &Cancel),
-) -> Result<RowSolution> {
-    integrate(system, y0, t_end, output, options, stops, cancel).map(RowSolution::from)
 }
 
 #[cfg(test)]

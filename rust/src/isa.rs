@@ -23,10 +23,37 @@ impl Isa {
             .unwrap_or(Isa::Baseline)
     }
 
-    /// [`Isa::detect`], detected once per process.
+    /// [`Isa::detect`], detected once per process, or the narrower one the environment
+    /// variable `CABLERS_ISA` names (`baseline`, `avx2`, `avx512`; for benchmarks and for
+    /// ruling the wide kernels out; a name this machine does not support, or none, keeps the
+    /// detected one). The results are bitwise the same on each.
     pub fn detected() -> Self {
         static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
-        *ISA.get_or_init(Isa::detect)
+        *ISA.get_or_init(|| {
+            let asked = std::env::var("CABLERS_ISA").ok();
+            Isa::from_name(asked.as_deref().unwrap_or(""))
+                .filter(|isa| isa.is_supported())
+                .unwrap_or_else(Isa::detect)
+        })
+    }
+
+    /// Its `CABLERS_ISA` name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => "baseline",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// The instruction set of a `CABLERS_ISA` name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "baseline" => Some(Isa::Baseline),
+            "avx2" => Some(Isa::Avx2),
+            "avx512" => Some(Isa::Avx512),
+            _ => None,
+        }
     }
 
     /// Whether this machine supports it.
@@ -77,3 +104,23 @@ macro_rules! dispatch {
     };
 }
 pub(crate) use dispatch;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_of_the_environment_variable() {
+        assert_eq!(Isa::from_name("baseline"), Some(Isa::Baseline));
+        assert_eq!(Isa::from_name(" AVX2\n"), Some(Isa::Avx2));
+        assert_eq!(Isa::from_name("Avx512"), Some(Isa::Avx512));
+        for other in ["", "sse2", "avx", "avx-512", "native"] {
+            assert_eq!(Isa::from_name(other), None, "{other:?}");
+        }
+        for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512] {
+            assert_eq!(Isa::from_name(isa.name()), Some(isa));
+        }
+        assert!(Isa::detected().is_supported());
+        assert!(Isa::detect().is_supported());
+    }
+}

@@ -23,12 +23,12 @@ use crate::layout::Layout;
 use crate::model::{
     accelerations, mechanical_rhs_nonlinear, mode_count, CoefficientHistory, Coefficients,
 };
-use crate::ode::{Atol, FailureKind, OdeSystem, Options, Output, Solution};
+use crate::ode::{Atol, FailureKind, OdeState, OdeSystem, Options, Output, RowSolution};
 use crate::params::Params;
 use crate::problem::StochasticProblem;
 use crate::real::{Dual, Real};
-use crate::solve::{check_state_len, integrate, Cancel};
-use nalgebra::{DMatrix, DVector};
+use crate::solve::{check_state_len, integrate_rows, Cancel};
+use nalgebra::{DMatrix, DVector, SVector};
 
 /// Accepted steps between positive-semi-definiteness checks of Σ.
 pub const PSD_CHECK_INTERVAL: usize = 8;
@@ -617,9 +617,11 @@ fn unpack_covariance(l: Layout, y: &[f64], cov: &mut [f64]) {
 }
 
 /// The moment equations as an ODE system (N a constant, or 0 for a run-time count; K the dual
-/// width, see [`crate::with_mode_count`]), with the PSD check every [`PSD_CHECK_INTERVAL`]
-/// accepted steps.
-pub struct MomentSystem<'a, const N: usize, const K: usize, const D: usize> {
+/// width, see [`crate::with_mode_count`]; D the state dimension as a constant, or 0), with the
+/// PSD check every [`PSD_CHECK_INTERVAL`] accepted steps. `S` is the packed moment state (a
+/// `SVector` of the constant length D + D(D + 1)/2, so that the stepper's loops have fixed
+/// lengths and its states need no heap, or a `DVector`).
+pub struct MomentSystem<'a, const N: usize, const K: usize, const D: usize, S = DVector<f64>> {
     model: &'a Stochastic,
     variance_floor: Vec<f64>,
     psd_tolerance: f64,
@@ -627,9 +629,10 @@ pub struct MomentSystem<'a, const N: usize, const K: usize, const D: usize> {
     isa: Isa,
     /// Σ and the Cholesky factor of the PSD check (allocated once).
     psd_scratch: std::sync::Mutex<(Vec<f64>, Vec<f64>)>,
+    state: std::marker::PhantomData<S>,
 }
 
-impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, D> {
+impl<'a, const N: usize, const K: usize, const D: usize, S: OdeState> MomentSystem<'a, N, K, D, S> {
     /// The PSD check's relative slack for a solve at relative tolerance `rtol`:
     /// max(`PSD_TOLERANCE`, 100 rtol), since the integrated covariance carries errors of that
     /// order (the default rtol 1e-8 keeps `PSD_TOLERANCE`).
@@ -648,6 +651,7 @@ impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, 
             accepted: std::sync::atomic::AtomicUsize::new(0),
             isa: Isa::detected(),
             psd_scratch: std::sync::Mutex::default(),
+            state: std::marker::PhantomData,
         }
     }
 
@@ -670,13 +674,7 @@ impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, 
     /// The right-hand side: the coefficients at t (from the history when L, V, a are
     /// unchanged), then the kernel. Inlined into each instruction set's copy.
     #[inline(always)]
-    fn rhs_inline(
-        &self,
-        ws: &mut (CoefficientHistory, Scratch),
-        t: f64,
-        y: &DVector<f64>,
-        dy: &mut DVector<f64>,
-    ) {
+    fn rhs_inline(&self, ws: &mut (CoefficientHistory, Scratch), t: f64, y: &S, dy: &mut S) {
         let model = self.model;
         let (history, scratch) = ws;
         let kin = model.problem.problem.kinematics(t);
@@ -685,25 +683,21 @@ impl<'a, const N: usize, const K: usize, const D: usize> MomentSystem<'a, N, K, 
             Ok(c) => {
                 model.moment_derivative::<N, K, D>(c, y.as_slice(), dy.as_mut_slice(), scratch)
             }
-            Err(_) => dy.fill(f64::NAN),
+            Err(_) => dy.as_mut_slice().fill(f64::NAN),
         }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn rhs_avx2(
-        &self,
-        ws: &mut (CoefficientHistory, Scratch),
-        t: f64,
-        y: &DVector<f64>,
-        dy: &mut DVector<f64>,
-    ) {
+    fn rhs_avx2(&self, ws: &mut (CoefficientHistory, Scratch), t: f64, y: &S, dy: &mut S) {
         self.rhs_inline(ws, t, y, dy);
     }
 }
 
-impl<const N: usize, const K: usize, const D: usize> OdeSystem for MomentSystem<'_, N, K, D> {
-    type State = DVector<f64>;
+impl<const N: usize, const K: usize, const D: usize, S: OdeState> OdeSystem
+    for MomentSystem<'_, N, K, D, S>
+{
+    type State = S;
     type Workspace = (CoefficientHistory, Scratch);
 
     fn workspace(&self) -> Self::Workspace {
@@ -714,7 +708,7 @@ impl<const N: usize, const K: usize, const D: usize> OdeSystem for MomentSystem<
     }
 
     #[inline]
-    fn rhs(&self, ws: &mut Self::Workspace, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+    fn rhs(&self, ws: &mut Self::Workspace, t: f64, y: &S, dy: &mut S) {
         // The wide copy only for the constant-dimension kernels (the 3-state filter, N ≤ 8),
         // and AVX2 also on AVX-512 machines: a state of at most 21 entries gains little from
         // eight lanes over four, and each copy is a whole kernel more to compile.
@@ -728,7 +722,7 @@ impl<const N: usize, const K: usize, const D: usize> OdeSystem for MomentSystem<
         )
     }
 
-    fn check(&self, _t: f64, y: &DVector<f64>) -> Result<(), FailureKind> {
+    fn check(&self, _t: f64, y: &S) -> Result<(), FailureKind> {
         let n = self
             .accepted
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -823,7 +817,7 @@ pub fn solve(
     output: Output,
     options: &Options,
     cancel: &Cancel,
-) -> Result<Solution<DVector<f64>>> {
+) -> Result<RowSolution> {
     let model = Stochastic::new(p)?;
     let l = model.layout;
     let d = l.dim();
@@ -855,36 +849,51 @@ pub fn solve(
              relative tolerance alone cannot measure the error",
         ));
     }
-    let y0 = DVector::from_vec(pack(l, &mean0, &cov0));
+    let y0 = pack(l, &mean0, &cov0);
     let stops = model.problem.problem.breakpoints_in(0.0, p.duration_s);
+    let run = (output, options, &stops[..], cancel);
     // A three-state filter (the paper's, or any) with a compiled mode count makes the whole
-    // state dimension a constant, D = 2N + 7 = K.
-    // (N = 0, a run-time mode count, has no constant dimension.)
+    // state dimension a constant, D = 2N + 7 = K; up to FIXED_STATE_MAX_MODES modes the packed
+    // moment state is then a `SVector` of D + D(D + 1)/2 entries (at most 135: a DOP853 step
+    // holds 27 of them on the stack), above a `DVector`. (N = 0, a run-time mode count, has no
+    // constant dimension.)
     let three_states = l.filter_dim == 3 && l.n_modes <= crate::model::MAX_FIXED_MODES;
     crate::with_mode_count!(l.n_modes, |N, K| {
-        // (`const`: no constant-dimension kernel is compiled for N = 0.)
-        if three_states && const { N != 0 } {
-            integrate(
-                &MomentSystem::<N, K, K>::new(&model, floor).with_rtol(options.rtol),
-                y0,
+        // (`const`: no constant-dimension kernel is compiled for N = 0, and no fixed-size state
+        // above FIXED_STATE_MAX_MODES.)
+        if three_states && const { fixed_state(N) } {
+            const PACKED: usize = K + K * (K + 1) / 2;
+            integrate_rows(
+                &MomentSystem::<N, K, K, SVector<f64, PACKED>>::new(&model, floor)
+                    .with_rtol(options.rtol),
+                SVector::from_column_slice(&y0),
                 p.duration_s,
-                output,
-                options,
-                &stops,
-                cancel,
+                run,
+            )
+        } else if three_states && const { N != 0 } {
+            integrate_rows(
+                &MomentSystem::<N, K, K>::new(&model, floor).with_rtol(options.rtol),
+                DVector::from_vec(y0),
+                p.duration_s,
+                run,
             )
         } else {
-            integrate(
+            integrate_rows(
                 &MomentSystem::<N, K, 0>::new(&model, floor).with_rtol(options.rtol),
-                y0,
+                DVector::from_vec(y0),
                 p.duration_s,
-                output,
-                options,
-                &stops,
-                cancel,
+                run,
             )
         }
     })
+}
+
+/// The largest mode count whose moment solve keeps its packed state in a fixed-size vector.
+const FIXED_STATE_MAX_MODES: usize = 4;
+
+/// Whether the compiled mode count `n` (0: read at run time) has a fixed-size moment state.
+const fn fixed_state(n: usize) -> bool {
+    n != 0 && n <= FIXED_STATE_MAX_MODES
 }
 
 /// Checks an initial (μ₀, Σ₀): finite, Σ₀ symmetric and positive semi-definite.
@@ -1090,6 +1099,70 @@ mod tests {
         system.rhs(&mut system.workspace(), 3.7, y, &mut dy);
         assert!(dy.iter().all(|v| v.is_finite()));
         dy.iter().map(|v| v.to_bits()).collect()
+    }
+
+    #[test]
+    fn fixed_size_and_heap_moment_states_agree() {
+        // N = 2 through the constant-dimension kernel with the fixed-size state `solve` runs it
+        // with and with a `DVector`, and through the run-time kernel, with both steppers: the
+        // same bits and step counts.
+        let p = Params {
+            mode_count: 2,
+            duration_s: 20.0,
+            ..Params::paper()
+        };
+        let model = Stochastic::new(&p).unwrap();
+        let l = model.layout();
+        let y0 = pack(l, &model.initial_mean(), &vec![0.0; l.dim() * l.dim()]);
+        assert_eq!(y0.len(), 77);
+        let cancel = Cancel::default();
+        for method in [crate::ode::Method::Rk45, crate::ode::Method::Dop853] {
+            let opts = Options {
+                method,
+                rtol: 1e-8,
+                atol: Atol::Scalar(DEFAULT_ATOL),
+                ..Options::default()
+            };
+            let floor = variance_floor(&opts, l).unwrap();
+            let args = || (Output::Times(vec![5.0, 20.0]), &opts, &[][..], &cancel);
+            let fixed = integrate_rows(
+                &MomentSystem::<2, 11, 11, SVector<f64, 77>>::new(&model, floor.clone()),
+                SVector::from_column_slice(&y0),
+                20.0,
+                args(),
+            )
+            .unwrap();
+            let heap = integrate_rows(
+                &MomentSystem::<2, 11, 11>::new(&model, floor.clone()),
+                DVector::from_column_slice(&y0),
+                20.0,
+                args(),
+            )
+            .unwrap();
+            let run_time = integrate_rows(
+                &MomentSystem::<0, { 2 * Layout::MAX_MODES + 7 }, 0>::new(&model, floor),
+                DVector::from_column_slice(&y0),
+                20.0,
+                args(),
+            )
+            .unwrap();
+            assert_eq!((fixed.dim, fixed.t.len()), (77, 2));
+            assert!(fixed.stats.n_accepted > 50, "{:?}", fixed.stats);
+            for other in [&heap, &run_time] {
+                assert_eq!(fixed.y, other.y, "{method:?}");
+                assert_eq!(fixed.stats, other.stats, "{method:?}");
+            }
+            // `solve` (no breakpoints in these 20 s) gives those rows.
+            let sol = solve(
+                &p,
+                None,
+                None,
+                Output::Times(vec![5.0, 20.0]),
+                &opts,
+                &cancel,
+            );
+            assert_eq!(sol.unwrap().y, fixed.y, "{method:?}");
+        }
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! onto the breakpoints, and argument checks.
 
 use crate::error::{CablersError, Result};
-use crate::ode::{Integrator, OdeSystem, Options, Output, Progress, Solution};
+use crate::ode::{Integrator, OdeSystem, Options, Output, Progress, RowSolution, Solution};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Largest number of float64 values one call may return (10⁸ values = 800 MB), summed over a
@@ -34,6 +34,17 @@ impl Cancel {
     pub fn flag(&self) -> &AtomicBool {
         &self.0
     }
+}
+
+/// [`integrate`] with the states as rows of one array (for the solvers whose states are
+/// fixed-size vectors: they are stored inline while integrating, then copied into the rows).
+pub fn integrate_rows<S: OdeSystem>(
+    system: &S,
+    y0: S::State,
+    t_end: f64,
+    (output, options, stops, cancel): (Output, &Options, &[f64], &Cancel),
+) -> Result<RowSolution> {
+    integrate(system, y0, t_end, output, options, stops, cancel).map(RowSolution::from)
 }
 
 /// Integrates `system` from (0, y0) to t_end with the pair `options.method` names, landing on every time of `stops`, checking

@@ -304,12 +304,7 @@ pub(super) fn nonzero_terms<'k, St: OdeState, const M: usize>(
 /// One pass of [`combine_on`] with the term count known at compile time, so the inner sum unrolls
 /// and the outer loop vectorises.
 #[inline(always)]
-fn pass<const M: usize>(
-    out: &mut [f64],
-    base: Option<&[f64]>,
-    w: &[f64; M],
-    k: &[&[f64]; M],
-) {
+fn pass<const M: usize>(out: &mut [f64], base: Option<&[f64]>, w: &[f64; M], k: &[&[f64]; M]) {
     let n = out.len();
     let k: [&[f64]; M] = std::array::from_fn(|j| &k[j][..n]);
     match base {

@@ -8,7 +8,7 @@ use crate::layout::Layout;
 use crate::modes::{self, TuningFrequency};
 use crate::moments::Stochastic;
 use crate::monte_carlo as mc;
-use crate::ode::{Atol, Method, OdeState, Options, Output, RowSolution, Solution};
+use crate::ode::{Atol, Method, Options, Output, RowSolution};
 use crate::problem::{Problem, StochasticProblem};
 use crate::solve::Cancel;
 use crate::{deterministic, filter, galerkin, moments, responses, rice};
@@ -185,6 +185,12 @@ fn state_layout(params_: PyParams<'_>, stochastic: bool) -> PyResult<(Vec<String
         let l = Layout::deterministic(p.mode_count);
         Ok((l.labels(&[]), l.units(&[])))
     }
+}
+
+/// The instruction set the wide kernels run on in this process (`CABLERS_ISA` or detected).
+#[pyfunction]
+fn instruction_set() -> &'static str {
+    crate::isa::Isa::detected().name()
 }
 
 /// The state labels for `mode_count` modes with the paper's filter (stochastic) or none.
@@ -780,7 +786,7 @@ struct MomentArrays {
 }
 
 impl MomentArrays {
-    fn new<S: OdeState>(p: &crate::Params, sol: Solution<S>) -> Result<Self, CablersError> {
+    fn new(p: &crate::Params, sol: RowSolution) -> Result<Self, CablersError> {
         let filter = p.filter()?;
         let layout = Layout::stochastic(p.mode_count, filter.dim());
         let dim = layout.dim();
@@ -793,8 +799,7 @@ impl MomentArrays {
         let mut means = Vec::with_capacity(n * dim);
         let mut covs = Vec::with_capacity(n * dim * dim);
         let mut stds = Vec::with_capacity(n * dim);
-        for y in &sol.y {
-            let y = y.as_slice();
+        for y in sol.rows() {
             means.extend_from_slice(&y[..dim]);
             covs.extend(packed.iter().map(|&k| y[k]));
             stds.extend(diagonal.iter().map(|&k| y[k].max(0.0).sqrt()));
@@ -1160,6 +1165,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(validate_params, m)?)?;
     m.add_function(wrap_pyfunction!(state_layout, m)?)?;
     m.add_function(wrap_pyfunction!(state_labels, m)?)?;
+    m.add_function(wrap_pyfunction!(instruction_set, m)?)?;
     m.add_function(wrap_pyfunction!(eigenvalue, m)?)?;
     m.add_function(wrap_pyfunction!(frequency_function, m)?)?;
     m.add_function(wrap_pyfunction!(modal_properties, m)?)?;
