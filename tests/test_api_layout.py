@@ -48,4 +48,8 @@ def test_the_functions_keep_their_names_and_documentation() -> None:
         if callable(obj):
             assert obj.__name__ == name
             doc = inspect.getdoc(obj) or ""
-            assert "Parameters\n----------" in doc and "Raises\n------" in doc, name
+            if inspect.signature(obj).parameters:
+                assert "Parameters\n----------" in doc and "Raises\n------" in doc, name
+            else:
+                # (A function of no arguments, `instruction_set`, that raises nothing.)
+                assert "Returns\n-------" in doc, name

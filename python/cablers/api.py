@@ -352,17 +352,10 @@ def instruction_set() -> str:
     the same results: the wider ones do the same operations in the same order on more entries
     at once. For benchmarks and for reports of performance.
 
-    Parameters
-    ----------
-    None
-
     Returns
     -------
     str
-        ``"avx512"``, ``"avx2"`` or ``"baseline"``.
-
-    Raises
-    ------
-    Nothing: the choice is made, once, when this is first called or the first kernel runs.
+        ``"avx512"``, ``"avx2"`` or ``"baseline"`` (chosen once per process, when this is first
+        called or the first kernel runs; it raises nothing).
     """
     return str(_core.instruction_set())

@@ -2,7 +2,9 @@
 //! onto the breakpoints, and argument checks.
 
 use crate::error::{CablersError, Result};
-use crate::ode::{Integrator, OdeSystem, Options, Output, Progress, RowSolution, Solution};
+use crate::ode::{
+    Integrator, OdeState, OdeSystem, Options, Output, Progress, RowSolution, Solution,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Largest number of float64 values one call may return (10⁸ values = 800 MB), summed over a
@@ -36,15 +38,40 @@ impl Cancel {
     }
 }
 
-/// [`integrate`] with the states as rows of one array (for the solvers whose states are
-/// fixed-size vectors: they are stored inline while integrating, then copied into the rows).
+/// [`integrate`] with the states as rows of one array, moved into it after every
+/// [`STEPS_PER_CANCEL_CHECK`] step attempts (so that an output of every step is held once, not
+/// as a list of states and then again as rows: for the fixed-size states of the solvers, whose
+/// list would be a second buffer of the output's size).
+// (Never inlined, as `integrate`.)
+#[inline(never)]
 pub fn integrate_rows<S: OdeSystem>(
     system: &S,
     y0: S::State,
     t_end: f64,
     (output, options, stops, cancel): (Output, &Options, &[f64], &Cancel),
 ) -> Result<RowSolution> {
-    integrate(system, y0, t_end, output, options, stops, cancel).map(RowSolution::from)
+    let dim = y0.as_slice().len();
+    let mut solver = Integrator::new(system, 0.0, y0, t_end, output, options.clone())?
+        .with_stops(stops.to_vec());
+    let mut rows = Vec::new();
+    loop {
+        let progress = solver.advance(STEPS_PER_CANCEL_CHECK);
+        solver.drain_states_into(&mut rows);
+        if let Progress::Finished = progress {
+            break;
+        }
+        if cancel.is_cancelled() {
+            return Err(CablersError::Cancelled);
+        }
+    }
+    let sol = solver.into_solution();
+    Ok(RowSolution {
+        t: sol.t,
+        y: rows,
+        dim,
+        stats: sol.stats,
+        failure: sol.failure,
+    })
 }
 
 /// Integrates `system` from (0, y0) to t_end with the pair `options.method` names, landing on every time of `stops`, checking
@@ -129,6 +156,50 @@ mod tests {
             assert_eq!(sol.stats.method, method);
             assert!(sol.t.contains(&std::f64::consts::PI) && sol.t.contains(&7.5));
             assert!((sol.y.last().unwrap()[0] - 10f64.sin()).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn rows_are_the_states_of_integrate() {
+        // Every step (hundreds, so the rows are moved in many batches of STEPS_PER_CANCEL_CHECK)
+        // and output times, both methods, with stops: the rows are the states, in order, bit
+        // for bit, with the same times and counters; cancelling is honoured.
+        for method in [Method::Rk45, Method::Dop853] {
+            let opts = Options {
+                method,
+                rtol: 1e-12,
+                atol: Atol::Scalar(1e-14),
+                ..Options::default()
+            };
+            let y0 = SVector::from([0.0, 1.0]);
+            let stops = [std::f64::consts::PI, 7.5];
+            let times: Vec<f64> = (0..=1000).map(|i| f64::from(i) * 0.1).collect();
+            for output in [Output::Steps, Output::Times(times)] {
+                let run = (output.clone(), &opts, &stops[..], &Cancel::default());
+                let rows = integrate_rows(&Oscillator, y0, 100.0, run).unwrap();
+                let states = integrate(
+                    &Oscillator,
+                    y0,
+                    100.0,
+                    output,
+                    &opts,
+                    &stops,
+                    &Cancel::default(),
+                )
+                .unwrap();
+                assert!(states.t.len() > 3 * STEPS_PER_CANCEL_CHECK, "{method:?}");
+                assert_eq!(rows.dim, 2);
+                assert_eq!(rows.t, states.t);
+                assert_eq!(rows.stats, states.stats);
+                assert!(rows.failure.is_none());
+                let flat: Vec<f64> = states.y.iter().flat_map(|y| y.iter().copied()).collect();
+                assert_eq!(rows.y, flat, "{method:?}");
+            }
+            let cancel = Cancel::default();
+            cancel.cancel();
+            let run = (Output::Steps, &opts, &[][..], &cancel);
+            let r = integrate_rows(&Oscillator, y0, 1000.0, run);
+            assert!(matches!(r, Err(CablersError::Cancelled)), "{method:?}");
         }
     }
 }

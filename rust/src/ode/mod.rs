@@ -494,6 +494,15 @@ impl<'a, S: OdeSystem> Integrator<'a, S> {
             Integrator::Dop853(s) => s.into_solution(),
         }
     }
+
+    /// Moves the states reported so far onto the end of `rows`, one row each (see
+    /// [`Dopri5::drain_states_into`]).
+    pub fn drain_states_into(&mut self, rows: &mut Vec<f64>) {
+        match self {
+            Integrator::Rk45(s) => s.drain_states_into(rows),
+            Integrator::Dop853(s) => s.drain_states_into(rows),
+        }
+    }
 }
 
 /// Integrates `system` from (t0, y0) to t_end and reports at `output`, in one go, with the
