@@ -51,20 +51,10 @@ pub fn integrate_rows<S: OdeSystem>(
     (output, options, stops, cancel): (Output, &Options, &[f64], &Cancel),
 ) -> Result<RowSolution> {
     let dim = y0.as_slice().len();
-    let mut solver = Integrator::new(system, 0.0, y0, t_end, output, options.clone())?
-        .with_stops(stops.to_vec());
     let mut rows = Vec::new();
-    loop {
-        let progress = solver.advance(STEPS_PER_CANCEL_CHECK);
-        solver.drain_states_into(&mut rows);
-        if let Progress::Finished = progress {
-            break;
-        }
-        if cancel.is_cancelled() {
-            return Err(CablersError::Cancelled);
-        }
-    }
-    let sol = solver.into_solution();
+    let sol = integrate_then(system, y0, t_end, (output, options, stops, cancel), |s| {
+        s.drain_states_into(&mut rows);
+    })?;
     Ok(RowSolution {
         t: sol.t,
         y: rows,
@@ -89,14 +79,31 @@ pub fn integrate<S: OdeSystem>(
     stops: &[f64],
     cancel: &Cancel,
 ) -> Result<Solution<S::State>> {
+    integrate_then(system, y0, t_end, (output, options, stops, cancel), |_| {})
+}
+
+/// The loop of [`integrate`] and [`integrate_rows`]: `after` sees the integrator after every
+/// [`STEPS_PER_CANCEL_CHECK`] step attempts (and after the last), before `cancel` is checked.
+#[inline(always)]
+fn integrate_then<'a, S: OdeSystem>(
+    system: &'a S,
+    y0: S::State,
+    t_end: f64,
+    (output, options, stops, cancel): (Output, &Options, &[f64], &Cancel),
+    mut after: impl FnMut(&mut Integrator<'a, S>),
+) -> Result<Solution<S::State>> {
     let mut solver = Integrator::new(system, 0.0, y0, t_end, output, options.clone())?
         .with_stops(stops.to_vec());
-    while let Progress::Paused = solver.advance(STEPS_PER_CANCEL_CHECK) {
+    loop {
+        let progress = solver.advance(STEPS_PER_CANCEL_CHECK);
+        after(&mut solver);
+        if let Progress::Finished = progress {
+            return Ok(solver.into_solution());
+        }
         if cancel.is_cancelled() {
             return Err(CablersError::Cancelled);
         }
     }
-    Ok(solver.into_solution())
 }
 
 /// Checks that a state argument has the layout's length.
@@ -129,15 +136,20 @@ mod tests {
         }
     }
 
+    /// Tight tolerances with `method`.
+    fn tight(method: Method) -> Options {
+        Options {
+            method,
+            rtol: 1e-12,
+            atol: Atol::Scalar(1e-14),
+            ..Options::default()
+        }
+    }
+
     #[test]
     fn both_methods_honour_cancel_and_stops() {
         for method in [Method::Rk45, Method::Dop853] {
-            let opts = Options {
-                method,
-                rtol: 1e-12,
-                atol: Atol::Scalar(1e-14),
-                ..Options::default()
-            };
+            let opts = tight(method);
             let y0 = SVector::from([0.0, 1.0]);
             let cancel = Cancel::default();
             cancel.cancel();
@@ -165,12 +177,7 @@ mod tests {
         // and output times, both methods, with stops: the rows are the states, in order, bit
         // for bit, with the same times and counters; cancelling is honoured.
         for method in [Method::Rk45, Method::Dop853] {
-            let opts = Options {
-                method,
-                rtol: 1e-12,
-                atol: Atol::Scalar(1e-14),
-                ..Options::default()
-            };
+            let opts = tight(method);
             let y0 = SVector::from([0.0, 1.0]);
             let stops = [std::f64::consts::PI, 7.5];
             let times: Vec<f64> = (0..=1000).map(|i| f64::from(i) * 0.1).collect();

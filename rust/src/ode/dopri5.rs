@@ -217,9 +217,7 @@ impl<'a, S: OdeSystem> Dopri5<'a, S> {
     /// Moves the states reported so far onto the end of `rows`, one row each (their times stay
     /// in the solution; the emptied state list keeps its room for the next ones).
     pub fn drain_states_into(&mut self, rows: &mut Vec<f64>) {
-        for y in self.solution.y.drain(..) {
-            rows.extend_from_slice(y.as_slice());
-        }
+        self.solution.drain_states_into(rows);
     }
 
     /// One step attempt: accepted (and reported) or rejected (and the step shrunk).

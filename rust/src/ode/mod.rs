@@ -392,13 +392,21 @@ impl RowSolution {
     }
 }
 
+impl<S: OdeState> Solution<S> {
+    /// Moves the states reported so far onto the end of `rows`, one row each (the times stay;
+    /// the emptied state list keeps its room for the next ones).
+    pub fn drain_states_into(&mut self, rows: &mut Vec<f64>) {
+        for y in self.y.drain(..) {
+            rows.extend_from_slice(y.as_slice());
+        }
+    }
+}
+
 impl<S: OdeState> From<Solution<S>> for RowSolution {
-    fn from(sol: Solution<S>) -> Self {
+    fn from(mut sol: Solution<S>) -> Self {
         let dim = sol.y.first().map_or(0, |y| y.as_slice().len());
         let mut y = Vec::with_capacity(sol.y.len() * dim);
-        for state in &sol.y {
-            y.extend_from_slice(state.as_slice());
-        }
+        sol.drain_states_into(&mut y);
         RowSolution {
             t: sol.t,
             y,
